@@ -1,0 +1,21 @@
+//! flowgrasp-engine: the data model, graph files, operator registry and the timely dataflow
+//! runtime of flowgrasp. The engine knows no algorithm: operators and plugins register with it.
+
+pub mod camera;
+mod error;
+pub mod event;
+pub mod operator;
+pub mod payload;
+pub mod plugin;
+pub mod registry;
+pub mod replay;
+pub mod spec;
+
+pub use camera::{CameraGeometry, Distortion, Intrinsics};
+pub use error::OpError;
+pub use event::{Event, EventBatch, Resolution};
+pub use operator::{Operator, Output, Source, SourceOutput, SourceStatus};
+pub use payload::{Payload, PortKind};
+pub use plugin::BuildContext;
+pub use registry::Registry;
+pub use spec::{Delivery, Exchange, OperatorSpec, ParamSpec, PortSpec};

@@ -1,0 +1,59 @@
+//! Robot state and actuator commands: one command kind drives simulated and real robots.
+
+use super::pose::Pose;
+use serde::{Deserialize, Serialize};
+
+/// State of the gripper (a Barrett hand in the paper's cell).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct GripperState {
+    /// Spread angle of the two moving fingers, radians (0..pi).
+    pub spread: f64,
+    /// Finger closure, 0 = open, 1 = fully closed.
+    pub closure: f64,
+    /// Whether an object is held.
+    pub holding: Option<u32>,
+}
+
+/// The arm and gripper at time `t` (µs).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RobotState {
+    pub t: u64,
+    /// Joint angles, radians (base, shoulder, elbow, wrist 1-3).
+    pub joints: [f64; 6],
+    /// Tool-centre-point pose in the base frame.
+    pub tcp_pose: Pose,
+    /// TCP twist in the base frame: vx vy vz (m/s), wx wy wz (rad/s).
+    pub tcp_speed: [f64; 6],
+    pub gripper: GripperState,
+}
+
+/// A command for the arm.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum ArmCommand {
+    /// `speedl`: accelerate linearly (m/s^2) to a base-frame twist and hold it for `duration_s`.
+    TcpVelocity { twist: [f64; 6], acceleration: f64, duration_s: f64 },
+    /// `movel`: straight-line move of the TCP to a pose.
+    MoveL { pose: Pose, speed: f64, acceleration: f64 },
+    /// `movej`: joint-space move to joint angles.
+    MoveJ { joints: [f64; 6], speed: f64, acceleration: f64 },
+    /// Joint velocities (rad/s), e.g. from a joint-space PID controller.
+    JointVelocity { qd: [f64; 6], acceleration: f64, duration_s: f64 },
+    /// `stopl`: decelerate to rest.
+    Stop { deceleration: f64 },
+}
+
+/// A command for the gripper.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum GripperCommand {
+    Open,
+    Close,
+    /// Spread angle of the moving fingers, radians.
+    Spread(f64),
+}
+
+/// An actuator command, stamped with the event time that caused it (µs).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Command {
+    Arm { t: u64, command: ArmCommand },
+    Gripper { t: u64, command: GripperCommand },
+}

@@ -1,0 +1,21 @@
+//! The interface of an event file reader: a streaming decoder of event chunks.
+
+use crate::event::{Event, Resolution};
+use crate::OpError;
+
+/// A streaming event decoder. Readers never load a whole file.
+pub trait EventReader {
+    /// Appends up to about `max` further events to `out`. Returns `Ok(false)` at the end of
+    /// the input. On error, `out` holds every event decoded before the fault, so that nothing
+    /// already read is lost; the error names the file and the line or byte offset.
+    fn read(&mut self, out: &mut Vec<Event>, max: usize) -> Result<bool, OpError>;
+
+    /// Where the event with the given zero-based index (in decode order) came from, e.g.
+    /// `"data.txt:1234"` or `"rec.raw: byte offset 5678"`, for error messages.
+    fn locate(&self, index: u64) -> String;
+
+    /// The sensor geometry declared by the file, if any.
+    fn resolution(&self) -> Option<Resolution> {
+        None
+    }
+}

@@ -1,0 +1,1 @@
+//! flowgrasp-operators: the algorithms, each a pure core plus its operator registration.

@@ -1,0 +1,1 @@
+//! flowgrasp-formats: event file readers and writers.

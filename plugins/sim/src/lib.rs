@@ -1,0 +1,1 @@
+//! flowgrasp-sim: the simulated work cell.

@@ -1,0 +1,1 @@
+//! flowgrasp facade.
