@@ -1,1 +1,9 @@
-//! flowgrasp-sim: the simulated work cell.
+//! flowgrasp-sim: the simulated work cell (UR10 arm, eye-in-hand DAVIS346, Barrett hand,
+//! objects on a table) as the source `sim.cell` and the sink `sim.robot`.
+
+use flowgrasp_engine::Registry;
+
+/// Registers the simulated cell's source and sink.
+pub fn register(registry: &mut Registry) {
+    let _ = registry;
+}
