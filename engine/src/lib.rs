@@ -7,6 +7,7 @@ pub mod event;
 pub mod operator;
 pub mod payload;
 pub mod plugin;
+pub mod recording;
 pub mod registry;
 pub mod replay;
 pub mod spec;

@@ -5,6 +5,7 @@ use crate::operator::{Operator, Source};
 use crate::payload::PortKind;
 use crate::plugin::BuildContext;
 use crate::OpError;
+use std::sync::Arc;
 
 /// An input or output port.
 #[derive(Clone, Debug)]
@@ -164,17 +165,25 @@ pub enum Delivery {
     Ordered,
 }
 
+/// Builds an operator core on a worker.
+pub type OperatorConstructor = Arc<dyn Fn(&mut BuildContext) -> Result<Box<dyn Operator>, OpError> + Send + Sync>;
+/// Builds a source core (on worker 0 only).
+pub type SourceConstructor = Arc<dyn Fn(&mut BuildContext) -> Result<Box<dyn Source>, OpError> + Send + Sync>;
+
 /// Builds the core of a node on a worker.
+#[derive(Clone)]
 pub enum Constructor {
-    Operator(fn(&mut BuildContext) -> Result<Box<dyn Operator>, OpError>),
-    Source(fn(&mut BuildContext) -> Result<Box<dyn Source>, OpError>),
+    Operator(OperatorConstructor),
+    Source(SourceConstructor),
 }
 
 /// Declares the output kinds from the parameters, for nodes whose outputs depend on them
 /// (a replay of a recording carries the kind stored in the file).
-pub type OutputKinds = fn(&serde_json::Map<String, serde_json::Value>) -> Result<Vec<PortKind>, String>;
+pub type OutputKinds =
+    Arc<dyn Fn(&serde_json::Map<String, serde_json::Value>) -> Result<Vec<PortKind>, String> + Send + Sync>;
 
 /// Everything the engine knows about an operator, source or sink.
+#[derive(Clone)]
 pub struct OperatorSpec {
     pub name: &'static str,
     pub doc: &'static str,
@@ -192,7 +201,7 @@ impl OperatorSpec {
     pub fn operator(
         name: &'static str,
         doc: &'static str,
-        build: fn(&mut BuildContext) -> Result<Box<dyn Operator>, OpError>,
+        build: impl Fn(&mut BuildContext) -> Result<Box<dyn Operator>, OpError> + Send + Sync + 'static,
     ) -> Self {
         OperatorSpec {
             name,
@@ -202,7 +211,7 @@ impl OperatorSpec {
             params: Vec::new(),
             exchange: Exchange::Pipeline,
             delivery: Delivery::Arrival,
-            constructor: Constructor::Operator(build),
+            constructor: Constructor::Operator(Arc::new(build)),
             output_kinds: None,
         }
     }
@@ -211,9 +220,12 @@ impl OperatorSpec {
     pub fn source(
         name: &'static str,
         doc: &'static str,
-        build: fn(&mut BuildContext) -> Result<Box<dyn Source>, OpError>,
+        build: impl Fn(&mut BuildContext) -> Result<Box<dyn Source>, OpError> + Send + Sync + 'static,
     ) -> Self {
-        OperatorSpec { constructor: Constructor::Source(build), ..Self::operator(name, doc, |_| unreachable_build()) }
+        OperatorSpec {
+            constructor: Constructor::Source(Arc::new(build)),
+            ..Self::operator(name, doc, |_| Err(OpError::new("a source has no operator constructor")))
+        }
     }
 
     pub fn input(mut self, port: PortSpec) -> Self {
@@ -240,8 +252,11 @@ impl OperatorSpec {
         self.delivery = Delivery::Ordered;
         self
     }
-    pub fn output_kinds(mut self, f: OutputKinds) -> Self {
-        self.output_kinds = Some(f);
+    pub fn output_kinds(
+        mut self,
+        f: impl Fn(&serde_json::Map<String, serde_json::Value>) -> Result<Vec<PortKind>, String> + Send + Sync + 'static,
+    ) -> Self {
+        self.output_kinds = Some(Arc::new(f));
         self
     }
 
@@ -262,6 +277,3 @@ impl OperatorSpec {
     }
 }
 
-fn unreachable_build() -> Result<Box<dyn Operator>, OpError> {
-    Err(OpError::new("a source has no operator constructor"))
-}

@@ -3,7 +3,11 @@
 
 use flowgrasp_engine::Registry;
 
+pub mod noise_background_activity;
+#[cfg(test)]
+mod test_support;
+
 /// Registers every operator of this crate.
 pub fn register(registry: &mut Registry) {
-    let _ = registry;
+    registry.register(noise_background_activity::spec());
 }

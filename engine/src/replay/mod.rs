@@ -1,5 +1,13 @@
 //! Replay of recorded event streams with exact timestamps.
 
+mod options;
 mod reader;
+mod reorder;
+mod source;
+mod writer;
 
+pub use options::ReplayOptions;
 pub use reader::EventReader;
+pub use reorder::Monotonic;
+pub use source::ReplaySource;
+pub use writer::EventWriter;

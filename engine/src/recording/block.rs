@@ -1,0 +1,95 @@
+//! Block bodies: events in columns, other payloads as JSON.
+//!
+//! Body layout (little endian): `u8 encoding, u64 time, u32 count, data`. `time` is the
+//! record's timely timestamp. Events data: `u64 base`, then `count` x u32 (t - base),
+//! `count` x u16 x, `count` x u16 y, ceil(count/8) polarity bytes (bit i%8 of byte i/8).
+//! Columns keep the codec a few tight loops.
+
+use crate::event::Event;
+use crate::payload::Payload;
+
+pub(crate) const ENCODING_EVENTS: u8 = 1;
+pub(crate) const ENCODING_JSON: u8 = 2;
+pub(crate) const BODY_PREFIX: usize = 13;
+
+/// Appends the body of an events block. Every `events[i].t - base` must fit in u32.
+pub(crate) fn encode_events(time: u64, base: u64, events: &[Event], body: &mut Vec<u8>) {
+    let n = events.len();
+    body.reserve(BODY_PREFIX + 8 + n * 8 + n.div_ceil(8));
+    body.push(ENCODING_EVENTS);
+    body.extend_from_slice(&time.to_le_bytes());
+    body.extend_from_slice(&(n as u32).to_le_bytes());
+    body.extend_from_slice(&base.to_le_bytes());
+    for e in events {
+        body.extend_from_slice(&((e.t - base) as u32).to_le_bytes());
+    }
+    for e in events {
+        body.extend_from_slice(&e.x.to_le_bytes());
+    }
+    for e in events {
+        body.extend_from_slice(&e.y.to_le_bytes());
+    }
+    for chunk in events.chunks(8) {
+        let mut byte = 0u8;
+        for (i, e) in chunk.iter().enumerate() {
+            byte |= (e.polarity as u8) << i;
+        }
+        body.push(byte);
+    }
+}
+
+/// Appends the body of a JSON block.
+pub(crate) fn encode_json(time: u64, payload: &Payload, body: &mut Vec<u8>) -> Result<(), String> {
+    body.push(ENCODING_JSON);
+    body.extend_from_slice(&time.to_le_bytes());
+    body.extend_from_slice(&(payload.len() as u32).to_le_bytes());
+    serde_json::to_writer(&mut *body, payload).map_err(|e| e.to_string())
+}
+
+/// A decoded block.
+pub(crate) enum Decoded {
+    Events { time: u64 },
+    Json { time: u64, payload: Payload },
+}
+
+/// Decodes a body; events are appended to `events`. Errors say what is wrong.
+pub(crate) fn decode(body: &[u8], events: &mut Vec<Event>) -> Result<Decoded, String> {
+    if body.len() < BODY_PREFIX {
+        return Err(format!("block body of {} bytes is shorter than its {BODY_PREFIX}-byte prefix", body.len()));
+    }
+    let time = u64::from_le_bytes(body[1..9].try_into().map_err(|_| "time field")?);
+    let count = u32::from_le_bytes(body[9..13].try_into().map_err(|_| "count field")?) as usize;
+    let data = &body[BODY_PREFIX..];
+    match body[0] {
+        ENCODING_EVENTS => {
+            let expected = 8 + count * 8 + count.div_ceil(8);
+            if data.len() != expected {
+                return Err(format!("events block of {count} events needs {expected} data bytes, has {}", data.len()));
+            }
+            let (base, rest) = data.split_at(8);
+            let base = u64::from_le_bytes(base.try_into().map_err(|_| "base field")?);
+            let (dts, rest) = rest.split_at(count * 4);
+            let (xs, rest) = rest.split_at(count * 2);
+            let (ys, bits) = rest.split_at(count * 2);
+            events.reserve(count);
+            let decoded = dts
+                .chunks_exact(4)
+                .zip(xs.chunks_exact(2))
+                .zip(ys.chunks_exact(2))
+                .enumerate()
+                .map(|(i, ((dt, x), y))| Event {
+                    t: base + u32::from_le_bytes([dt[0], dt[1], dt[2], dt[3]]) as u64,
+                    x: u16::from_le_bytes([x[0], x[1]]),
+                    y: u16::from_le_bytes([y[0], y[1]]),
+                    polarity: (bits[i >> 3] >> (i & 7)) & 1 == 1,
+                });
+            events.extend(decoded);
+            Ok(Decoded::Events { time })
+        }
+        ENCODING_JSON => {
+            let payload: Payload = serde_json::from_slice(data).map_err(|e| format!("JSON block: {e}"))?;
+            Ok(Decoded::Json { time, payload })
+        }
+        other => Err(format!("unknown block encoding {other}")),
+    }
+}

@@ -1,0 +1,119 @@
+//! A graph source that replays any [`EventReader`] with its recorded timestamps.
+
+use super::options::ReplayOptions;
+use super::reader::EventReader;
+use super::reorder::Monotonic;
+use crate::event::Event;
+use crate::operator::{Source, SourceOutput, SourceStatus};
+use crate::payload::Payload;
+use crate::OpError;
+use std::time::{Duration, Instant};
+
+/// Replays events in batches whose timely time is their first event's time. A batch never
+/// splits a run of events with the same timestamp, so batch times strictly increase: that
+/// keeps results independent of how batches are spread over workers.
+pub struct ReplaySource {
+    reader: Box<dyn EventReader>,
+    options: ReplayOptions,
+    order: Monotonic,
+    /// Decoded, checked events not yet emitted.
+    pending: Vec<Event>,
+    /// Scratch for reads.
+    chunk: Vec<Event>,
+    reader_done: bool,
+    /// An error from the reader or the order check, raised once `pending` is out.
+    error: Option<OpError>,
+    /// Wall clock and event time of the first batch, for pacing.
+    clock: Option<(Instant, u64)>,
+    /// Output port of the events.
+    port: usize,
+}
+
+impl ReplaySource {
+    pub fn new(reader: Box<dyn EventReader>, options: ReplayOptions) -> Self {
+        ReplaySource {
+            reader,
+            order: Monotonic::new(options.reorder_us),
+            options,
+            pending: Vec::new(),
+            chunk: Vec::new(),
+            reader_done: false,
+            error: None,
+            clock: None,
+            port: 0,
+        }
+    }
+
+    /// Emit events on output port `port` (default 0).
+    pub fn on_port(mut self, port: usize) -> Self {
+        self.port = port;
+        self
+    }
+
+    /// Reads until `pending` has a full batch plus one event past it (to know where a run of
+    /// equal timestamps ends), or the input is exhausted or failed.
+    fn fill(&mut self) {
+        let want = self.options.batch_events + 1;
+        while self.pending.len() < want && !self.reader_done && self.error.is_none() {
+            self.chunk.clear();
+            let result = self.reader.read(&mut self.chunk, want.max(4096));
+            let checked = self.order.push(&self.chunk, &mut self.pending, self.reader.as_ref());
+            match (result, checked) {
+                (_, Err(e)) => self.error = Some(e),
+                (Err(e), Ok(())) => self.error = Some(e),
+                (Ok(more), Ok(())) => self.reader_done = !more,
+            }
+            if self.reader_done || self.error.is_some() {
+                self.order.flush(&mut self.pending);
+            }
+        }
+    }
+
+    /// The length of the next batch: `batch_events`, extended over equal timestamps.
+    fn batch_len(&self) -> usize {
+        let n = self.options.batch_events.min(self.pending.len());
+        if n == 0 {
+            return 0;
+        }
+        let last_t = self.pending[n - 1].t;
+        n + self.pending[n..].iter().take_while(|e| e.t == last_t).count()
+    }
+
+    fn finished(&self) -> bool {
+        self.pending.is_empty() && (self.reader_done || self.error.is_some())
+    }
+}
+
+impl Source for ReplaySource {
+    fn poll(&mut self, out: &mut SourceOutput) -> Result<SourceStatus, OpError> {
+        self.fill();
+        let more_may_follow = !(self.reader_done || self.error.is_some());
+        let mut len = self.batch_len();
+        if more_may_follow && len == self.pending.len() {
+            // The run of equal timestamps may continue in the next read; wait for it.
+            len = 0;
+        }
+        if len > 0 {
+            let t0 = self.pending[0].t;
+            if self.options.speed > 0.0 {
+                let (start, first_t) = *self.clock.get_or_insert((Instant::now(), t0));
+                let due = start + Duration::from_secs_f64((t0 - first_t) as f64 / 1e6 / self.options.speed);
+                if Instant::now() < due {
+                    return Ok(SourceStatus::WaitUntil(due));
+                }
+            }
+            let rest = self.pending.split_off(len);
+            let batch = std::mem::replace(&mut self.pending, rest);
+            let last_t = batch[batch.len() - 1].t;
+            out.emit(self.port, t0, Payload::Events(batch));
+            out.advance_to(last_t + 1);
+        }
+        if self.finished() {
+            return match self.error.take() {
+                Some(e) => Err(e),
+                None => Ok(SourceStatus::Done),
+            };
+        }
+        Ok(SourceStatus::Continue)
+    }
+}

@@ -1,0 +1,13 @@
+//! The interface of an event file writer.
+
+use crate::event::Event;
+use crate::OpError;
+
+/// A streaming event encoder.
+pub trait EventWriter {
+    /// Appends events (in time order) to the output.
+    fn write(&mut self, events: &[Event]) -> Result<(), OpError>;
+
+    /// Writes what is buffered and closes the output (trailers, index). Called once.
+    fn finish(&mut self) -> Result<(), OpError>;
+}

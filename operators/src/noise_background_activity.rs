@@ -1,0 +1,366 @@
+//! `noise.background_activity`: the background-activity (8-neighbour) noise filter.
+//!
+//! The rule is dv-processing's `BackgroundActivityNoiseFilter` (2.0.4), as stated in
+//! `ALGORITHMS.md` and checked there against the real recording: an event is kept when at
+//! least one of its 8 neighbours (the pixel itself excluded, pixels outside the sensor
+//! ignored) has fired before and `t - t_last < dt` (strictly); then the event's own pixel
+//! records `t`, kept or not. Polarity plays no part.
+//!
+//! Two options from libcaer's filter (both off by default, so the default output is exactly
+//! dv-processing's): a refractory period that drops an event whose own pixel fired less than
+//! `refractory_us` before, and hot-pixel learning that counts events per pixel during the
+//! first `hot_pixel_learn_us` of the stream and from then on drops every event of a pixel
+//! that fired at least `hot_pixel_count` times in that time.
+
+use flowgrasp_engine::spec::{Exchange, OperatorSpec, ParamSpec, PortSpec};
+use flowgrasp_engine::{BuildContext, Event, OpError, Operator, Output, Payload, PortKind, Resolution};
+use serde::Deserialize;
+
+/// Options of the filter beyond the neighbourhood rule.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BackgroundActivityOptions {
+    /// Drop an event whose own pixel fired less than this many µs before (0 = off).
+    pub refractory_us: u64,
+    /// Pixels with at least this many events during the learning time are hot (0 = off).
+    pub hot_pixel_count: u32,
+    /// Length of the hot-pixel learning time from the first event, µs.
+    pub hot_pixel_learn_us: u64,
+}
+
+/// The pure core: a per-pixel "deadline" map, one row and column of padding on every side so
+/// the 8 neighbour reads need no bounds checks.
+///
+/// The map stores `t_last + dt` (0 = never fired), so "fired before and `t - t_last < dt`"
+/// becomes the single comparison `t < deadline`, also for events older than the neighbour
+/// (a negative difference passes, as in dv-processing's signed arithmetic).
+pub struct BackgroundActivityFilter {
+    resolution: Resolution,
+    dt_us: u64,
+    stride: usize,
+    deadlines: Vec<u64>,
+    options: BackgroundActivityOptions,
+    hot: HotPixels,
+}
+
+/// Hot-pixel learning state.
+struct HotPixels {
+    counts: Vec<u32>,
+    hot: Vec<bool>,
+    learn_end: Option<u64>,
+    learned: bool,
+}
+
+impl BackgroundActivityFilter {
+    pub fn new(resolution: Resolution, dt_us: u64) -> Self {
+        Self::with_options(resolution, dt_us, BackgroundActivityOptions::default())
+    }
+
+    pub fn with_options(resolution: Resolution, dt_us: u64, options: BackgroundActivityOptions) -> Self {
+        let stride = resolution.width as usize + 2;
+        let rows = resolution.height as usize + 2;
+        let hot_len = if options.hot_pixel_count > 0 { resolution.pixels() } else { 0 };
+        BackgroundActivityFilter {
+            resolution,
+            dt_us,
+            stride,
+            deadlines: vec![0; stride * rows],
+            options,
+            hot: HotPixels { counts: vec![0; hot_len], hot: vec![false; hot_len], learn_end: None, learned: false },
+        }
+    }
+
+    pub fn resolution(&self) -> Resolution {
+        self.resolution
+    }
+
+    /// Filters `events` in order, appending the kept ones to `kept`. Errors (before touching
+    /// any state) if an event lies outside the sensor.
+    pub fn filter_into(&mut self, events: &[Event], kept: &mut Vec<Event>) -> Result<(), OpError> {
+        if let Some(e) = events.iter().find(|e| !self.resolution.contains(e.x, e.y)) {
+            return Err(OpError::new(format!(
+                "noise.background_activity: event at ({}, {}) lies outside the {}x{} sensor; set width and height",
+                e.x, e.y, self.resolution.width, self.resolution.height
+            )));
+        }
+        kept.reserve(events.len());
+        let plain = self.options.refractory_us == 0 && self.options.hot_pixel_count == 0;
+        if plain {
+            self.filter_plain(events, kept);
+        } else {
+            for e in events {
+                if self.keep_with_options(e) {
+                    kept.push(*e);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Convenience: the kept events of `events`.
+    pub fn filter(&mut self, events: &[Event]) -> Result<Vec<Event>, OpError> {
+        let mut kept = Vec::new();
+        self.filter_into(events, &mut kept)?;
+        Ok(kept)
+    }
+
+    /// The hot loop of the default configuration: branch-free neighbour test.
+    fn filter_plain(&mut self, events: &[Event], kept: &mut Vec<Event>) {
+        let stride = self.stride;
+        let dt = self.dt_us;
+        let map = &mut self.deadlines[..];
+        for e in events {
+            let centre = (e.y as usize + 1) * stride + e.x as usize + 1;
+            let t = e.t;
+            let up = centre - stride;
+            let down = centre + stride;
+            let pass = (t < map[up - 1])
+                | (t < map[up])
+                | (t < map[up + 1])
+                | (t < map[centre - 1])
+                | (t < map[centre + 1])
+                | (t < map[down - 1])
+                | (t < map[down])
+                | (t < map[down + 1]);
+            map[centre] = t.saturating_add(dt);
+            if pass {
+                kept.push(*e);
+            }
+        }
+    }
+
+    fn keep_with_options(&mut self, e: &Event) -> bool {
+        if self.is_hot(e) {
+            return false;
+        }
+        let stride = self.stride;
+        let centre = (e.y as usize + 1) * stride + e.x as usize + 1;
+        let t = e.t;
+        let map = &self.deadlines;
+        let neighbours = [
+            centre - stride - 1,
+            centre - stride,
+            centre - stride + 1,
+            centre - 1,
+            centre + 1,
+            centre + stride - 1,
+            centre + stride,
+            centre + stride + 1,
+        ];
+        let pass = neighbours.iter().any(|&i| t < map[i]);
+        let own = map[centre];
+        // The own pixel's previous time is deadline - dt; 0 means it never fired.
+        let refractory = self.options.refractory_us > 0
+            && own != 0
+            && t < (own - self.dt_us.min(own)).saturating_add(self.options.refractory_us);
+        self.deadlines[centre] = t.saturating_add(self.dt_us);
+        pass && !refractory
+    }
+
+    /// Learns hot pixels during the first `hot_pixel_learn_us`; afterwards reports them.
+    fn is_hot(&mut self, e: &Event) -> bool {
+        if self.options.hot_pixel_count == 0 {
+            return false;
+        }
+        let index = e.y as usize * self.resolution.width as usize + e.x as usize;
+        let learn_end = *self.hot.learn_end.get_or_insert(e.t.saturating_add(self.options.hot_pixel_learn_us));
+        if e.t < learn_end {
+            self.hot.counts[index] = self.hot.counts[index].saturating_add(1);
+            return false;
+        }
+        if !self.hot.learned {
+            let threshold = self.options.hot_pixel_count;
+            for (hot, &count) in self.hot.hot.iter_mut().zip(&self.hot.counts) {
+                *hot = count >= threshold;
+            }
+            self.hot.learned = true;
+        }
+        self.hot.hot[index]
+    }
+
+    /// Pixels found hot so far (after the learning time).
+    pub fn hot_pixels(&self) -> usize {
+        self.hot.hot.iter().filter(|&&h| h).count()
+    }
+}
+
+#[derive(Deserialize)]
+struct Params {
+    dt_us: u64,
+    width: u16,
+    height: u16,
+    refractory_us: u64,
+    hot_pixel_count: u32,
+    hot_pixel_learn_us: u64,
+}
+
+struct NoiseOperator {
+    filter: BackgroundActivityFilter,
+}
+
+impl Operator for NoiseOperator {
+    fn on_data(&mut self, _input: usize, time: u64, data: Payload, out: &mut Output) -> Result<(), OpError> {
+        let Payload::Events(events) = data else {
+            return Err(OpError::new(format!("noise.background_activity: expected events, got {}", data.kind())));
+        };
+        let mut kept = Vec::with_capacity(events.len());
+        self.filter.filter_into(&events, &mut kept)?;
+        if !kept.is_empty() {
+            out.emit(0, time, Payload::Events(kept));
+        }
+        Ok(())
+    }
+}
+
+fn build(ctx: &mut BuildContext) -> Result<Box<dyn Operator>, OpError> {
+    let p: Params = ctx.params()?;
+    let options = BackgroundActivityOptions {
+        refractory_us: p.refractory_us,
+        hot_pixel_count: p.hot_pixel_count,
+        hot_pixel_learn_us: p.hot_pixel_learn_us,
+    };
+    let resolution = Resolution { width: p.width, height: p.height };
+    Ok(Box::new(NoiseOperator { filter: BackgroundActivityFilter::with_options(resolution, p.dt_us, options) }))
+}
+
+pub fn spec() -> OperatorSpec {
+    OperatorSpec::operator(
+        "noise.background_activity",
+        "Background-activity noise filter: keeps an event when one of its 8 neighbours fired less than dt before (dv-processing semantics)",
+        build,
+    )
+    .input(PortSpec::new("events", PortKind::Events, "events in time order"))
+    .output(PortSpec::new("events", PortKind::Events, "the events that passed"))
+    .param(ParamSpec::int("dt_us", 2000, "neighbour support time, µs (dv-processing default 2000)").range(1.0, 1e9))
+    .param(ParamSpec::int("width", 346, "sensor width, pixels").range(1.0, 65535.0))
+    .param(ParamSpec::int("height", 260, "sensor height, pixels").range(1.0, 65535.0))
+    .param(
+        ParamSpec::int("refractory_us", 0, "drop an event whose own pixel fired less than this before, µs (0 = off; libcaer uses 100)")
+            .range(0.0, 1e9),
+    )
+    .param(
+        ParamSpec::int("hot_pixel_count", 0, "pixels with this many events in the learning time are dropped (0 = off; libcaer uses 10000)")
+            .range(0.0, 4e9),
+    )
+    .param(ParamSpec::int("hot_pixel_learn_us", 1_000_000, "hot-pixel learning time from the first event, µs").range(1.0, 1e12))
+    .exchange(Exchange::Single)
+    .ordered()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ev(t: u64, x: u16, y: u16) -> Event {
+        Event::new(t, x, y, true)
+    }
+
+    fn small() -> BackgroundActivityFilter {
+        BackgroundActivityFilter::new(Resolution { width: 10, height: 8 }, 2000)
+    }
+
+    #[test]
+    fn first_event_is_dropped_and_supports_its_neighbours() {
+        let mut f = small();
+        let kept = f.filter(&[ev(100, 5, 5), ev(200, 6, 5), ev(300, 5, 5)]).unwrap();
+        assert_eq!(kept, vec![ev(200, 6, 5), ev(300, 5, 5)]);
+    }
+
+    #[test]
+    fn own_pixel_does_not_support_itself() {
+        let mut f = small();
+        let kept = f.filter(&[ev(100, 5, 5), ev(150, 5, 5), ev(160, 5, 5)]).unwrap();
+        assert!(kept.is_empty());
+    }
+
+    #[test]
+    fn support_is_strictly_less_than_dt() {
+        let mut f = small();
+        let kept = f.filter(&[ev(0, 3, 3), ev(2000, 4, 4), ev(3999, 3, 3)]).unwrap();
+        // 2000 - 0 = dt: not kept; 3999 - 2000 < dt: kept.
+        assert_eq!(kept, vec![ev(3999, 3, 3)]);
+    }
+
+    #[test]
+    fn timestamp_is_written_even_when_dropped() {
+        let mut f = small();
+        // (1,1) at 0 dropped, but it supports (2,2) at 1500; (2,2) then supports (1,1) at 3000.
+        let kept = f.filter(&[ev(0, 1, 1), ev(1500, 2, 2), ev(3000, 1, 1)]).unwrap();
+        assert_eq!(kept, vec![ev(1500, 2, 2), ev(3000, 1, 1)]);
+    }
+
+    #[test]
+    fn corners_and_edges_of_the_sensor() {
+        let mut f = small();
+        let kept = f.filter(&[ev(0, 0, 0), ev(10, 1, 1), ev(20, 9, 7), ev(30, 8, 6), ev(40, 9, 0)]).unwrap();
+        assert_eq!(kept, vec![ev(10, 1, 1), ev(30, 8, 6)]);
+    }
+
+    #[test]
+    fn polarity_is_ignored() {
+        let mut f = small();
+        let kept = f.filter(&[Event::new(0, 4, 4, true), Event::new(10, 5, 4, false)]).unwrap();
+        assert_eq!(kept.len(), 1);
+    }
+
+    #[test]
+    fn out_of_sensor_event_is_a_clear_error() {
+        let mut f = small();
+        let err = f.filter(&[ev(0, 10, 0)]).unwrap_err();
+        assert!(err.message().contains("outside the 10x8 sensor"), "{err}");
+    }
+
+    #[test]
+    fn empty_batch_and_one_pixel_storm() {
+        let mut f = small();
+        assert!(f.filter(&[]).unwrap().is_empty());
+        let storm: Vec<Event> = (0..1000).map(|i| ev(i, 2, 2)).collect();
+        assert!(f.filter(&storm).unwrap().is_empty());
+    }
+
+    #[test]
+    fn batches_split_anywhere_give_the_same_result() {
+        let events: Vec<Event> = (0..5000u64).map(|i| ev(i * 7, ((i * 13) % 10) as u16, ((i * 7) % 8) as u16)).collect();
+        let whole = small().filter(&events).unwrap();
+        let mut f = small();
+        let mut parts = Vec::new();
+        for chunk in events.chunks(333) {
+            parts.extend(f.filter(chunk).unwrap());
+        }
+        assert_eq!(whole, parts);
+    }
+
+    #[test]
+    fn refractory_period_drops_fast_repeats() {
+        let options = BackgroundActivityOptions { refractory_us: 100, ..Default::default() };
+        let mut f = BackgroundActivityFilter::with_options(Resolution { width: 10, height: 8 }, 2000, options);
+        let kept = f.filter(&[ev(0, 4, 4), ev(10, 5, 4), ev(50, 5, 4), ev(500, 5, 4)]).unwrap();
+        assert_eq!(kept, vec![ev(10, 5, 4), ev(500, 5, 4)]);
+    }
+
+    #[test]
+    fn hot_pixels_are_learned_then_dropped() {
+        let options = BackgroundActivityOptions { hot_pixel_count: 5, hot_pixel_learn_us: 1000, ..Default::default() };
+        let mut f = BackgroundActivityFilter::with_options(Resolution { width: 10, height: 8 }, 2000, options);
+        let mut events: Vec<Event> = (0..10).map(|i| ev(i * 10, 3, 3)).collect();
+        events.push(ev(1100, 4, 4)); // supported by (3,3) but not hot itself
+        events.push(ev(1200, 3, 3)); // hot: dropped though (4,4) supports it
+        let kept = f.filter(&events).unwrap();
+        assert_eq!(kept, vec![ev(1100, 4, 4)]);
+        assert_eq!(f.hot_pixels(), 1);
+    }
+
+    #[test]
+    fn operator_builds_with_defaults_and_filters() {
+        let mut ctx = BuildContext::for_test(
+            "denoise",
+            serde_json::json!({"dt_us": 2000, "width": 346, "height": 260, "refractory_us": 0,
+                "hot_pixel_count": 0, "hot_pixel_learn_us": 1000000}),
+        );
+        let mut op = build(&mut ctx).unwrap();
+        let mut out = Output::default();
+        op.on_data(0, 0, Payload::Events(vec![ev(0, 10, 10), ev(5, 11, 10)]), &mut out).unwrap();
+        let records = out.take();
+        assert_eq!(records.len(), 1);
+        assert_eq!(records[0].2, Payload::Events(vec![ev(5, 11, 10)]));
+    }
+}

@@ -1,0 +1,170 @@
+//! flowgrasp's own recordings (`.fgr`) as an event format, the `replay.native` source for
+//! recordings of any kind, and the `record` sink.
+
+use crate::format::{no_params, Format, Options};
+use flowgrasp_engine::operator::{Operator, Output, Source, SourceOutput, SourceStatus};
+use flowgrasp_engine::recording::{Header, RecordingReader, RecordingWriter, MAGIC};
+use flowgrasp_engine::replay::{EventWriter, ReplayOptions, ReplaySource};
+use flowgrasp_engine::spec::{Exchange, OperatorSpec, ParamSpec, PortSpec};
+use flowgrasp_engine::{BuildContext, Event, OpError, Payload, PortKind, Resolution};
+use std::fs::File;
+use std::io::{BufReader, BufWriter};
+use std::path::{Path, PathBuf};
+
+pub fn format() -> Format {
+    Format {
+        name: "native",
+        source: "replay.native",
+        doc: "flowgrasp recording (.fgr) of any stream: replayed with its recorded timely times",
+        extensions: &["fgr"],
+        sniff: |head| head.starts_with(&MAGIC),
+        open: |path, _: &Options| Ok(Box::new(RecordingReader::open(path)?)),
+        create: Some(|path, resolution| Ok(Box::new(NativeEventWriter::create(path, resolution)?))),
+        params: no_params,
+    }
+}
+
+/// Writes an events recording (for `convert`).
+struct NativeEventWriter(RecordingWriter<BufWriter<File>>);
+
+impl NativeEventWriter {
+    fn create(path: &Path, resolution: Option<Resolution>) -> Result<Self, OpError> {
+        Ok(NativeEventWriter(RecordingWriter::create(path, &Header::new("events", resolution, 0))?))
+    }
+}
+
+impl EventWriter for NativeEventWriter {
+    fn write(&mut self, events: &[Event]) -> Result<(), OpError> {
+        self.0.write_events(events)
+    }
+    fn finish(&mut self) -> Result<(), OpError> {
+        self.0.finish()
+    }
+}
+
+/// The kind recorded in a file's header.
+fn recorded_kind(path: &Path) -> Result<PortKind, String> {
+    let reader = RecordingReader::open(path).map_err(|e| e.to_string())?;
+    let kind = &reader.header().kind;
+    PortKind::from_name(kind).ok_or_else(|| format!("{}: unknown recorded kind '{kind}'", path.display()))
+}
+
+/// `replay.native`: replays a recording of any kind. Events go through the replay machinery
+/// (pacing, order check); other kinds are emitted block by block at their recorded times.
+pub fn replay_spec() -> OperatorSpec {
+    OperatorSpec::source("replay.native", "replay a flowgrasp recording (.fgr) of any stream kind", |ctx| {
+        let path = PathBuf::from(ctx.params::<PathParam>()?.path);
+        let reader = RecordingReader::open(&path)?;
+        if reader.header().kind == "events" {
+            let options = ReplayOptions::from_params(&ctx.params)?;
+            return Ok(Box::new(ReplaySource::new(Box::new(reader), options)) as Box<dyn Source>);
+        }
+        Ok(Box::new(PayloadReplay { reader }))
+    })
+    .output(PortSpec::new("out", PortKind::Any, "the recorded stream (its kind is in the file header)"))
+    .param(ParamSpec::path("path", "recording file (.fgr)"))
+    .params(ReplayOptions::params())
+    .output_kinds(|params| {
+        let path = params.get("path").and_then(|p| p.as_str()).ok_or("parameter 'path' is missing")?;
+        Ok(vec![recorded_kind(Path::new(path))?])
+    })
+}
+
+#[derive(serde::Deserialize)]
+struct PathParam {
+    path: String,
+}
+
+/// Replays a non-event recording block by block.
+struct PayloadReplay {
+    reader: RecordingReader<BufReader<File>>,
+}
+
+impl Source for PayloadReplay {
+    fn poll(&mut self, out: &mut SourceOutput) -> Result<SourceStatus, OpError> {
+        let mut events = Vec::new();
+        match self.reader.next_block(&mut events)? {
+            Some((time, payload)) => {
+                let payload = payload.unwrap_or(Payload::Events(events));
+                let time = time.max(out.frontier());
+                out.emit(0, time, payload);
+                out.advance_to(time);
+                Ok(SourceStatus::Continue)
+            }
+            None => Ok(SourceStatus::Done),
+        }
+    }
+}
+
+/// `record`: writes any stream to a recording, one block per record, in time order.
+pub fn record_spec() -> OperatorSpec {
+    OperatorSpec::operator("record", "record any stream to a flowgrasp recording (.fgr)", |ctx| {
+        Ok(Box::new(RecordSink::new(ctx)?) as Box<dyn Operator>)
+    })
+    .input(PortSpec::new("in", PortKind::Any, "the stream to record"))
+    .param(ParamSpec::path("path", "output file (.fgr); replaced if it exists"))
+    .param(ParamSpec::int("width", 0, "sensor width to store in the header (0 = unknown)").range(0.0, 65535.0))
+    .param(ParamSpec::int("height", 0, "sensor height to store in the header (0 = unknown)").range(0.0, 65535.0))
+    .exchange(Exchange::Single)
+    .ordered()
+}
+
+struct RecordSink {
+    path: PathBuf,
+    resolution: Option<Resolution>,
+    graph_hash: u64,
+    /// Created at the first record, when its kind is known.
+    writer: Option<RecordingWriter<BufWriter<File>>>,
+    kind: Option<PortKind>,
+}
+
+#[derive(serde::Deserialize)]
+struct RecordParams {
+    path: String,
+    width: u16,
+    height: u16,
+}
+
+impl RecordSink {
+    fn new(ctx: &BuildContext) -> Result<Self, OpError> {
+        let p: RecordParams = ctx.params()?;
+        let resolution = (p.width > 0 && p.height > 0).then_some(Resolution { width: p.width, height: p.height });
+        Ok(RecordSink { path: PathBuf::from(p.path), resolution, graph_hash: ctx.graph_hash, writer: None, kind: None })
+    }
+}
+
+impl Operator for RecordSink {
+    fn on_data(&mut self, _: usize, time: u64, data: Payload, _: &mut Output) -> Result<(), OpError> {
+        let kind = data.kind();
+        if self.kind.is_some_and(|k| k != kind) {
+            return Err(OpError::new(format!(
+                "{}: a recording holds one kind; got '{kind}' after '{}'",
+                self.path.display(),
+                self.kind.map_or("", |k| k.name())
+            )));
+        }
+        if self.writer.is_none() {
+            let header = Header::new(kind.name(), self.resolution, self.graph_hash);
+            self.writer = Some(RecordingWriter::create(&self.path, &header)?);
+            self.kind = Some(kind);
+        }
+        match self.writer.as_mut() {
+            Some(writer) => writer.write_payload(time, &data),
+            None => Ok(()),
+        }
+    }
+
+    fn on_frontier(&mut self, frontier: Option<u64>, _: &mut Output) -> Result<(), OpError> {
+        if frontier.is_none() {
+            if self.writer.is_none() {
+                // No record arrived: still leave a valid, empty recording.
+                self.writer = Some(RecordingWriter::create(&self.path, &Header::new("events", self.resolution, self.graph_hash))?);
+            }
+            if let Some(writer) = self.writer.as_mut() {
+                writer.finish()?;
+            }
+        }
+        Ok(())
+    }
+}
+

@@ -1,0 +1,354 @@
+//! Plain-text events: the RPG/UZH Event Camera Dataset format (`t x y p`, t in seconds as a
+//! decimal) and CSV (`t,x,y,p` with a header line, t in integer microseconds).
+//!
+//! Seconds are converted to microseconds with integer arithmetic, rounding to the nearest
+//! microsecond (half up), so `0.003811000` is exactly 3811 µs with no floating-point error.
+
+use crate::format::{no_params, Format, Options};
+use flowgrasp_engine::replay::{EventReader, EventWriter};
+use flowgrasp_engine::{Event, OpError};
+use std::fs::File;
+use std::io::{BufWriter, Read, Write};
+use std::path::Path;
+
+pub fn text_format() -> Format {
+    Format {
+        name: "text",
+        source: "replay.text",
+        doc: "RPG/UZH event text (t x y p per line, t in seconds) or integer-µs CSV with a header",
+        extensions: &["txt"],
+        sniff: |_| false,
+        open: open_text,
+        create: Some(|path, _| Ok(Box::new(TextWriter::create(path, Style::Seconds)?))),
+        params: no_params,
+    }
+}
+
+pub fn csv_format() -> Format {
+    Format {
+        name: "csv",
+        source: "replay.csv",
+        doc: "CSV events: a header line, then t,x,y,p with t in integer µs and p in {0,1}",
+        extensions: &["csv"],
+        sniff: |_| false,
+        open: open_text,
+        create: Some(|path, _| Ok(Box::new(TextWriter::create(path, Style::Csv)?))),
+        params: no_params,
+    }
+}
+
+fn open_text(path: &Path, _: &Options) -> Result<Box<dyn EventReader>, OpError> {
+    let file = File::open(path).map_err(|e| OpError::new(format!("{}: cannot open: {e}", path.display())))?;
+    Ok(Box::new(TextReader::new(file, &path.display().to_string())))
+}
+
+/// How a line's time is written.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Style {
+    /// `t x y p`, t in seconds with a decimal point.
+    Seconds,
+    /// `t,x,y,p`, t in integer microseconds.
+    Csv,
+}
+
+/// Streaming reader of text events; reads 1 MiB at a time.
+pub struct TextReader<R: Read> {
+    input: R,
+    name: String,
+    buf: Vec<u8>,
+    /// Start of unparsed bytes in `buf`.
+    start: usize,
+    eof: bool,
+    /// 1-based number of the next line to parse.
+    line: u64,
+    events: u64,
+    /// (event index, lines skipped before it): where blank, comment or header lines were,
+    /// so `locate` can map an event index back to its line.
+    skips: Vec<(u64, u64)>,
+    skipped: u64,
+    style: Option<Style>,
+}
+
+impl<R: Read> TextReader<R> {
+    pub fn new(input: R, name: &str) -> Self {
+        TextReader {
+            input,
+            name: name.to_owned(),
+            buf: Vec::with_capacity(1 << 20),
+            start: 0,
+            eof: false,
+            line: 1,
+            events: 0,
+            skips: Vec::new(),
+            skipped: 0,
+            style: None,
+        }
+    }
+
+    /// Refills the buffer, keeping the unparsed tail. Returns false at end of input.
+    fn refill(&mut self) -> Result<bool, OpError> {
+        if self.eof {
+            return Ok(false);
+        }
+        self.buf.drain(..self.start);
+        self.start = 0;
+        let len = self.buf.len();
+        self.buf.resize(len + (1 << 20), 0);
+        let n = loop {
+            match self.input.read(&mut self.buf[len..]) {
+                Ok(n) => break n,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                Err(e) => return Err(OpError::new(format!("{}:{}: read error: {e}", self.name, self.line))),
+            }
+        };
+        self.buf.truncate(len + n);
+        if n == 0 {
+            self.eof = true;
+            if self.buf.last().is_some_and(|b| *b != b'\n') && !self.buf.is_empty() {
+                self.buf.push(b'\n'); // a last line without newline
+            }
+        }
+        Ok(true)
+    }
+
+    fn skip_line(&mut self) {
+        self.skipped += 1;
+        self.skips.push((self.events, self.skipped));
+    }
+
+    /// Parses one line (without its newline) into `out`, or skips it.
+    fn parse_line(&mut self, line: &[u8], out: &mut Vec<Event>) -> Result<(), OpError> {
+        let line = trim(line);
+        if line.is_empty() || line[0] == b'#' || line[0] == b'%' {
+            self.skip_line();
+            return Ok(());
+        }
+        let style = match self.style {
+            Some(style) => style,
+            None => {
+                let style = if line.contains(&b',') { Style::Csv } else { Style::Seconds };
+                self.style = Some(style);
+                if line.iter().any(|b| b.is_ascii_alphabetic()) {
+                    self.skip_line(); // header line such as `t,x,y,p`
+                    return Ok(());
+                }
+                style
+            }
+        };
+        match parse_event(line, style) {
+            Some(event) => {
+                out.push(event);
+                self.events += 1;
+                Ok(())
+            }
+            None => Err(OpError::new(format!(
+                "{}:{}: malformed event line \"{}\": expected {}",
+                self.name,
+                self.line,
+                String::from_utf8_lossy(&line[..line.len().min(80)]),
+                match style {
+                    Style::Seconds => "'t x y p' with t in seconds, x and y pixel numbers, p 0 or 1",
+                    Style::Csv => "'t,x,y,p' with t in integer µs, x and y pixel numbers, p 0 or 1",
+                }
+            ))),
+        }
+    }
+}
+
+impl<R: Read> EventReader for TextReader<R> {
+    fn read(&mut self, out: &mut Vec<Event>, max: usize) -> Result<bool, OpError> {
+        let target = out.len() + max;
+        loop {
+            while out.len() < target {
+                let Some(nl) = self.buf[self.start..].iter().position(|b| *b == b'\n') else { break };
+                let end = self.start + nl;
+                let line = std::mem::take(&mut self.buf);
+                let result = self.parse_line(&line[self.start..end], out);
+                self.buf = line;
+                result?;
+                self.start = end + 1;
+                self.line += 1;
+            }
+            if out.len() >= target {
+                return Ok(true);
+            }
+            if !self.refill()? {
+                return Ok(false);
+            }
+        }
+    }
+
+    fn locate(&self, index: u64) -> String {
+        let skipped = match self.skips.partition_point(|(at, _)| *at <= index) {
+            0 => 0,
+            i => self.skips[i - 1].1,
+        };
+        format!("{}:{}", self.name, index + 1 + skipped)
+    }
+}
+
+fn trim(line: &[u8]) -> &[u8] {
+    let start = line.iter().position(|b| !b.is_ascii_whitespace()).unwrap_or(line.len());
+    let end = line.iter().rposition(|b| !b.is_ascii_whitespace()).map_or(start, |i| i + 1);
+    &line[start..end]
+}
+
+fn parse_event(line: &[u8], style: Style) -> Option<Event> {
+    let mut fields = line
+        .split(|b| if style == Style::Csv { *b == b',' } else { b.is_ascii_whitespace() })
+        .filter(|f| style == Style::Csv || !f.is_empty());
+    let t = fields.next().map(trim)?;
+    let t = match style {
+        Style::Seconds => parse_seconds_as_us(t)?,
+        Style::Csv => parse_uint(t)?,
+    };
+    let x = u16::try_from(parse_uint(trim(fields.next()?))?).ok()?;
+    let y = u16::try_from(parse_uint(trim(fields.next()?))?).ok()?;
+    let polarity = match trim(fields.next()?) {
+        b"1" | b"+1" => true,
+        b"0" | b"-1" => false,
+        _ => return None,
+    };
+    fields.next().is_none().then_some(Event { t, x, y, polarity })
+}
+
+fn parse_uint(digits: &[u8]) -> Option<u64> {
+    if digits.is_empty() || digits.len() > 19 {
+        return None;
+    }
+    digits.iter().try_fold(0u64, |acc, b| b.is_ascii_digit().then(|| acc * 10 + (b - b'0') as u64))
+}
+
+/// `SSS.ffffff[f...]` to microseconds, rounding the seventh fractional digit half up.
+fn parse_seconds_as_us(text: &[u8]) -> Option<u64> {
+    let (int, frac) = match text.iter().position(|b| *b == b'.') {
+        Some(dot) => (&text[..dot], &text[dot + 1..]),
+        None => (text, &b""[..]),
+    };
+    if int.is_empty() && frac.is_empty() {
+        return None;
+    }
+    let seconds = if int.is_empty() { 0 } else { parse_uint(int)? };
+    if !frac.iter().all(u8::is_ascii_digit) {
+        return None;
+    }
+    let mut micros = 0u64;
+    for i in 0..6 {
+        micros = micros * 10 + frac.get(i).map_or(0, |d| (d - b'0') as u64);
+    }
+    let round_up = frac.get(6).is_some_and(|d| *d >= b'5');
+    seconds.checked_mul(1_000_000)?.checked_add(micros + round_up as u64)
+}
+
+/// Writes text or CSV events.
+pub struct TextWriter {
+    out: BufWriter<File>,
+    name: String,
+    style: Style,
+    line: Vec<u8>,
+}
+
+impl TextWriter {
+    fn create(path: &Path, style: Style) -> Result<Self, OpError> {
+        let file = File::create(path).map_err(|e| OpError::new(format!("{}: cannot create: {e}", path.display())))?;
+        let mut writer = TextWriter {
+            out: BufWriter::with_capacity(1 << 20, file),
+            name: path.display().to_string(),
+            style,
+            line: Vec::with_capacity(64),
+        };
+        if style == Style::Csv {
+            writer.put(b"t,x,y,p\n")?;
+        }
+        Ok(writer)
+    }
+
+    fn put(&mut self, bytes: &[u8]) -> Result<(), OpError> {
+        self.out.write_all(bytes).map_err(|e| OpError::new(format!("{}: write: {e}", self.name)))
+    }
+}
+
+impl EventWriter for TextWriter {
+    fn write(&mut self, events: &[Event]) -> Result<(), OpError> {
+        let mut line = std::mem::take(&mut self.line);
+        for e in events {
+            line.clear();
+            let p = e.polarity as u8;
+            // Writing into a Vec cannot fail.
+            let _ = match self.style {
+                Style::Csv => writeln!(line, "{},{},{},{}", e.t, e.x, e.y, p),
+                Style::Seconds => writeln!(line, "{}.{:06} {} {} {}", e.t / 1_000_000, e.t % 1_000_000, e.x, e.y, p),
+            };
+            self.put(&line)?;
+        }
+        self.line = line;
+        Ok(())
+    }
+
+    fn finish(&mut self) -> Result<(), OpError> {
+        self.out.flush().map_err(|e| OpError::new(format!("{}: flush: {e}", self.name)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn read_all(text: &str) -> Result<Vec<Event>, (Vec<Event>, OpError)> {
+        let mut reader = TextReader::new(text.as_bytes(), "mem.txt");
+        let mut out = Vec::new();
+        loop {
+            match reader.read(&mut out, 3) {
+                Ok(true) => {}
+                Ok(false) => return Ok(out),
+                Err(e) => return Err((out, e)),
+            }
+        }
+    }
+
+    #[test]
+    fn rpg_seconds_become_exact_microseconds() {
+        let events = read_all("0.003811000 96 133 0\n0.003820 127 171 1\n1.0000005 1 2 1\n12 3 4 0").unwrap();
+        assert_eq!(
+            events,
+            vec![
+                Event::new(3811, 96, 133, false),
+                Event::new(3820, 127, 171, true),
+                Event::new(1_000_001, 1, 2, true),
+                Event::new(12_000_000, 3, 4, false),
+            ]
+        );
+    }
+
+    #[test]
+    fn csv_with_header_in_microseconds() {
+        let events = read_all("t,x,y,p\n10,1,2,1\n11,3,4,0\n").unwrap();
+        assert_eq!(events, vec![Event::new(10, 1, 2, true), Event::new(11, 3, 4, false)]);
+    }
+
+    #[test]
+    fn malformed_line_names_line_and_content_and_keeps_earlier_events() {
+        let (events, err) = read_all("t,x,y,p\n10,1,2,1\n11,3,4,0\n12,abc,4,0\n13,1,1,1\n").unwrap_err();
+        assert_eq!(events.len(), 2);
+        assert_eq!(
+            err.message(),
+            "mem.txt:4: malformed event line \"12,abc,4,0\": expected 't,x,y,p' with t in integer µs, x and y pixel numbers, p 0 or 1"
+        );
+    }
+
+    #[test]
+    fn locate_counts_skipped_lines() {
+        let mut reader = TextReader::new("# comment\n1 1 1 1\n\n2 2 2 0\n".as_bytes(), "f.txt");
+        let mut out = Vec::new();
+        while reader.read(&mut out, 10).unwrap() {}
+        assert_eq!(out.len(), 2);
+        assert_eq!(reader.locate(0), "f.txt:2");
+        assert_eq!(reader.locate(1), "f.txt:4");
+    }
+
+    #[test]
+    fn coordinates_beyond_u16_are_malformed() {
+        let (_, err) = read_all("0.1 70000 1 1\n").unwrap_err();
+        assert!(err.message().starts_with("mem.txt:1: malformed event line \"0.1 70000 1 1\""), "{err}");
+    }
+}
