@@ -13,7 +13,9 @@
 //! that fired at least `hot_pixel_count` times in that time.
 
 use flowgrasp_engine::spec::{Exchange, OperatorSpec, ParamSpec, PortSpec};
-use flowgrasp_engine::{BuildContext, Event, OpError, Operator, Output, Payload, PortKind, Resolution};
+use flowgrasp_engine::{
+    BuildContext, Event, OpError, Operator, Output, Payload, PortKind, Resolution,
+};
 use serde::Deserialize;
 
 /// Options of the filter beyond the neighbourhood rule.
@@ -55,17 +57,30 @@ impl BackgroundActivityFilter {
         Self::with_options(resolution, dt_us, BackgroundActivityOptions::default())
     }
 
-    pub fn with_options(resolution: Resolution, dt_us: u64, options: BackgroundActivityOptions) -> Self {
+    pub fn with_options(
+        resolution: Resolution,
+        dt_us: u64,
+        options: BackgroundActivityOptions,
+    ) -> Self {
         let stride = resolution.width as usize + 2;
         let rows = resolution.height as usize + 2;
-        let hot_len = if options.hot_pixel_count > 0 { resolution.pixels() } else { 0 };
+        let hot_len = if options.hot_pixel_count > 0 {
+            resolution.pixels()
+        } else {
+            0
+        };
         BackgroundActivityFilter {
             resolution,
             dt_us,
             stride,
             deadlines: vec![0; stride * rows],
             options,
-            hot: HotPixels { counts: vec![0; hot_len], hot: vec![false; hot_len], learn_end: None, learned: false },
+            hot: HotPixels {
+                counts: vec![0; hot_len],
+                hot: vec![false; hot_len],
+                learn_end: None,
+                learned: false,
+            },
         }
     }
 
@@ -162,7 +177,10 @@ impl BackgroundActivityFilter {
             return false;
         }
         let index = e.y as usize * self.resolution.width as usize + e.x as usize;
-        let learn_end = *self.hot.learn_end.get_or_insert(e.t.saturating_add(self.options.hot_pixel_learn_us));
+        let learn_end = *self
+            .hot
+            .learn_end
+            .get_or_insert(e.t.saturating_add(self.options.hot_pixel_learn_us));
         if e.t < learn_end {
             self.hot.counts[index] = self.hot.counts[index].saturating_add(1);
             return false;
@@ -198,9 +216,18 @@ struct NoiseOperator {
 }
 
 impl Operator for NoiseOperator {
-    fn on_data(&mut self, _input: usize, time: u64, data: Payload, out: &mut Output) -> Result<(), OpError> {
+    fn on_data(
+        &mut self,
+        _input: usize,
+        time: u64,
+        data: Payload,
+        out: &mut Output,
+    ) -> Result<(), OpError> {
         let Payload::Events(events) = data else {
-            return Err(OpError::new(format!("noise.background_activity: expected events, got {}", data.kind())));
+            return Err(OpError::new(format!(
+                "noise.background_activity: expected events, got {}",
+                data.kind()
+            )));
         };
         let mut kept = Vec::with_capacity(events.len());
         self.filter.filter_into(&events, &mut kept)?;
@@ -218,8 +245,13 @@ fn build(ctx: &mut BuildContext) -> Result<Box<dyn Operator>, OpError> {
         hot_pixel_count: p.hot_pixel_count,
         hot_pixel_learn_us: p.hot_pixel_learn_us,
     };
-    let resolution = Resolution { width: p.width, height: p.height };
-    Ok(Box::new(NoiseOperator { filter: BackgroundActivityFilter::with_options(resolution, p.dt_us, options) }))
+    let resolution = Resolution {
+        width: p.width,
+        height: p.height,
+    };
+    Ok(Box::new(NoiseOperator {
+        filter: BackgroundActivityFilter::with_options(resolution, p.dt_us, options),
+    }))
 }
 
 pub fn spec() -> OperatorSpec {
@@ -255,27 +287,39 @@ mod tests {
     }
 
     fn small() -> BackgroundActivityFilter {
-        BackgroundActivityFilter::new(Resolution { width: 10, height: 8 }, 2000)
+        BackgroundActivityFilter::new(
+            Resolution {
+                width: 10,
+                height: 8,
+            },
+            2000,
+        )
     }
 
     #[test]
     fn first_event_is_dropped_and_supports_its_neighbours() {
         let mut f = small();
-        let kept = f.filter(&[ev(100, 5, 5), ev(200, 6, 5), ev(300, 5, 5)]).unwrap();
+        let kept = f
+            .filter(&[ev(100, 5, 5), ev(200, 6, 5), ev(300, 5, 5)])
+            .unwrap();
         assert_eq!(kept, vec![ev(200, 6, 5), ev(300, 5, 5)]);
     }
 
     #[test]
     fn own_pixel_does_not_support_itself() {
         let mut f = small();
-        let kept = f.filter(&[ev(100, 5, 5), ev(150, 5, 5), ev(160, 5, 5)]).unwrap();
+        let kept = f
+            .filter(&[ev(100, 5, 5), ev(150, 5, 5), ev(160, 5, 5)])
+            .unwrap();
         assert!(kept.is_empty());
     }
 
     #[test]
     fn support_is_strictly_less_than_dt() {
         let mut f = small();
-        let kept = f.filter(&[ev(0, 3, 3), ev(2000, 4, 4), ev(3999, 3, 3)]).unwrap();
+        let kept = f
+            .filter(&[ev(0, 3, 3), ev(2000, 4, 4), ev(3999, 3, 3)])
+            .unwrap();
         // 2000 - 0 = dt: not kept; 3999 - 2000 < dt: kept.
         assert_eq!(kept, vec![ev(3999, 3, 3)]);
     }
@@ -284,21 +328,33 @@ mod tests {
     fn timestamp_is_written_even_when_dropped() {
         let mut f = small();
         // (1,1) at 0 dropped, but it supports (2,2) at 1500; (2,2) then supports (1,1) at 3000.
-        let kept = f.filter(&[ev(0, 1, 1), ev(1500, 2, 2), ev(3000, 1, 1)]).unwrap();
+        let kept = f
+            .filter(&[ev(0, 1, 1), ev(1500, 2, 2), ev(3000, 1, 1)])
+            .unwrap();
         assert_eq!(kept, vec![ev(1500, 2, 2), ev(3000, 1, 1)]);
     }
 
     #[test]
     fn corners_and_edges_of_the_sensor() {
         let mut f = small();
-        let kept = f.filter(&[ev(0, 0, 0), ev(10, 1, 1), ev(20, 9, 7), ev(30, 8, 6), ev(40, 9, 0)]).unwrap();
+        let kept = f
+            .filter(&[
+                ev(0, 0, 0),
+                ev(10, 1, 1),
+                ev(20, 9, 7),
+                ev(30, 8, 6),
+                ev(40, 9, 0),
+            ])
+            .unwrap();
         assert_eq!(kept, vec![ev(10, 1, 1), ev(30, 8, 6)]);
     }
 
     #[test]
     fn polarity_is_ignored() {
         let mut f = small();
-        let kept = f.filter(&[Event::new(0, 4, 4, true), Event::new(10, 5, 4, false)]).unwrap();
+        let kept = f
+            .filter(&[Event::new(0, 4, 4, true), Event::new(10, 5, 4, false)])
+            .unwrap();
         assert_eq!(kept.len(), 1);
     }
 
@@ -319,7 +375,9 @@ mod tests {
 
     #[test]
     fn batches_split_anywhere_give_the_same_result() {
-        let events: Vec<Event> = (0..5000u64).map(|i| ev(i * 7, ((i * 13) % 10) as u16, ((i * 7) % 8) as u16)).collect();
+        let events: Vec<Event> = (0..5000u64)
+            .map(|i| ev(i * 7, ((i * 13) % 10) as u16, ((i * 7) % 8) as u16))
+            .collect();
         let whole = small().filter(&events).unwrap();
         let mut f = small();
         let mut parts = Vec::new();
@@ -331,16 +389,39 @@ mod tests {
 
     #[test]
     fn refractory_period_drops_fast_repeats() {
-        let options = BackgroundActivityOptions { refractory_us: 100, ..Default::default() };
-        let mut f = BackgroundActivityFilter::with_options(Resolution { width: 10, height: 8 }, 2000, options);
-        let kept = f.filter(&[ev(0, 4, 4), ev(10, 5, 4), ev(50, 5, 4), ev(500, 5, 4)]).unwrap();
+        let options = BackgroundActivityOptions {
+            refractory_us: 100,
+            ..Default::default()
+        };
+        let mut f = BackgroundActivityFilter::with_options(
+            Resolution {
+                width: 10,
+                height: 8,
+            },
+            2000,
+            options,
+        );
+        let kept = f
+            .filter(&[ev(0, 4, 4), ev(10, 5, 4), ev(50, 5, 4), ev(500, 5, 4)])
+            .unwrap();
         assert_eq!(kept, vec![ev(10, 5, 4), ev(500, 5, 4)]);
     }
 
     #[test]
     fn hot_pixels_are_learned_then_dropped() {
-        let options = BackgroundActivityOptions { hot_pixel_count: 5, hot_pixel_learn_us: 1000, ..Default::default() };
-        let mut f = BackgroundActivityFilter::with_options(Resolution { width: 10, height: 8 }, 2000, options);
+        let options = BackgroundActivityOptions {
+            hot_pixel_count: 5,
+            hot_pixel_learn_us: 1000,
+            ..Default::default()
+        };
+        let mut f = BackgroundActivityFilter::with_options(
+            Resolution {
+                width: 10,
+                height: 8,
+            },
+            2000,
+            options,
+        );
         let mut events: Vec<Event> = (0..10).map(|i| ev(i * 10, 3, 3)).collect();
         events.push(ev(1100, 4, 4)); // supported by (3,3) but not hot itself
         events.push(ev(1200, 3, 3)); // hot: dropped though (4,4) supports it
@@ -358,7 +439,13 @@ mod tests {
         );
         let mut op = build(&mut ctx).unwrap();
         let mut out = Output::default();
-        op.on_data(0, 0, Payload::Events(vec![ev(0, 10, 10), ev(5, 11, 10)]), &mut out).unwrap();
+        op.on_data(
+            0,
+            0,
+            Payload::Events(vec![ev(0, 10, 10), ev(5, 11, 10)]),
+            &mut out,
+        )
+        .unwrap();
         let records = out.take();
         assert_eq!(records.len(), 1);
         assert_eq!(records[0].2, Payload::Events(vec![ev(5, 11, 10)]));
