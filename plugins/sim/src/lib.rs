@@ -1,6 +1,9 @@
 //! flowgrasp-sim: the simulated work cell (UR10 arm, eye-in-hand DAVIS346, Barrett hand,
 //! objects on a table) as the source `sim.cell` and the sink `sim.robot`.
 
+pub mod kinematics;
+pub mod rng;
+
 use flowgrasp_engine::Registry;
 
 /// Registers the simulated cell's source and sink.
