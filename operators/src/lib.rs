@@ -3,11 +3,14 @@
 
 use flowgrasp_engine::Registry;
 
+pub mod corners_eharris;
 pub mod noise_background_activity;
+pub mod synthetic;
 #[cfg(test)]
 mod test_support;
 
 /// Registers every operator of this crate.
 pub fn register(registry: &mut Registry) {
     registry.register(noise_background_activity::spec());
+    registry.register(corners_eharris::spec());
 }
