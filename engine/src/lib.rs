@@ -4,6 +4,7 @@
 pub mod camera;
 mod error;
 pub mod event;
+pub mod graph;
 pub mod operator;
 pub mod payload;
 pub mod plugin;

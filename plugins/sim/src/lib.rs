@@ -3,6 +3,7 @@
 
 pub mod kinematics;
 pub mod rng;
+pub mod scene;
 
 use flowgrasp_engine::Registry;
 

@@ -1,0 +1,238 @@
+//! YAML text to a [`GraphFile`], keeping the line and column of every key and value.
+//!
+//! Parsed with saphyr's marked tree (a maintained YAML 1.2 parser) so that each diagnostic
+//! can point at the exact key or value.
+
+use super::diag::{Diagnostics, Pos};
+use super::model::{GraphFile, InputDecl, NodeDecl, ParamDecl};
+use saphyr::{LoadableYamlNode, MarkedYaml, Scalar, YamlData};
+
+const TOP_KEYS: &[&str] = &["version", "name", "nodes"];
+const NODE_KEYS: &[&str] = &["id", "op", "params", "inputs"];
+
+fn pos(node: &MarkedYaml) -> Pos {
+    Pos { line: node.span.start.line(), col: node.span.start.col() + 1 }
+}
+
+/// Parses a graph file. Structural problems are added to `diags`; what could be read is
+/// returned so that later checks can report their problems too.
+pub fn parse(text: &str, diags: &mut Diagnostics) -> GraphFile {
+    let docs = match MarkedYaml::load_from_str(text) {
+        Ok(docs) => docs,
+        Err(e) => {
+            let m = e.marker();
+            diags.at(Pos { line: m.line(), col: m.col() + 1 }, format!("YAML syntax: {}", e.info()));
+            return GraphFile::default();
+        }
+    };
+    let Some(root) = docs.first() else {
+        diags.at(Pos { line: 1, col: 1 }, "empty graph file: expected keys version, name, nodes");
+        return GraphFile::default();
+    };
+    let mut graph = GraphFile::default();
+    let YamlData::Mapping(top) = &root.data else {
+        diags.at(pos(root), "a graph file is a mapping with keys version, name, nodes");
+        return graph;
+    };
+    let mut saw_version = false;
+    let mut saw_nodes = false;
+    for (key, value) in top.iter() {
+        match key_str(key) {
+            Some("version") => {
+                saw_version = true;
+                match &value.data {
+                    YamlData::Value(Scalar::Integer(1)) => graph.version = Some(1),
+                    _ => diags.at(pos(value), format!("unsupported graph version {}: this flowgrasp reads version 1", show(value))),
+                }
+            }
+            Some("name") => match scalar_string(value) {
+                Some(name) => graph.name = name,
+                None => diags.at(pos(value), "'name' must be a string"),
+            },
+            Some("nodes") => {
+                saw_nodes = true;
+                match &value.data {
+                    YamlData::Sequence(items) => {
+                        graph.nodes = items.iter().filter_map(|item| parse_node(item, diags)).collect()
+                    }
+                    YamlData::Value(Scalar::Null) => {}
+                    _ => diags.at(pos(value), "'nodes' must be a list of nodes"),
+                }
+            }
+            Some(other) => diags.at(pos(key), unknown_key(other, TOP_KEYS, "the graph")),
+            None => diags.at(pos(key), "keys of the graph must be strings"),
+        }
+    }
+    if !saw_version {
+        diags.at(pos(root), "missing 'version: 1'");
+    }
+    if !saw_nodes {
+        diags.at(pos(root), "missing 'nodes'");
+    }
+    graph
+}
+
+fn unknown_key(key: &str, known: &[&str], what: &str) -> String {
+    let hint = crate::registry::nearest_name(key, known.iter().copied())
+        .map(|n| format!(" (did you mean '{n}'?)"))
+        .unwrap_or_default();
+    format!("unknown key '{key}' in {what}{hint}; expected one of {}", known.join(", "))
+}
+
+fn parse_node(item: &MarkedYaml, diags: &mut Diagnostics) -> Option<NodeDecl> {
+    let YamlData::Mapping(map) = &item.data else {
+        diags.at(pos(item), "a node is a mapping with keys id, op, params, inputs");
+        return None;
+    };
+    let mut node = NodeDecl { pos: pos(item), ..NodeDecl::default() };
+    let mut params = None;
+    let mut inputs = None;
+    for (key, value) in map.iter() {
+        match key_str(key) {
+            Some("id") => match scalar_string(value) {
+                Some(id) if is_identifier(&id) => (node.id, node.id_pos) = (id, pos(value)),
+                Some(id) => diags.at(pos(value), format!("node id '{id}' must be letters, digits, '_' or '-' (no '.')")),
+                None => diags.at(pos(value), "node 'id' must be a string"),
+            },
+            Some("op") => match scalar_string(value) {
+                Some(op) => (node.op, node.op_pos) = (op, pos(value)),
+                None => diags.at(pos(value), "node 'op' must be a string"),
+            },
+            Some("params") => params = Some(value),
+            Some("inputs") => inputs = Some(value),
+            Some(other) => {
+                let what = if node.id.is_empty() { "a node".to_owned() } else { format!("node '{}'", node.id) };
+                diags.at(pos(key), unknown_key(other, NODE_KEYS, &what))
+            }
+            None => diags.at(pos(key), "keys of a node must be strings"),
+        }
+    }
+    if node.id.is_empty() && !map.iter().any(|(k, _)| key_str(k) == Some("id")) {
+        diags.at(node.pos, "node without 'id'");
+    }
+    if node.op.is_empty() && !map.iter().any(|(k, _)| key_str(k) == Some("op")) {
+        diags.at(node.pos, format!("node '{}' without 'op'", node.id));
+    }
+    if let Some(params) = params {
+        node.params = parse_params(&node.id, params, diags);
+    }
+    if let Some(inputs) = inputs {
+        node.inputs = parse_inputs(&node.id, inputs, diags);
+    }
+    Some(node)
+}
+
+fn parse_params(id: &str, value: &MarkedYaml, diags: &mut Diagnostics) -> Vec<ParamDecl> {
+    let YamlData::Mapping(map) = &value.data else {
+        if !matches!(value.data, YamlData::Value(Scalar::Null)) {
+            diags.at(pos(value), format!("node '{id}': 'params' must be a mapping of parameter: value"));
+        }
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    for (key, v) in map.iter() {
+        let Some(name) = key_str(key) else {
+            diags.at(pos(key), format!("node '{id}': parameter names must be strings"));
+            continue;
+        };
+        match to_json(v) {
+            Ok(json) => out.push(ParamDecl {
+                key: name.to_owned(),
+                key_pos: pos(key),
+                value: json,
+                value_pos: pos(v),
+                from_override: None,
+            }),
+            Err(what) => diags.at(pos(v), format!("node '{id}': parameter '{name}': {what}")),
+        }
+    }
+    out
+}
+
+fn parse_inputs(id: &str, value: &MarkedYaml, diags: &mut Diagnostics) -> Vec<InputDecl> {
+    let YamlData::Mapping(map) = &value.data else {
+        if !matches!(value.data, YamlData::Value(Scalar::Null)) {
+            diags.at(pos(value), format!("node '{id}': 'inputs' must be a mapping of port: node.port"));
+        }
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    for (key, v) in map.iter() {
+        let Some(port) = key_str(key) else {
+            diags.at(pos(key), format!("node '{id}': input port names must be strings"));
+            continue;
+        };
+        match scalar_string(v) {
+            Some(source) => out.push(InputDecl {
+                port: port.to_owned(),
+                port_pos: pos(key),
+                source,
+                source_pos: pos(v),
+            }),
+            None => diags.at(pos(v), format!("node '{id}': input '{port}' must be NODE.PORT")),
+        }
+    }
+    out
+}
+
+fn key_str<'a>(key: &'a MarkedYaml) -> Option<&'a str> {
+    match &key.data {
+        YamlData::Value(Scalar::String(s)) => Some(s.as_ref()),
+        _ => None,
+    }
+}
+
+/// A scalar as a string: strings as they are, numbers and booleans as written.
+fn scalar_string(value: &MarkedYaml) -> Option<String> {
+    match &value.data {
+        YamlData::Value(Scalar::String(s)) => Some(s.to_string()),
+        YamlData::Value(Scalar::Integer(i)) => Some(i.to_string()),
+        _ => None,
+    }
+}
+
+fn is_identifier(id: &str) -> bool {
+    !id.is_empty() && id.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+}
+
+/// Short text of a value for messages.
+fn show(value: &MarkedYaml) -> String {
+    to_json(value).map(|v| v.to_string()).unwrap_or_else(|_| "(complex value)".into())
+}
+
+/// Converts a YAML value to JSON; parameters are JSON values for the operators.
+pub(crate) fn to_json(value: &MarkedYaml) -> Result<serde_json::Value, String> {
+    use serde_json::Value;
+    Ok(match &value.data {
+        YamlData::Value(Scalar::Null) => Value::Null,
+        YamlData::Value(Scalar::Boolean(b)) => Value::Bool(*b),
+        YamlData::Value(Scalar::Integer(i)) => Value::from(*i),
+        YamlData::Value(Scalar::FloatingPoint(f)) => {
+            serde_json::Number::from_f64(f.into_inner()).map(Value::Number).ok_or("numbers must be finite")?
+        }
+        YamlData::Value(Scalar::String(s)) => Value::String(s.to_string()),
+        YamlData::Sequence(items) => Value::Array(items.iter().map(to_json).collect::<Result<_, _>>()?),
+        YamlData::Mapping(map) => {
+            let mut out = serde_json::Map::new();
+            for (k, v) in map.iter() {
+                let key = key_str(k).ok_or("mapping keys must be strings")?;
+                out.insert(key.to_owned(), to_json(v)?);
+            }
+            Value::Object(out)
+        }
+        YamlData::Tagged(_, inner) => to_json(inner)?,
+        YamlData::Representation(text, ..) => Value::String(text.to_string()),
+        YamlData::Alias(_) => return Err("aliases are not supported".into()),
+        YamlData::BadValue => return Err("unreadable value".into()),
+    })
+}
+
+/// Parses the value of a `--set` override as a YAML scalar or flow value (`2000`, `true`,
+/// `[1, 2]`, `text`).
+pub(crate) fn parse_override_value(text: &str) -> Result<serde_json::Value, String> {
+    let docs = MarkedYaml::load_from_str(text).map_err(|e| format!("YAML syntax: {}", e.info()))?;
+    match docs.first() {
+        Some(doc) => to_json(doc),
+        None => Ok(serde_json::Value::Null),
+    }
+}
