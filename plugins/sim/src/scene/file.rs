@@ -14,7 +14,8 @@ use std::path::Path;
 
 /// Reads and parses a scene file; errors name the file.
 pub fn load_scene_file(path: &Path) -> Result<SceneSpec, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("scene file {}: {e}", path.display()))?;
+    let text =
+        std::fs::read_to_string(path).map_err(|e| format!("scene file {}: {e}", path.display()))?;
     parse_scene(&text).map_err(|e| format!("scene file {}: {e}", path.display()))
 }
 
@@ -51,7 +52,9 @@ fn to_json(yaml: &Yaml) -> Result<serde_json::Value, String> {
             }
             Value::Object(out)
         }
-        Yaml::Alias(_) | Yaml::BadValue => return Err("aliases and malformed values are not supported".into()),
+        Yaml::Alias(_) | Yaml::BadValue => {
+            return Err("aliases and malformed values are not supported".into());
+        }
         _ => Value::Null,
     })
 }
@@ -87,9 +90,11 @@ mod tests {
 
     #[test]
     fn unknown_fields_and_shapes_are_errors() {
-        let err = parse_scene("objects:\n  - { shape: box, size: [0.1, 0.1, 0.1], colour: red }\n").unwrap_err();
+        let err = parse_scene("objects:\n  - { shape: box, size: [0.1, 0.1, 0.1], colour: red }\n")
+            .unwrap_err();
         assert!(err.contains("colour"), "{err}");
-        let err = parse_scene("objects:\n  - { shape: sphere, size: [0.1, 0.1, 0.1] }\n").unwrap_err();
+        let err =
+            parse_scene("objects:\n  - { shape: sphere, size: [0.1, 0.1, 0.1] }\n").unwrap_err();
         assert!(err.contains("sphere"), "{err}");
     }
 }

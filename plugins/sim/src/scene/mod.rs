@@ -6,7 +6,7 @@ mod shapes;
 mod texture;
 
 pub use file::load_scene_file;
-pub use presets::{build_scene, ObjectSpec, SceneSpec, PRESETS};
+pub use presets::{ObjectSpec, PRESETS, SceneSpec, build_scene};
 pub use shapes::{ConvexShape, Plane, ShapeKind};
 pub use texture::NoiseTexture;
 
@@ -74,7 +74,8 @@ pub struct DropBox {
 
 impl DropBox {
     pub fn contains(&self, x: f64, y: f64) -> bool {
-        (x - self.centre[0]).abs() <= self.size[0] / 2.0 && (y - self.centre[1]).abs() <= self.size[1] / 2.0
+        (x - self.centre[0]).abs() <= self.size[0] / 2.0
+            && (y - self.centre[1]).abs() <= self.size[1] / 2.0
     }
 }
 

@@ -55,26 +55,48 @@ fn default_drop_box() -> [f64; 4] {
 }
 
 fn object(shape: ShapeKind, size: [f64; 3]) -> ObjectSpec {
-    ObjectSpec { shape, size, pose: None, albedo: None }
+    ObjectSpec {
+        shape,
+        size,
+        pose: None,
+        albedo: None,
+    }
 }
 
 impl SceneSpec {
     pub fn preset(name: &str) -> Result<SceneSpec, String> {
         use ShapeKind::*;
         let (objects, region, gap) = match name {
-            "three_boxes" => (vec![object(Box, LARGE), object(Box, MEDIUM), object(Box, SMALL)], default_region(), 0.06),
+            "three_boxes" => (
+                vec![object(Box, LARGE), object(Box, MEDIUM), object(Box, SMALL)],
+                default_region(),
+                0.06,
+            ),
             // The size study: the three hexahedra side by side along y.
             "sizes" => (
                 vec![
-                    ObjectSpec { pose: Some([0.70, -0.18, 0.0]), ..object(Box, SMALL) },
-                    ObjectSpec { pose: Some([0.70, 0.0, 0.0]), ..object(Box, MEDIUM) },
-                    ObjectSpec { pose: Some([0.70, 0.18, 0.0]), ..object(Box, LARGE) },
+                    ObjectSpec {
+                        pose: Some([0.70, -0.20, 0.0]),
+                        ..object(Box, SMALL)
+                    },
+                    ObjectSpec {
+                        pose: Some([0.70, 0.0, 0.0]),
+                        ..object(Box, MEDIUM)
+                    },
+                    ObjectSpec {
+                        pose: Some([0.70, 0.20, 0.0]),
+                        ..object(Box, LARGE)
+                    },
                 ],
                 default_region(),
                 0.06,
             ),
             "shapes" => (
-                vec![object(Heptahedron, MEDIUM), object(Octahedron6, MEDIUM), object(Octahedron8, MEDIUM)],
+                vec![
+                    object(Heptahedron, MEDIUM),
+                    object(Octahedron6, MEDIUM),
+                    object(Octahedron8, MEDIUM),
+                ],
                 default_region(),
                 0.06,
             ),
@@ -95,10 +117,19 @@ impl SceneSpec {
                 let hint = flowgrasp_engine::registry::nearest_name(other, PRESETS.iter().copied())
                     .map(|n| format!("; did you mean '{n}'?"))
                     .unwrap_or_default();
-                return Err(format!("unknown scene '{other}' (presets: {}){hint}", PRESETS.join(", ")));
+                return Err(format!(
+                    "unknown scene '{other}' (presets: {}){hint}",
+                    PRESETS.join(", ")
+                ));
             }
         };
-        Ok(SceneSpec { name: name.to_owned(), objects, region, gap, drop_box: default_drop_box() })
+        Ok(SceneSpec {
+            name: name.to_owned(),
+            objects,
+            region,
+            gap,
+            drop_box: default_drop_box(),
+        })
     }
 }
 
@@ -114,7 +145,11 @@ pub struct Reach {
 
 impl Default for Reach {
     fn default() -> Self {
-        Reach { min: 0.35, max: 1.10, max_aperture: 0.30 }
+        Reach {
+            min: 0.35,
+            max: 1.10,
+            max_aperture: 0.30,
+        }
     }
 }
 
@@ -122,16 +157,27 @@ impl Default for Reach {
 const ALBEDOS: [f64; 6] = [0.80, 0.65, 0.92, 0.72, 0.58, 0.86];
 
 /// Places the spec's objects (seeded) and builds the scene.
-pub fn build_scene(spec: &SceneSpec, seed: u64, lighting: Lighting, reach: Reach) -> Result<Scene, String> {
+pub fn build_scene(
+    spec: &SceneSpec,
+    seed: u64,
+    lighting: Lighting,
+    reach: Reach,
+) -> Result<Scene, String> {
     let mut rng = stream(seed, "placement");
     let [rx0, rx1, ry0, ry1] = spec.region;
     if !(rx0 < rx1 && ry0 < ry1) {
-        return Err(format!("scene '{}': region {:?} must be [x0, x1, y0, y1] with x0 < x1, y0 < y1", spec.name, spec.region));
+        return Err(format!(
+            "scene '{}': region {:?} must be [x0, x1, y0, y1] with x0 < x1, y0 < y1",
+            spec.name, spec.region
+        ));
     }
     let mut objects: Vec<SceneObject> = Vec::new();
     for (index, o) in spec.objects.iter().enumerate() {
         let id = index as u32 + 1;
-        let what = format!("scene '{}', object {id} ({:?} {:?} m)", spec.name, o.shape, o.size);
+        let what = format!(
+            "scene '{}', object {id} ({:?} {:?} m)",
+            spec.name, o.shape, o.size
+        );
         let shape = ConvexShape::new(o.shape, o.size).map_err(|e| format!("{what}: {e}"))?;
         let narrow = o.size[0].min(o.size[1]);
         if narrow > reach.max_aperture {
@@ -141,11 +187,11 @@ pub fn build_scene(spec: &SceneSpec, seed: u64, lighting: Lighting, reach: Reach
             ));
         }
         let footprint = 0.5 * o.size[0].hypot(o.size[1]);
-        let overlaps = |x: f64, y: f64, objects: &[SceneObject]| {
+        let overlaps = |x: f64, y: f64, gap: f64, objects: &[SceneObject]| {
             objects.iter().any(|p| {
                 let other = 0.5 * p.size[0].hypot(p.size[1]);
                 let d = (p.pose.translation.x - x).hypot(p.pose.translation.y - y);
-                d < footprint + other + spec.gap
+                d < footprint + other + gap
             })
         };
         let (x, y, yaw) = match o.pose {
@@ -156,12 +202,17 @@ pub fn build_scene(spec: &SceneSpec, seed: u64, lighting: Lighting, reach: Reach
                     let x = rng.random_range(rx0..rx1);
                     let y = rng.random_range(ry0..ry1);
                     let yaw = rng.random_range(-90.0f64..90.0).to_radians();
-                    if !overlaps(x, y, &objects) {
+                    if !overlaps(x, y, spec.gap, &objects) {
                         placed = Some((x, y, yaw));
                         break;
                     }
                 }
-                placed.ok_or_else(|| format!("{what}: no free place in region {:?} after 2000 tries", spec.region))?
+                placed.ok_or_else(|| {
+                    format!(
+                        "{what}: no free place in region {:?} after 2000 tries",
+                        spec.region
+                    )
+                })?
             }
         };
         let r = x.hypot(y);
@@ -171,24 +222,42 @@ pub fn build_scene(spec: &SceneSpec, seed: u64, lighting: Lighting, reach: Reach
                 reach.min, reach.max
             ));
         }
-        if o.pose.is_some() && overlaps(x, y, &objects) {
-            return Err(format!("{what}: at ({x:.3}, {y:.3}) it overlaps another object"));
+        // Fixed poses are the author's choice: only a real overlap of the footprints is refused.
+        if o.pose.is_some() && overlaps(x, y, 0.0, &objects) {
+            return Err(format!(
+                "{what}: at ({x:.3}, {y:.3}) it overlaps another object"
+            ));
         }
         let albedo = o.albedo.unwrap_or(ALBEDOS[index % ALBEDOS.len()]);
         if !(0.0..=1.0).contains(&albedo) {
             return Err(format!("{what}: albedo {albedo} outside 0..1"));
         }
         let pose = Isometry3::new(Vector3::new(x, y, o.size[2] / 2.0), Vector3::z() * yaw);
-        objects.push(SceneObject { id, kind: o.shape, size: o.size, pose, albedo, shape, state: ObjectState::OnTable });
+        objects.push(SceneObject {
+            id,
+            kind: o.shape,
+            size: o.size,
+            pose,
+            albedo,
+            shape,
+            state: ObjectState::OnTable,
+        });
     }
     let extent = [-0.4, 1.5, -1.1, 1.1];
-    let table = Table { extent, albedo: 0.35, texture: NoiseTexture::new(&mut stream(seed, "table"), extent, 0.02, 0.15) };
+    let table = Table {
+        extent,
+        albedo: 0.35,
+        texture: NoiseTexture::new(&mut stream(seed, "table"), extent, 0.02, 0.15),
+    };
     let [dx, dy, dw, dh] = spec.drop_box;
     Ok(Scene {
         name: spec.name.clone(),
         table,
         objects,
-        drop_box: DropBox { centre: [dx, dy], size: [dw, dh] },
+        drop_box: DropBox {
+            centre: [dx, dy],
+            size: [dw, dh],
+        },
         lighting,
         light_dir: Vector3::new(0.3, 0.2, 1.0).normalize(),
     })
@@ -207,8 +276,15 @@ mod tests {
             for a in &scene.objects {
                 for b in &scene.objects {
                     if a.id < b.id {
-                        let d = (a.pose.translation.vector - b.pose.translation.vector).xy().norm();
-                        assert!(d > 0.5 * a.size[0].hypot(a.size[1]), "{name}: {} and {} overlap", a.id, b.id);
+                        let d = (a.pose.translation.vector - b.pose.translation.vector)
+                            .xy()
+                            .norm();
+                        assert!(
+                            d > 0.5 * a.size[0].hypot(a.size[1]),
+                            "{name}: {} and {} overlap",
+                            a.id,
+                            b.id
+                        );
                     }
                 }
                 // Resting on the table.

@@ -11,13 +11,16 @@ use serde::{Deserialize, Serialize};
 #[serde(rename_all = "snake_case")]
 pub enum ShapeKind {
     /// Hexahedron: a rectangular box.
+    #[serde(alias = "hexahedron")]
     Box,
     /// Heptahedron: a box with one vertical edge cut off (a pentagonal prism, 7 faces).
     Heptahedron,
     /// Octahedron with 6 visible top corners: an elongated hexagonal prism (8 faces).
+    #[serde(rename = "octahedron_6")]
     Octahedron6,
     /// Octahedron with 8 visible top corners: a frustum whose long sides are each folded
     /// into two planes (8 faces); from above the top rectangle and the base corners show.
+    #[serde(rename = "octahedron_8")]
     Octahedron8,
 }
 
@@ -54,7 +57,14 @@ impl ShapeKind {
             }
             ShapeKind::Octahedron6 => {
                 let c = 0.5 * hx.min(hy);
-                prism(&[(-hx, 0.0), (-hx + c, -hy), (hx - c, -hy), (hx, 0.0), (hx - c, hy), (-hx + c, hy)])
+                prism(&[
+                    (-hx, 0.0),
+                    (-hx + c, -hy),
+                    (hx - c, -hy),
+                    (hx, 0.0),
+                    (hx - c, hy),
+                    (-hx + c, hy),
+                ])
             }
             ShapeKind::Octahedron8 => {
                 // Base rectangle; long sides: a vertical wall up to mid height, then a slope
@@ -97,13 +107,21 @@ pub struct ConvexShape {
 
 impl ConvexShape {
     pub fn new(kind: ShapeKind, size: [f64; 3]) -> Result<Self, String> {
-        if size.iter().any(|s| !(s.is_finite() && *s > 0.005 && *s < 1.0)) {
-            return Err(format!("object size {size:?} m: each edge must be within 0.005..1 m"));
+        if size
+            .iter()
+            .any(|s| !(s.is_finite() && *s > 0.005 && *s < 1.0))
+        {
+            return Err(format!(
+                "object size {size:?} m: each edge must be within 0.005..1 m"
+            ));
         }
         let corners = kind.corners(size);
         let hull = ConvexPolyhedron::from_convex_hull(&corners)
             .ok_or_else(|| format!("shape {kind:?} of size {size:?}: degenerate hull"))?;
-        Ok(ConvexShape { planes: distinct_planes(&hull), hull })
+        Ok(ConvexShape {
+            planes: distinct_planes(&hull),
+            hull,
+        })
     }
 
     /// Corner points of the hull (object frame).
@@ -113,7 +131,10 @@ impl ConvexShape {
 
     /// Radius of the bounding sphere about the origin.
     pub fn radius(&self) -> f64 {
-        self.points().iter().map(|p| p.coords.norm()).fold(0.0, f64::max)
+        self.points()
+            .iter()
+            .map(|p| p.coords.norm())
+            .fold(0.0, f64::max)
     }
 }
 
@@ -126,7 +147,9 @@ fn distinct_planes(hull: &ConvexPolyhedron) -> Vec<Plane> {
         let normal = face.normal.into_inner();
         let first = adjacency[face.first_vertex_or_edge as usize] as usize;
         let offset = normal.dot(&points[first].coords);
-        let duplicate = planes.iter().any(|p| p.normal.dot(&normal) > 1.0 - 1e-9 && (p.offset - offset).abs() < 1e-9);
+        let duplicate = planes
+            .iter()
+            .any(|p| p.normal.dot(&normal) > 1.0 - 1e-9 && (p.offset - offset).abs() < 1e-9);
         if !duplicate {
             planes.push(Plane { normal, offset });
         }
@@ -139,7 +162,10 @@ mod tests {
     use super::*;
 
     fn faces(kind: ShapeKind) -> usize {
-        ConvexShape::new(kind, [0.15, 0.10, 0.10]).expect("valid shape").planes.len()
+        ConvexShape::new(kind, [0.15, 0.10, 0.10])
+            .expect("valid shape")
+            .planes
+            .len()
     }
 
     #[test]
@@ -152,7 +178,12 @@ mod tests {
 
     #[test]
     fn every_corner_is_inside_every_plane() {
-        for kind in [ShapeKind::Box, ShapeKind::Heptahedron, ShapeKind::Octahedron6, ShapeKind::Octahedron8] {
+        for kind in [
+            ShapeKind::Box,
+            ShapeKind::Heptahedron,
+            ShapeKind::Octahedron6,
+            ShapeKind::Octahedron8,
+        ] {
             let shape = ConvexShape::new(kind, [0.15, 0.10, 0.12]).expect("valid");
             for p in shape.points() {
                 for plane in &shape.planes {
@@ -167,6 +198,9 @@ mod tests {
         assert!(ConvexShape::new(ShapeKind::Box, [0.1, -0.1, 0.1]).is_err());
         assert!(ConvexShape::new(ShapeKind::Box, [0.1, 0.1, f64::NAN]).is_err());
         let err = ShapeKind::parse("sphere").unwrap_err();
-        assert!(err.contains("sphere") && err.contains("octahedron_6"), "{err}");
+        assert!(
+            err.contains("sphere") && err.contains("octahedron_6"),
+            "{err}"
+        );
     }
 }

@@ -21,8 +21,16 @@ impl NoiseTexture {
         let [x0, x1, y0, y1] = extent;
         let width = ((x1 - x0) / cell).ceil() as usize + 2;
         let height = ((y1 - y0) / cell).ceil() as usize + 2;
-        let values = (0..width * height).map(|_| (1.0 + amplitude * rng.random_range(-1.0..1.0)) as f32).collect();
-        NoiseTexture { origin: (x0, y0), cell, width, height, values }
+        let values = (0..width * height)
+            .map(|_| (1.0 + amplitude * rng.random_range(-1.0..1.0)) as f32)
+            .collect();
+        NoiseTexture {
+            origin: (x0, y0),
+            cell,
+            width,
+            height,
+            values,
+        }
     }
 
     /// Bilinear lookup; clamps at the border.
