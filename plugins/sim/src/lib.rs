@@ -1,7 +1,9 @@
 //! flowgrasp-sim: the simulated work cell (UR10 arm, eye-in-hand DAVIS346, Barrett hand,
 //! objects on a table) as the source `sim.cell` and the sink `sim.robot`.
 
+pub mod events;
 pub mod kinematics;
+pub mod render;
 pub mod rng;
 pub mod scene;
 

@@ -1,0 +1,322 @@
+//! The per-pixel event model.
+//!
+//! Between two renders at t0 and t1 the log intensity of a pixel is interpolated linearly
+//! (ESIM); every crossing of the pixel's ON or OFF threshold from its reference level emits
+//! an event at the interpolated crossing time and moves the reference by one threshold.
+//! Crossings inside the refractory period move the reference but emit nothing (v2e). Leak
+//! lowers the reference at leak_hz thresholds per second, so a static pixel fires ON events
+//! at that rate (v2e's leak model); the reference starts at a random phase below the level,
+//! so leak events do not fire in sync. Shot noise: Poisson events at random pixels and times
+//! that leave the reference alone, so the configured rate is the observed rate.
+
+use super::config::EventConfig;
+use crate::rng::{SimRng, stream};
+use flowgrasp_engine::Event;
+use flowgrasp_engine::payload::LabeledEvent;
+use rand::RngExt;
+use rand_distr::{Distribution, Normal, Poisson};
+
+pub struct EventSim {
+    config: EventConfig,
+    width: usize,
+    height: usize,
+    on: Vec<f32>,
+    off: Vec<f32>,
+    reference: Vec<f32>,
+    /// Log intensity at the last render (after the photoreceptor filter).
+    level: Vec<f32>,
+    /// Time of each pixel's last event + 1 (0 = never), microseconds.
+    last_event: Vec<u64>,
+    last_t: u64,
+    noise: SimRng,
+    seed: u64,
+    /// Largest |dL/dt| of the last step, per second.
+    max_rate: f64,
+    started: bool,
+}
+
+impl EventSim {
+    pub fn new(
+        config: EventConfig,
+        width: usize,
+        height: usize,
+        seed: u64,
+    ) -> Result<Self, String> {
+        config.validate()?;
+        let n = width * height;
+        let mut rng = stream(seed, "thresholds");
+        let normal = Normal::new(config.threshold, config.threshold_sigma)
+            .map_err(|e| format!("thresholds: {e}"))?;
+        let draw = |rng: &mut SimRng| normal.sample(rng).max(config.threshold_min) as f32;
+        let on = (0..n).map(|_| draw(&mut rng)).collect();
+        let off = (0..n).map(|_| draw(&mut rng)).collect();
+        Ok(EventSim {
+            config,
+            width,
+            height,
+            on,
+            off,
+            reference: vec![0.0; n],
+            level: vec![0.0; n],
+            last_event: vec![0; n],
+            last_t: 0,
+            noise: stream(seed, "event-noise"),
+            seed,
+            max_rate: 0.0,
+            started: false,
+        })
+    }
+
+    pub fn config(&self) -> &EventConfig {
+        &self.config
+    }
+
+    pub fn is_started(&self) -> bool {
+        self.started
+    }
+
+    /// Largest |dL/dt| over the pixels in the last step (1/s), for adaptive sampling.
+    pub fn max_rate(&self) -> f64 {
+        self.max_rate
+    }
+
+    /// Starts the model from the first render at time `t`.
+    pub fn start(&mut self, log: &[f32], t: u64) {
+        let mut phase = stream(self.seed, "leak-phase");
+        for i in 0..self.level.len() {
+            self.level[i] = log[i];
+            // Random phase only matters with leak; without it the reference equals the level.
+            let u: f32 = if self.config.leak_hz > 0.0 {
+                phase.random()
+            } else {
+                0.0
+            };
+            self.reference[i] = log[i] - u * self.on[i];
+        }
+        self.last_t = t;
+        self.started = true;
+    }
+
+    /// Advances to the render `log` at time `t` and appends the events of [last_t, t), sorted
+    /// by time (then row, column, polarity), with their labels from `object`.
+    pub fn step(
+        &mut self,
+        log: &[f32],
+        object: &[u16],
+        t: u64,
+        events: &mut Vec<Event>,
+        labels: &mut Vec<LabeledEvent>,
+    ) {
+        if !self.started {
+            self.start(log, t);
+            return;
+        }
+        let (t0, t1) = (self.last_t, t);
+        if t1 <= t0 {
+            return;
+        }
+        let span = (t1 - t0) as f64;
+        let dt_s = span * 1e-6;
+        let leak = (self.config.leak_hz * dt_s) as f32;
+        let alpha = if self.config.cutoff_hz > 0.0 {
+            (1.0 - (-2.0 * std::f64::consts::PI * self.config.cutoff_hz * dt_s).exp()) as f32
+        } else {
+            1.0
+        };
+        let refractory = self.config.refractory_us;
+        let start = events.len();
+        let mut max_change = 0.0f32;
+        for i in 0..self.level.len() {
+            let l0 = self.level[i];
+            let l1 = l0 + alpha * (log[i] - l0);
+            max_change = max_change.max((l1 - l0).abs());
+            let (c_on, c_off) = (self.on[i], self.off[i]);
+            let mut reference = self.reference[i] - leak * c_on;
+            let (x, y) = ((i % self.width) as u16, (i / self.width) as u16);
+            // A pixel fires at most a few dozen events per step; the cap guards odd inputs.
+            for _ in 0..256 {
+                let diff = l1 - reference;
+                let polarity = if diff >= c_on {
+                    reference += c_on;
+                    true
+                } else if diff <= -c_off {
+                    reference -= c_off;
+                    false
+                } else {
+                    break;
+                };
+                let tau = if (l1 - l0).abs() > 1e-9 {
+                    ((reference - l0) / (l1 - l0)).clamp(0.0, 1.0)
+                } else {
+                    1.0
+                };
+                let te = (t0 + (tau as f64 * span) as u64).min(t1 - 1);
+                let last = self.last_event[i];
+                if last == 0 || te + 1 >= last + refractory {
+                    self.last_event[i] = te + 1;
+                    events.push(Event::new(te, x, y, polarity));
+                }
+            }
+            self.reference[i] = reference;
+            self.level[i] = l1;
+        }
+        self.add_shot_noise(t0, t1, events);
+        events[start..].sort_unstable_by_key(|e| (e.t, e.y, e.x, e.polarity));
+        let w = self.width;
+        labels.extend(events[start..].iter().map(|e| {
+            LabeledEvent {
+                event: *e,
+                label: object
+                    .get(e.y as usize * w + e.x as usize)
+                    .copied()
+                    .unwrap_or(0) as u32,
+            }
+        }));
+        self.max_rate = max_change as f64 / dt_s;
+        self.last_t = t1;
+    }
+
+    fn add_shot_noise(&mut self, t0: u64, t1: u64, events: &mut Vec<Event>) {
+        let lambda =
+            self.config.shot_noise_hz * (self.width * self.height) as f64 * (t1 - t0) as f64 * 1e-6;
+        if lambda <= 0.0 {
+            return;
+        }
+        let count = match Poisson::new(lambda) {
+            Ok(p) => p.sample(&mut self.noise) as u64,
+            Err(_) => lambda.round() as u64,
+        };
+        for _ in 0..count {
+            let x = self.noise.random_range(0..self.width) as u16;
+            let y = self.noise.random_range(0..self.height) as u16;
+            let t = self.noise.random_range(t0..t1);
+            events.push(Event::new(t, x, y, self.noise.random()));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::Lighting;
+
+    const W: usize = 64;
+    const H: usize = 8;
+
+    /// A vertical edge at column `edge` (sub-pixel, box-filtered): bright left, dark right.
+    fn edge_frame(edge: f64, bright: f32, dark: f32) -> Vec<f32> {
+        let mut out = vec![0.0; W * H];
+        for y in 0..H {
+            for x in 0..W {
+                let cover = (edge - x as f64 + 0.5).clamp(0.0, 1.0) as f32;
+                out[y * W + x] = (dark + cover * (bright - dark) + 1e-3).ln();
+            }
+        }
+        out
+    }
+
+    fn run(config: EventConfig, frames: impl Iterator<Item = (u64, Vec<f32>)>) -> Vec<Event> {
+        let mut sim = EventSim::new(config, W, H, 11).expect("valid config");
+        let (mut events, mut labels) = (Vec::new(), Vec::new());
+        let objects = vec![0u16; W * H];
+        for (t, frame) in frames {
+            sim.step(&frame, &objects, t, &mut events, &mut labels);
+        }
+        assert_eq!(events.len(), labels.len());
+        events
+    }
+
+    #[test]
+    fn static_scene_without_noise_gives_no_events() {
+        let config = EventConfig::for_lighting(Lighting::Normal).noiseless();
+        let frame = edge_frame(20.3, 0.8, 0.2);
+        let events = run(config, (0..200).map(|k| (k * 5000, frame.clone())));
+        assert!(events.is_empty(), "{} events", events.len());
+    }
+
+    #[test]
+    fn moving_bright_edge_gives_on_events_of_the_expected_count() {
+        let config = EventConfig::for_lighting(Lighting::Normal).noiseless();
+        // Edge moves right by 20 pixels at 100 px/s, rendered every 0.5 px (ESIM's lambda).
+        let frames = (0..=40).map(|k| (k * 5000, edge_frame(10.0 + 0.5 * k as f64, 0.8, 0.2)));
+        let events = run(config, frames);
+        assert!(
+            events.iter().all(|e| e.polarity),
+            "a brightening edge must give ON events only"
+        );
+        // Pixels 11..=29 went fully from dark to bright: log(0.801 / 0.201) / 0.2 = 6.9 each.
+        let expected = ((0.801f64 / 0.201).ln() / 0.2) * 19.0 * H as f64;
+        let crossed = events.iter().filter(|e| (11..=29).contains(&e.x)).count() as f64;
+        assert!(
+            (crossed - expected).abs() < 0.12 * expected,
+            "{crossed} events, expected {expected:.0}"
+        );
+        // No events ahead of the edge, and times are sorted.
+        assert!(events.iter().all(|e| e.x <= 31));
+        assert!(events.windows(2).all(|w| w[0].t <= w[1].t));
+        // An event fires where the edge is: pixel x crosses its first threshold after the
+        // edge reaches it (x - 0.5 px) and before it leaves (x + 0.5 px), i.e. t in
+        // [(x - 10.5) / 100 s, (x - 9.5) / 100 s] plus one render step.
+        for e in events.iter().filter(|e| (11..=29).contains(&e.x)) {
+            let enter = ((e.x as f64 - 10.5) / 100.0 * 1e6) as u64;
+            let leave = ((e.x as f64 - 9.5) / 100.0 * 1e6) as u64 + 5000;
+            assert!(
+                e.t >= enter && e.t <= leave,
+                "event {e:?} outside [{enter}, {leave}]"
+            );
+        }
+    }
+
+    #[test]
+    fn darkening_gives_off_events() {
+        let config = EventConfig::for_lighting(Lighting::Normal).noiseless();
+        let frames = (0..=40).map(|k| (k * 5000, edge_frame(30.0 - 0.5 * k as f64, 0.8, 0.2)));
+        let events = run(config, frames);
+        assert!(!events.is_empty());
+        assert!(events.iter().all(|e| !e.polarity));
+    }
+
+    #[test]
+    fn shot_noise_rate_is_as_configured() {
+        let mut config = EventConfig::for_lighting(Lighting::Normal).noiseless();
+        config.shot_noise_hz = 5.0;
+        let frame = edge_frame(20.0, 0.8, 0.2);
+        // 10 s of a static scene: expected 5 Hz * 512 px * 10 s = 25600 events.
+        let events = run(config, (0..=1000).map(|k| (k * 10_000, frame.clone())));
+        let expected = 5.0 * (W * H) as f64 * 10.0;
+        let got = events.len() as f64;
+        // Poisson: sigma = 160; allow 4 sigma.
+        assert!(
+            (got - expected).abs() < 4.0 * expected.sqrt(),
+            "{got} vs {expected}"
+        );
+        let on = events.iter().filter(|e| e.polarity).count() as f64;
+        assert!((on / got - 0.5).abs() < 0.02);
+    }
+
+    #[test]
+    fn leak_fires_on_events_at_the_leak_rate() {
+        let mut config = EventConfig::for_lighting(Lighting::Normal).noiseless();
+        config.leak_hz = 0.5;
+        let frame = edge_frame(20.0, 0.8, 0.2);
+        // 10 s at 0.5 Hz: every pixel drifts by exactly 5 of its thresholds from a phase in
+        // [0, 1) threshold, so it fires 5 ON events (the last may fall just past the end).
+        let events = run(config, (0..=1000).map(|k| (k * 10_000, frame.clone())));
+        let per_pixel = events.len() as f64 / (W * H) as f64;
+        assert!(
+            (4.5..=5.0).contains(&per_pixel),
+            "{per_pixel} leak events per pixel"
+        );
+        assert!(events.iter().all(|e| e.polarity));
+    }
+
+    #[test]
+    fn bad_config_is_refused() {
+        let mut config = EventConfig::for_lighting(Lighting::Normal);
+        config.threshold = 0.0;
+        assert!(EventSim::new(config, W, H, 1).is_err());
+        let mut config = EventConfig::for_lighting(Lighting::Normal);
+        config.shot_noise_hz = -1.0;
+        assert!(EventSim::new(config, W, H, 1).is_err());
+    }
+}

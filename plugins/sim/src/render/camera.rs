@@ -1,0 +1,83 @@
+//! The DAVIS346 on the gripper: nominal hand-eye transform (what the software believes) and
+//! the true one with mounting errors (what the renderer uses). The paper names the error
+//! sources: the camera's tilt against the work plane and the offset between camera and
+//! gripper centre ("adjust the gripper's position to compensate the installation deviation").
+
+use flowgrasp_engine::CameraGeometry;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+
+/// Nominal camera pose in the TCP frame: looking along the tool axis, 8 cm beside the hand's
+/// axis and 15 cm behind the fingertips (on the palm). Rotation identity: camera x, y, z =
+/// tool x, y, z.
+pub const NOMINAL_HAND_EYE: [f64; 3] = [0.0, 0.08, -0.15];
+
+/// Mounting errors of the camera against its nominal pose.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MountingErrors {
+    /// Tilt about the camera's x and y axes, degrees.
+    pub tilt_deg: [f64; 2],
+    /// Extra translation of the camera in the TCP frame, metres.
+    pub offset_m: [f64; 3],
+}
+
+/// The simulated camera: geometry as reported, and the true mounting.
+#[derive(Clone, Debug)]
+pub struct SimCamera {
+    /// Resolution, intrinsics and the nominal hand-eye transform.
+    pub geometry: CameraGeometry,
+    /// The true camera pose in the TCP frame.
+    pub true_hand_eye: Isometry3<f64>,
+}
+
+impl SimCamera {
+    pub fn davis346(errors: MountingErrors) -> Self {
+        let [x, y, z] = NOMINAL_HAND_EYE;
+        let nominal = Isometry3::translation(x, y, z);
+        let tilt = UnitQuaternion::from_euler_angles(
+            errors.tilt_deg[0].to_radians(),
+            errors.tilt_deg[1].to_radians(),
+            0.0,
+        );
+        let offset = Translation3::from(Vector3::from(errors.offset_m));
+        let true_hand_eye = offset * nominal * tilt;
+        let mut geometry = CameraGeometry::davis346_ideal();
+        geometry.hand_eye = Some(nominal);
+        SimCamera {
+            geometry,
+            true_hand_eye,
+        }
+    }
+
+    /// Camera-to-world pose that the software computes from the TCP pose (nominal mounting).
+    pub fn nominal_pose(&self, tcp: &Isometry3<f64>) -> Isometry3<f64> {
+        tcp * self.geometry.hand_eye.unwrap_or_else(Isometry3::identity)
+    }
+
+    /// Camera-to-world pose used for rendering (true mounting).
+    pub fn true_pose(&self, tcp: &Isometry3<f64>) -> Isometry3<f64> {
+        tcp * self.true_hand_eye
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mounting_errors_move_only_the_true_pose() {
+        let cam = SimCamera::davis346(MountingErrors {
+            tilt_deg: [2.0, 0.0],
+            offset_m: [0.01, 0.0, 0.0],
+        });
+        let tcp = Isometry3::translation(0.7, 0.0, 0.4);
+        let nominal = cam.nominal_pose(&tcp);
+        let truth = cam.true_pose(&tcp);
+        assert!((nominal.translation.vector - Vector3::new(0.7, 0.08, 0.25)).norm() < 1e-12);
+        assert!(
+            (truth.translation.vector - nominal.translation.vector - Vector3::new(0.01, 0.0, 0.0))
+                .norm()
+                < 1e-12
+        );
+        assert!((truth.rotation.angle_to(&nominal.rotation).to_degrees() - 2.0).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,7 @@
+//! The eye-in-hand camera and the renderer of log intensity seen from it.
+
+mod camera;
+mod raster;
+
+pub use camera::{MountingErrors, NOMINAL_HAND_EYE, SimCamera};
+pub use raster::{Frame, Renderer, SURFACE_DROP_BOX, SURFACE_FLOOR};
