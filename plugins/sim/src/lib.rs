@@ -1,6 +1,7 @@
 //! flowgrasp-sim: the simulated work cell (UR10 arm, eye-in-hand DAVIS346, Barrett hand,
 //! objects on a table) as the source `sim.cell` and the sink `sim.robot`.
 
+pub mod arm;
 pub mod events;
 pub mod kinematics;
 pub mod render;
