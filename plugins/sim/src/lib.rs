@@ -3,6 +3,7 @@
 
 pub mod arm;
 pub mod events;
+pub mod hand;
 pub mod kinematics;
 pub mod render;
 pub mod rng;
