@@ -1,1 +1,63 @@
-//! flowgrasp facade.
+//! flowgrasp: an event-camera robotics engine. This facade links the engine, the operators
+//! and the plugins, and offers the registry with everything registered.
+
+pub use flowgrasp_engine as engine;
+pub use flowgrasp_formats as formats;
+pub use flowgrasp_operators as operators;
+pub use flowgrasp_sim as sim;
+
+use flowgrasp_engine::graph::{self, Diagnostics, ValidatedGraph};
+use flowgrasp_engine::runtime::{self, RunOptions, RunSummary};
+use flowgrasp_engine::Registry;
+use std::sync::Arc;
+
+/// A registry holding every operator, source and sink that ships with flowgrasp.
+pub fn registry() -> Registry {
+    let mut registry = Registry::new();
+    flowgrasp_operators::register(&mut registry);
+    flowgrasp_formats::register(&mut registry);
+    flowgrasp_sim::register(&mut registry);
+    registry
+}
+
+/// Checks graph text against `registry` (relative paths resolve against the current
+/// directory) and runs it: the one-call way to run a graph from a test or a program.
+pub fn run_graph_str(
+    yaml: &str,
+    registry: Registry,
+    overrides: &[String],
+    options: &RunOptions,
+) -> Result<RunSummary, RunGraphError> {
+    let graph = graph::load_str(yaml, "<graph>", std::path::Path::new(""), &registry, overrides)
+        .map_err(RunGraphError::Graph)?;
+    run_checked(&graph, registry, options)
+}
+
+/// Runs a checked graph.
+pub fn run_checked(graph: &ValidatedGraph, registry: Registry, options: &RunOptions) -> Result<RunSummary, RunGraphError> {
+    let summary = runtime::run(graph, Arc::new(registry), options).map_err(RunGraphError::Start)?;
+    if summary.ok() { Ok(summary) } else { Err(RunGraphError::Failed(summary)) }
+}
+
+/// Why a graph did not run to success.
+#[derive(Debug)]
+pub enum RunGraphError {
+    /// The graph has problems (every one of them).
+    Graph(Diagnostics),
+    /// The workers could not start.
+    Start(String),
+    /// A node failed; what ran before the failure is in the summary.
+    Failed(RunSummary),
+}
+
+impl std::fmt::Display for RunGraphError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunGraphError::Graph(diags) => write!(f, "{diags}"),
+            RunGraphError::Start(e) => write!(f, "cannot start the workers: {e}"),
+            RunGraphError::Failed(summary) => write!(f, "{}", summary.errors.join("\n")),
+        }
+    }
+}
+
+impl std::error::Error for RunGraphError {}

@@ -3,6 +3,7 @@
 
 pub mod camera;
 mod error;
+pub mod dataflow;
 pub mod event;
 pub mod graph;
 pub mod operator;
@@ -11,6 +12,7 @@ pub mod plugin;
 pub mod recording;
 pub mod registry;
 pub mod replay;
+pub mod runtime;
 pub mod spec;
 
 pub use camera::{CameraGeometry, Distortion, Intrinsics};

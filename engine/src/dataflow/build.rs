@@ -1,0 +1,126 @@
+//! Graph to dataflow: nodes in topological order, each input port fed by the stream of the
+//! output port it names, sinks probed.
+
+use super::operator_node::{operator_node, NodeInfo};
+use super::source_node::{source_node, SourceInfo};
+use super::stats::{Monitor, WorkerRun};
+use super::{PortStream, Tagged, TaggedStream};
+use crate::graph::ValidatedGraph;
+use crate::plugin::{BuildContext, SharedState};
+use crate::registry::Registry;
+use crate::spec::{Constructor, Exchange, OperatorSpec};
+use crate::payload::Payload;
+use std::rc::Rc;
+use std::sync::Arc;
+use timely::dataflow::operators::core::{Concatenate, Map, Partition, Probe};
+use timely::container::CapacityContainerBuilder;
+use timely::dataflow::operators::generic::operator::empty;
+use timely::dataflow::{ProbeHandle, Scope};
+
+/// Builds the graph's dataflow in `scope`. Cores are constructed only where they run:
+/// sources and `Exchange::Single` nodes on worker 0, the others on every worker. A
+/// constructor error fails its node (recorded in `run`) and the dataflow still has the same
+/// shape on every worker, so the run ends cleanly.
+pub fn build<'s>(
+    scope: Scope<'s, u64>,
+    graph: &ValidatedGraph,
+    registry: &Registry,
+    run: &Rc<WorkerRun>,
+    monitor: &Arc<Monitor>,
+    probe: &ProbeHandle<u64>,
+) {
+    let shared = SharedState::default();
+    let mut streams: Vec<Vec<PortStream<'s>>> = Vec::with_capacity(graph.nodes.len());
+    for (index, node) in graph.nodes.iter().enumerate() {
+        let Some(spec) = registry.get(node.op) else {
+            run.fail(&node.id, format!("operator '{}' is not registered", node.op), monitor);
+            streams.push(Vec::new());
+            continue;
+        };
+        let runs_here = scope.index() == 0 || !(spec.is_source() || spec.exchange == Exchange::Single);
+        let mut ctx = BuildContext {
+            node: node.id.clone(),
+            params: node.params.clone(),
+            worker: scope.index(),
+            peers: scope.peers(),
+            base_dir: graph.base_dir.clone(),
+            graph_hash: graph.hash,
+            shared: shared.clone(),
+        };
+        let outputs = node.output_kinds.len();
+        let tagged: TaggedStream<'s> = match &spec.constructor {
+            Constructor::Source(construct) => {
+                let core = if runs_here { construct_or_fail(|| construct(&mut ctx), node.id.as_str(), run, monitor) } else { None };
+                let info = SourceInfo { id: node.id.clone(), index, outputs };
+                source_node(scope, info, core, probe.clone(), run.clone(), monitor.clone())
+            }
+            Constructor::Operator(construct) => {
+                let core = if runs_here { construct_or_fail(|| construct(&mut ctx), node.id.as_str(), run, monitor) } else { None };
+                let input = merge_inputs(scope, &node.inputs, &streams);
+                operator_node(input, node_info(&node.id, index, spec, outputs), core, run.clone(), monitor.clone())
+            }
+        };
+        if spec.is_sink() {
+            tagged.clone().probe_with(probe);
+        }
+        streams.push(split_outputs(tagged, outputs));
+    }
+}
+
+fn construct_or_fail<T>(
+    construct: impl FnOnce() -> Result<T, crate::OpError>,
+    node: &str,
+    run: &WorkerRun,
+    monitor: &Monitor,
+) -> Option<T> {
+    match super::guard::guarded(construct) {
+        Ok(core) => Some(core),
+        Err(e) => {
+            run.fail(node, e, monitor);
+            None
+        }
+    }
+}
+
+fn node_info(id: &str, index: usize, spec: &OperatorSpec, outputs: usize) -> NodeInfo {
+    NodeInfo {
+        id: id.to_owned(),
+        index,
+        input_kinds: spec.inputs.iter().map(|p| p.kind).collect(),
+        outputs,
+        exchange: spec.exchange,
+        delivery: spec.delivery,
+    }
+}
+
+/// One stream of the node's inputs, each record tagged with its input port.
+fn merge_inputs<'s>(
+    scope: Scope<'s, u64>,
+    inputs: &[Option<(usize, usize)>],
+    streams: &[Vec<PortStream<'s>>],
+) -> TaggedStream<'s> {
+    let tagged: Vec<TaggedStream<'s>> = inputs
+        .iter()
+        .enumerate()
+        .filter_map(|(port, edge)| {
+            let (from, out) = (*edge)?;
+            let stream = streams.get(from)?.get(out)?.clone();
+            let port = port as u8;
+            Some(stream.map::<Vec<Tagged>, _, _>(move |payload| (port, payload)))
+        })
+        .collect();
+    match tagged.len() {
+        0 => empty(scope),
+        1 => tagged.into_iter().next().unwrap_or_else(|| empty(scope)),
+        _ => scope.concatenate(tagged),
+    }
+}
+
+/// The per-port streams of a node's tagged output.
+fn split_outputs<'s>(tagged: TaggedStream<'s>, outputs: usize) -> Vec<PortStream<'s>> {
+    match outputs {
+        0 => Vec::new(),
+        1 => vec![tagged.map::<Vec<Payload>, _, _>(|(_, payload)| payload)],
+        n => tagged.partition::<CapacityContainerBuilder<Vec<Payload>>, _, _>(n as u64, |(port, payload)| (port as u64, payload)),
+    }
+}

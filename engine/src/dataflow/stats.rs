@@ -1,0 +1,88 @@
+//! What a run measures: per-node counts and processing time, and the process-wide progress
+//! counters the CLI's progress bar reads.
+
+use std::cell::RefCell;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::Duration;
+
+/// Counters shared by every worker of a process (read by the progress bar).
+#[derive(Debug, Default)]
+pub struct Monitor {
+    events: AtomicU64,
+    event_time: AtomicU64,
+    failed: AtomicBool,
+}
+
+impl Monitor {
+    pub fn new() -> Self {
+        Monitor::default()
+    }
+    /// Events emitted by the sources so far.
+    pub fn events(&self) -> u64 {
+        self.events.load(Ordering::Relaxed)
+    }
+    /// Latest event time (µs) emitted by a source.
+    pub fn event_time(&self) -> u64 {
+        self.event_time.load(Ordering::Relaxed)
+    }
+    /// Whether a node failed (sources then stop reading).
+    pub fn failed(&self) -> bool {
+        self.failed.load(Ordering::Relaxed)
+    }
+    pub(crate) fn add_events(&self, n: u64, time: u64) {
+        self.events.fetch_add(n, Ordering::Relaxed);
+        self.event_time.fetch_max(time, Ordering::Relaxed);
+    }
+    pub(crate) fn fail(&self) {
+        self.failed.store(true, Ordering::Relaxed);
+    }
+}
+
+/// Counts of one node on one worker.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct NodeStats {
+    /// Records (batches) and items (events, poses, ...) received.
+    pub records_in: u64,
+    pub items_in: u64,
+    /// Items emitted.
+    pub items_out: u64,
+    /// Time spent inside the node's core.
+    pub busy: Duration,
+}
+
+impl NodeStats {
+    pub fn merge(&mut self, other: &NodeStats) {
+        self.records_in += other.records_in;
+        self.items_in += other.items_in;
+        self.items_out += other.items_out;
+        self.busy += other.busy;
+    }
+}
+
+/// State of one worker's run: node errors and node statistics.
+#[derive(Debug, Default)]
+pub struct WorkerRun {
+    pub(crate) errors: RefCell<Vec<String>>,
+    pub(crate) stats: RefCell<Vec<NodeStats>>,
+}
+
+impl WorkerRun {
+    pub fn new(nodes: usize) -> Self {
+        WorkerRun { errors: RefCell::new(Vec::new()), stats: RefCell::new(vec![NodeStats::default(); nodes]) }
+    }
+
+    pub(crate) fn fail(&self, node: &str, message: impl std::fmt::Display, monitor: &Monitor) {
+        self.errors.borrow_mut().push(format!("node '{node}': {message}"));
+        monitor.fail();
+    }
+
+    pub(crate) fn with_stats(&self, node: usize, f: impl FnOnce(&mut NodeStats)) {
+        if let Some(stats) = self.stats.borrow_mut().get_mut(node) {
+            f(stats);
+        }
+    }
+
+    pub fn into_parts(self) -> (Vec<String>, Vec<NodeStats>) {
+        (self.errors.into_inner(), self.stats.into_inner())
+    }
+}

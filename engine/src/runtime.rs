@@ -1,0 +1,124 @@
+//! Runs a checked graph on timely workers: threads in this process, and optionally several
+//! processes on a cluster (timely's `Config::Cluster`, built here so that the CLI keeps
+//! `-h` for help).
+
+use crate::dataflow::{self, Monitor, NodeStats, WorkerRun};
+use crate::graph::ValidatedGraph;
+use crate::registry::Registry;
+use std::rc::Rc;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use timely::dataflow::ProbeHandle;
+
+/// Where and how to run.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Worker threads per process.
+    pub workers: usize,
+    /// Cluster mode: this process's index and every process's `host:port`, in order.
+    pub cluster: Option<Cluster>,
+    /// Progress counters (read by the CLI's progress bar).
+    pub monitor: Arc<Monitor>,
+}
+
+#[derive(Clone, Debug)]
+pub struct Cluster {
+    pub process: usize,
+    pub hosts: Vec<String>,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions { workers: 1, cluster: None, monitor: Arc::new(Monitor::new()) }
+    }
+}
+
+impl RunOptions {
+    pub fn workers(workers: usize) -> Self {
+        RunOptions { workers, ..RunOptions::default() }
+    }
+}
+
+/// Per-node figures summed over this process's workers.
+#[derive(Clone, Debug)]
+pub struct NodeSummary {
+    pub id: String,
+    pub op: String,
+    pub stats: NodeStats,
+}
+
+/// What a run did.
+#[derive(Clone, Debug)]
+pub struct RunSummary {
+    pub nodes: Vec<NodeSummary>,
+    /// Events emitted by the sources of this process.
+    pub events: u64,
+    /// Latest event time emitted (µs).
+    pub event_time: u64,
+    pub wall: Duration,
+    /// Node errors, in worker order; the run failed when this is not empty.
+    pub errors: Vec<String>,
+}
+
+impl RunSummary {
+    pub fn ok(&self) -> bool {
+        self.errors.is_empty()
+    }
+}
+
+/// Runs `graph` to completion. Returns `Err` when the workers cannot be started (cluster
+/// connection, a worker thread that died); node failures are in `RunSummary::errors`.
+pub fn run(graph: &ValidatedGraph, registry: Arc<Registry>, options: &RunOptions) -> Result<RunSummary, String> {
+    let config = timely::Config {
+        communication: match &options.cluster {
+            None if options.workers <= 1 => timely::CommunicationConfig::Thread,
+            None => timely::CommunicationConfig::Process(options.workers),
+            Some(cluster) => timely::CommunicationConfig::Cluster {
+                threads: options.workers.max(1),
+                process: cluster.process,
+                addresses: cluster.hosts.clone(),
+                report: false,
+                zerocopy: false,
+            },
+        },
+        worker: timely::WorkerConfig::default(),
+    };
+    let started = Instant::now();
+    let shared_graph = Arc::new(graph.clone());
+    let monitor = options.monitor.clone();
+    let guards = timely::execute(config, move |worker| {
+        let run = Rc::new(WorkerRun::new(shared_graph.nodes.len()));
+        let probe = ProbeHandle::new();
+        worker.dataflow::<u64, _, _>(|scope| {
+            dataflow::build(scope, &shared_graph, &registry, &run, &monitor, &probe);
+        });
+        while worker.step_or_park(None) {}
+        let run = Rc::try_unwrap(run).unwrap_or_default();
+        run.into_parts()
+    })?;
+    let mut errors = Vec::new();
+    let mut stats = vec![NodeStats::default(); graph.nodes.len()];
+    for result in guards.join() {
+        match result {
+            Ok((worker_errors, worker_stats)) => {
+                errors.extend(worker_errors);
+                for (total, s) in stats.iter_mut().zip(&worker_stats) {
+                    total.merge(s);
+                }
+            }
+            Err(e) => errors.push(format!("a worker stopped: {e}")),
+        }
+    }
+    Ok(RunSummary {
+        nodes: graph
+            .nodes
+            .iter()
+            .zip(stats)
+            .map(|(node, stats)| NodeSummary { id: node.id.clone(), op: node.op.to_owned(), stats })
+            .collect(),
+        events: options.monitor.events(),
+        event_time: options.monitor.event_time(),
+        wall: started.elapsed(),
+        errors,
+    })
+}

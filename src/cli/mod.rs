@@ -1,0 +1,86 @@
+//! Subcommands of `flowgrasp`. Exit status: 0 success, 1 runtime failure, 2 bad usage or a
+//! bad graph.
+
+mod catalogue;
+mod files;
+pub mod logging;
+mod progress;
+mod report;
+mod run;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+/// Exit codes.
+pub const RUNTIME_FAILURE: u8 = 1;
+pub const BAD_USAGE: u8 = 2;
+
+/// A failed command: what to print and the exit status.
+pub struct Failure {
+    pub code: u8,
+    pub message: String,
+}
+
+impl Failure {
+    pub fn runtime(message: impl Into<String>) -> Self {
+        Failure { code: RUNTIME_FAILURE, message: message.into() }
+    }
+    pub fn usage(message: impl Into<String>) -> Self {
+        Failure { code: BAD_USAGE, message: message.into() }
+    }
+}
+
+#[derive(Parser)]
+#[command(name = "flowgrasp", version, about = "Event-camera robotics engine: dataflow graphs of event operators, replay and a simulated grasping cell")]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a graph file.
+    Run(run::RunArgs),
+    /// Check graph files and report every problem.
+    Check {
+        /// Graph files (YAML).
+        #[arg(required = true)]
+        graphs: Vec<PathBuf>,
+        /// Overrides NODE.PARAM=VALUE, as for `run`.
+        #[arg(long = "set", value_name = "NODE.PARAM=VALUE")]
+        set: Vec<String>,
+    },
+    /// List every operator, source and sink.
+    Operators,
+    /// Describe one operator: ports, parameters, exchange.
+    Describe {
+        /// Operator name, e.g. filter.roi.
+        name: String,
+    },
+    /// Print a JSON description of an event file.
+    Info {
+        file: PathBuf,
+        /// File format (default: detected).
+        #[arg(long, default_value = "auto")]
+        format: String,
+    },
+    /// Convert an event file to another format (by the output's extension).
+    Convert {
+        input: PathBuf,
+        output: PathBuf,
+        /// Input format (default: detected).
+        #[arg(long, default_value = "auto")]
+        format: String,
+    },
+}
+
+pub fn dispatch(cli: Cli) -> Result<(), Failure> {
+    match cli.command {
+        Command::Run(args) => run::run(args),
+        Command::Check { graphs, set } => run::check(&graphs, &set),
+        Command::Operators => catalogue::list(),
+        Command::Describe { name } => catalogue::describe(&name),
+        Command::Info { file, format } => files::info(&file, &format),
+        Command::Convert { input, output, format } => files::convert(&input, &output, &format),
+    }
+}

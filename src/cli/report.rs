@@ -1,0 +1,70 @@
+//! What `run` prints at the end and writes with `--report` (schema in docs/report.md).
+
+use flowgrasp_engine::graph::ValidatedGraph;
+use flowgrasp_engine::runtime::RunSummary;
+use serde_json::{json, Value};
+
+pub fn summary_line(summary: &RunSummary) -> String {
+    let seconds = summary.wall.as_secs_f64();
+    let rate = if seconds > 0.0 { summary.events as f64 / seconds / 1e6 } else { 0.0 };
+    format!(
+        "flowgrasp: {} events in {seconds:.3} s ({rate:.2} M events/s), event time up to {:.6} s{}",
+        summary.events,
+        summary.event_time as f64 / 1e6,
+        if summary.ok() { "" } else { ", FAILED" }
+    )
+}
+
+fn ns_per_item(busy_s: f64, items: u64) -> Option<f64> {
+    (items > 0).then(|| busy_s * 1e9 / items as f64)
+}
+
+pub fn stats_table(summary: &RunSummary) -> String {
+    let mut text = format!("{:16} {:26} {:>12} {:>12} {:>10} {:>10}\n", "node", "op", "items in", "items out", "busy ms", "ns/item");
+    for node in &summary.nodes {
+        let s = &node.stats;
+        let busy = s.busy.as_secs_f64();
+        let per = ns_per_item(busy, s.items_in.max(s.items_out)).map_or("-".into(), |v| format!("{v:.1}"));
+        text.push_str(&format!(
+            "{:16} {:26} {:>12} {:>12} {:>10.2} {:>10}\n",
+            node.id,
+            node.op,
+            s.items_in,
+            s.items_out,
+            busy * 1e3,
+            per
+        ));
+    }
+    text
+}
+
+pub fn json(graph: &ValidatedGraph, summary: &RunSummary, workers: usize) -> Value {
+    let nodes: Vec<Value> = summary
+        .nodes
+        .iter()
+        .map(|n| {
+            let busy = n.stats.busy.as_secs_f64();
+            json!({
+                "id": n.id,
+                "op": n.op,
+                "records_in": n.stats.records_in,
+                "items_in": n.stats.items_in,
+                "items_out": n.stats.items_out,
+                "busy_s": busy,
+                "ns_per_item": ns_per_item(busy, n.stats.items_in.max(n.stats.items_out)),
+            })
+        })
+        .collect();
+    json!({
+        "graph": graph.file,
+        "name": graph.name,
+        "graph_hash": format!("{:016x}", graph.hash),
+        "workers": workers,
+        "ok": summary.ok(),
+        "errors": summary.errors,
+        "events": summary.events,
+        "event_time_us": summary.event_time,
+        "wall_s": summary.wall.as_secs_f64(),
+        "nodes": nodes,
+    })
+}

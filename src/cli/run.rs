@@ -1,0 +1,100 @@
+//! `flowgrasp run` and `flowgrasp check`.
+
+use super::{progress, report, Failure};
+use clap::Args;
+use flowgrasp_engine::graph;
+use flowgrasp_engine::runtime::{self, Cluster, RunOptions};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+#[derive(Args)]
+pub struct RunArgs {
+    /// Graph file (YAML).
+    graph: PathBuf,
+    /// Worker threads per process.
+    #[arg(short = 'w', long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..))]
+    workers: u16,
+    /// Override a parameter: NODE.PARAM=VALUE (repeatable).
+    #[arg(long = "set", value_name = "NODE.PARAM=VALUE")]
+    set: Vec<String>,
+    /// Write a JSON report of the run.
+    #[arg(long, value_name = "FILE.json")]
+    report: Option<PathBuf>,
+    /// Print per-node statistics at the end.
+    #[arg(long)]
+    stats: bool,
+    /// Number of processes in a cluster run.
+    #[arg(long, default_value_t = 1, requires_if("2..", "hosts"))]
+    processes: usize,
+    /// Index of this process in the cluster (0-based).
+    #[arg(long, default_value_t = 0)]
+    process: usize,
+    /// File with one host:port per line, one line per process.
+    #[arg(long, value_name = "FILE")]
+    hosts: Option<PathBuf>,
+}
+
+fn load(path: &Path, set: &[String], registry: &flowgrasp_engine::Registry) -> Result<graph::ValidatedGraph, Failure> {
+    graph::load(path, registry, set).map_err(|diags| Failure::usage(diags.to_string()))
+}
+
+pub fn check(graphs: &[PathBuf], set: &[String]) -> Result<(), Failure> {
+    let registry = flowgrasp::registry();
+    let mut problems = String::new();
+    for path in graphs {
+        match graph::load(path, &registry, set) {
+            Ok(g) => println!("{}: ok ({} nodes)", path.display(), g.nodes.len()),
+            Err(diags) => problems.push_str(&diags.to_string()),
+        }
+    }
+    if problems.is_empty() { Ok(()) } else { Err(Failure::usage(problems)) }
+}
+
+fn cluster(args: &RunArgs) -> Result<Option<Cluster>, Failure> {
+    if args.processes <= 1 {
+        return Ok(None);
+    }
+    let Some(hosts_file) = &args.hosts else {
+        return Err(Failure::usage("error: --processes > 1 needs --hosts FILE"));
+    };
+    let text = std::fs::read_to_string(hosts_file)
+        .map_err(|e| Failure::usage(format!("error: {}: cannot read: {e}", hosts_file.display())))?;
+    let hosts: Vec<String> = text.lines().map(str::trim).filter(|l| !l.is_empty() && !l.starts_with('#')).map(String::from).collect();
+    if hosts.len() != args.processes {
+        return Err(Failure::usage(format!(
+            "error: {}: {} hosts for --processes {}",
+            hosts_file.display(),
+            hosts.len(),
+            args.processes
+        )));
+    }
+    if args.process >= args.processes {
+        return Err(Failure::usage(format!("error: --process {} is not below --processes {}", args.process, args.processes)));
+    }
+    Ok(Some(Cluster { process: args.process, hosts }))
+}
+
+pub fn run(args: RunArgs) -> Result<(), Failure> {
+    let registry = flowgrasp::registry();
+    let graph = load(&args.graph, &args.set, &registry)?;
+    let options = RunOptions { workers: args.workers as usize, cluster: cluster(&args)?, ..RunOptions::default() };
+    let bar = progress::start(options.monitor.clone());
+    let result = runtime::run(&graph, Arc::new(registry), &options);
+    bar.finish();
+    let summary = result.map_err(|e| Failure::runtime(format!("error: cannot start the workers: {e}")))?;
+    eprintln!("{}", report::summary_line(&summary));
+    if args.stats {
+        eprint!("{}", report::stats_table(&summary));
+    }
+    if let Some(path) = &args.report {
+        let json = report::json(&graph, &summary, args.workers as usize);
+        let text = serde_json::to_string_pretty(&json).unwrap_or_default();
+        std::fs::write(path, text + "\n")
+            .map_err(|e| Failure::runtime(format!("error: {}: cannot write the report: {e}", path.display())))?;
+    }
+    if summary.ok() {
+        Ok(())
+    } else {
+        Err(Failure::runtime(summary.errors.iter().map(|e| format!("error: {e}")).collect::<Vec<_>>().join("\n")))
+    }
+}
