@@ -4,6 +4,10 @@
 use flowgrasp_engine::Registry;
 
 pub mod corners_eharris;
+pub mod filter_polarity;
+pub mod filter_roi;
+pub mod sink_count;
+pub mod window;
 pub mod noise_background_activity;
 pub mod synthetic;
 #[cfg(test)]
@@ -11,6 +15,11 @@ mod test_support;
 
 /// Registers every operator of this crate.
 pub fn register(registry: &mut Registry) {
+    registry.register(filter_polarity::spec());
+    registry.register(filter_roi::spec());
+    registry.register(window::tumbling_spec());
+    registry.register(window::sliding_spec());
+    registry.register(sink_count::spec());
     registry.register(noise_background_activity::spec());
     registry.register(corners_eharris::spec());
 }
