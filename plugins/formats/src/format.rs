@@ -35,7 +35,14 @@ pub fn no_params() -> Vec<ParamSpec> {
 
 /// Every format, in detection order (magic bytes first, then extensions).
 pub fn all() -> Vec<Format> {
-    vec![crate::native::format(), crate::text::csv_format(), crate::text::text_format()]
+    vec![
+        crate::native::format(),
+        crate::evt3::format(),
+        crate::evt2::format(),
+        crate::rosbag1::format(),
+        crate::text::csv_format(),
+        crate::text::text_format(),
+    ]
 }
 
 pub fn by_name(name: &str) -> Option<Format> {

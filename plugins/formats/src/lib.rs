@@ -1,11 +1,20 @@
 //! flowgrasp-formats: event file readers and writers, their replay sources, and the
 //! generic `record` and `sink.jsonl` sinks. One module per format; [`format::all`] lists them.
 
+pub mod bag;
+pub mod bag_events;
+pub mod evt2;
+pub mod evt3;
+pub mod evt3_writer;
 pub mod format;
 pub mod jsonl;
 pub mod native;
+pub mod prophesee_header;
+pub mod ros_msgs;
+pub mod rosbag1;
 pub mod text;
 pub mod tools;
+pub mod word_stream;
 
 use flowgrasp_engine::replay::{ReplayOptions, ReplaySource};
 use flowgrasp_engine::spec::{OperatorSpec, ParamSpec, PortSpec};

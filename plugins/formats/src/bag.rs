@@ -1,0 +1,93 @@
+//! What the bag readers (ROS 1 `.bag`, ROS 2 `.db3` and `.mcap`) have in common: topics, a
+//! stream of serialised messages in recording order, and the choice of a topic.
+
+use crate::ros_msgs::Wire;
+use flowgrasp_engine::OpError;
+
+/// A topic of a bag and its message type, normalised to `package/Name` (ROS 2 `pkg/msg/Name`
+/// becomes `pkg/Name`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Topic {
+    pub name: String,
+    pub msg_type: String,
+    /// Messages on the topic, when the bag's index says.
+    pub messages: Option<u64>,
+}
+
+pub fn normalise_type(msg_type: &str) -> String {
+    msg_type.replace("/msg/", "/")
+}
+
+/// One message, borrowed from the reader until the next call.
+pub struct Message<'a> {
+    /// Index into [`MessageSource::topics`].
+    pub topic: usize,
+    pub data: &'a [u8],
+    /// 0-based number of the message in the bag, in reading order (all topics).
+    pub number: u64,
+    /// Receive time stamped by the recorder, ns.
+    pub log_time_ns: u64,
+}
+
+/// A bag as a stream of messages of the selected topics.
+pub trait MessageSource {
+    fn name(&self) -> &str;
+    fn wire(&self) -> Wire;
+    /// Every topic known so far (all of them for indexed bags).
+    fn topics(&self) -> &[Topic];
+    /// Restricts the stream to these topics (indices into `topics`).
+    fn select(&mut self, topics: &[usize]);
+    /// The next message of a selected topic, or `None` at the end.
+    fn next(&mut self) -> Result<Option<Message<'_>>, OpError>;
+}
+
+/// The message types that carry events.
+pub const EVENT_TYPES: &[&str] = &["event_camera_msgs/EventPacket", "dvs_msgs/EventArray"];
+
+/// The topic named `wanted`, or the first topic of one of `types`.
+pub fn choose_topic(
+    source: &dyn MessageSource,
+    wanted: Option<&str>,
+    types: &[&str],
+    what: &str,
+) -> Result<usize, OpError> {
+    let topics = source.topics();
+    let listing = || {
+        topics
+            .iter()
+            .map(|t| format!("{} ({})", t.name, t.msg_type))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    match wanted.filter(|w| !w.is_empty()) {
+        Some(name) => {
+            let index = topics.iter().position(|t| t.name == name).ok_or_else(|| {
+                OpError::new(format!(
+                    "{}: no topic '{name}' (topics: {})",
+                    source.name(),
+                    listing()
+                ))
+            })?;
+            if !types.contains(&topics[index].msg_type.as_str()) {
+                return Err(OpError::new(format!(
+                    "{}: topic '{name}' has type {}, not {what} ({})",
+                    source.name(),
+                    topics[index].msg_type,
+                    types.join(" or ")
+                )));
+            }
+            Ok(index)
+        }
+        None => topics
+            .iter()
+            .position(|t| types.contains(&t.msg_type.as_str()))
+            .ok_or_else(|| {
+                OpError::new(format!(
+                    "{}: no topic of {what} ({}); topics: {}",
+                    source.name(),
+                    types.join(" or "),
+                    listing()
+                ))
+            }),
+    }
+}
