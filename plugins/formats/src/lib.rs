@@ -1,6 +1,7 @@
 //! flowgrasp-formats: event file readers and writers, their replay sources, and the
 //! generic `record` and `sink.jsonl` sinks. One module per format; [`format::all`] lists them.
 
+pub mod aedat4;
 pub mod bag;
 pub mod bag_events;
 pub mod evt2;

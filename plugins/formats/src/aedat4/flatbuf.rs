@@ -20,15 +20,21 @@ pub struct Table<'a> {
 }
 
 fn u16_at(buf: &[u8], at: usize) -> Option<u16> {
-    Some(u16::from_le_bytes(buf.get(at..at.checked_add(2)?)?.try_into().ok()?))
+    Some(u16::from_le_bytes(
+        buf.get(at..at.checked_add(2)?)?.try_into().ok()?,
+    ))
 }
 
 pub fn u32_at(buf: &[u8], at: usize) -> Option<u32> {
-    Some(u32::from_le_bytes(buf.get(at..at.checked_add(4)?)?.try_into().ok()?))
+    Some(u32::from_le_bytes(
+        buf.get(at..at.checked_add(4)?)?.try_into().ok()?,
+    ))
 }
 
 fn i64_at(buf: &[u8], at: usize) -> Option<i64> {
-    Some(i64::from_le_bytes(buf.get(at..at.checked_add(8)?)?.try_into().ok()?))
+    Some(i64::from_le_bytes(
+        buf.get(at..at.checked_add(8)?)?.try_into().ok()?,
+    ))
 }
 
 /// The 4-byte file identifier of a buffer (bytes 4..8), if it has room for one.
@@ -44,11 +50,18 @@ pub fn root(buf: &[u8]) -> Result<Table<'_>, String> {
 
 impl<'a> Table<'a> {
     fn at(buf: &'a [u8], pos: usize) -> Result<Self, String> {
-        let soffset = u32_at(buf, pos).ok_or_else(|| format!("table offset {pos} is outside the {}-byte buffer", buf.len()))?
-            as i32;
+        let soffset = u32_at(buf, pos).ok_or_else(|| {
+            format!(
+                "table offset {pos} is outside the {}-byte buffer",
+                buf.len()
+            )
+        })? as i32;
         let vtable = (pos as i64) - soffset as i64;
         if vtable < 0 || vtable as usize + 4 > buf.len() {
-            return Err(format!("vtable offset {vtable} of the table at {pos} is outside the {}-byte buffer", buf.len()));
+            return Err(format!(
+                "vtable offset {vtable} of the table at {pos} is outside the {}-byte buffer",
+                buf.len()
+            ));
         }
         let vtable = vtable as usize;
         let vtable_len = u16_at(buf, vtable).unwrap_or(0) as usize;
@@ -57,9 +70,17 @@ impl<'a> Table<'a> {
             return Err(format!("vtable at {vtable} has a bad length {vtable_len}"));
         }
         if table_len < 4 || pos + table_len > buf.len() {
-            return Err(format!("table at {pos} of {table_len} bytes runs past the {}-byte buffer", buf.len()));
+            return Err(format!(
+                "table at {pos} of {table_len} bytes runs past the {}-byte buffer",
+                buf.len()
+            ));
         }
-        Ok(Table { buf, pos, vtable, vtable_len })
+        Ok(Table {
+            buf,
+            pos,
+            vtable,
+            vtable_len,
+        })
     }
 
     /// Where field `slot` (0-based, in schema order) is stored, `None` if absent.
@@ -74,7 +95,10 @@ impl<'a> Table<'a> {
         }
         let at = self.pos + offset;
         if at + size > self.buf.len() {
-            return Err(format!("field {slot} of the table at {} is outside the buffer", self.pos));
+            return Err(format!(
+                "field {slot} of the table at {} is outside the buffer",
+                self.pos
+            ));
         }
         Ok(Some(at))
     }
@@ -95,57 +119,50 @@ impl<'a> Table<'a> {
 
     /// Follows the `u32` offset stored in field `slot`; returns the position it points to.
     fn indirect(&self, slot: usize) -> Result<Option<usize>, String> {
-        let Some(at) = self.field(slot, 4)? else { return Ok(None) };
+        let Some(at) = self.field(slot, 4)? else {
+            return Ok(None);
+        };
         let target = at + u32_at(self.buf, at).unwrap_or(0) as usize;
         if target + 4 > self.buf.len() {
-            return Err(format!("offset in field {slot} of the table at {} points outside the buffer", self.pos));
+            return Err(format!(
+                "offset in field {slot} of the table at {} points outside the buffer",
+                self.pos
+            ));
         }
         Ok(Some(target))
     }
 
     /// A vector of `elem_size`-byte structs: its bytes and element count.
-    pub fn vector(&self, slot: usize, elem_size: usize) -> Result<Option<(&'a [u8], usize)>, String> {
-        let Some(at) = self.indirect(slot)? else { return Ok(None) };
+    pub fn vector(
+        &self,
+        slot: usize,
+        elem_size: usize,
+    ) -> Result<Option<(&'a [u8], usize)>, String> {
+        let Some(at) = self.indirect(slot)? else {
+            return Ok(None);
+        };
         let count = u32_at(self.buf, at).unwrap_or(0) as usize;
         let start = at + 4;
         let bytes = count
             .checked_mul(elem_size)
             .and_then(|len| self.buf.get(start..start.checked_add(len)?))
             .ok_or_else(|| {
-                format!("vector of {count} elements at {at} runs past the end of the {}-byte buffer", self.buf.len())
+                format!(
+                    "vector of {count} elements at {at} runs past the end of the {}-byte buffer",
+                    self.buf.len()
+                )
             })?;
         Ok(Some((bytes, count)))
     }
 
     /// A string field (UTF-8 checked).
     pub fn string(&self, slot: usize) -> Result<Option<&'a str>, String> {
-        let Some((bytes, _)) = self.vector(slot, 1)? else { return Ok(None) };
-        std::str::from_utf8(bytes).map(Some).map_err(|e| format!("string in field {slot} is not UTF-8: {e}"))
-    }
-
-    /// The table that field `slot` points to.
-    pub fn table(&self, slot: usize) -> Result<Option<Table<'a>>, String> {
-        match self.indirect(slot)? {
-            Some(at) => Table::at(self.buf, at).map(Some),
-            None => Ok(None),
-        }
-    }
-
-    /// A vector of tables: the position of each element's offset, for [`Table::table_in_vector`].
-    pub fn table_vector_len(&self, slot: usize) -> Result<Option<(usize, usize)>, String> {
-        let Some(at) = self.indirect(slot)? else { return Ok(None) };
-        let count = u32_at(self.buf, at).unwrap_or(0) as usize;
-        if count.checked_mul(4).and_then(|n| n.checked_add(at + 4)).is_none_or(|end| end > self.buf.len()) {
-            return Err(format!("table vector of {count} elements at {at} runs past the buffer"));
-        }
-        Ok(Some((at + 4, count)))
-    }
-
-    /// Element `i` of a table vector whose offsets start at `start`.
-    pub fn table_in_vector(&self, start: usize, i: usize) -> Result<Table<'a>, String> {
-        let at = start + 4 * i;
-        let offset = u32_at(self.buf, at).ok_or("table vector element outside the buffer")?;
-        Table::at(self.buf, at + offset as usize)
+        let Some((bytes, _)) = self.vector(slot, 1)? else {
+            return Ok(None);
+        };
+        std::str::from_utf8(bytes)
+            .map(Some)
+            .map_err(|e| format!("string in field {slot} is not UTF-8: {e}"))
     }
 }
 
@@ -156,8 +173,8 @@ mod tests {
     /// An EventPacket as dv-processing 2.0.4 writes it (the payload of a packet in
     /// `t_none.aedat4` made by `MonoCameraWriter`), without its size prefix.
     const PACKET: [u8; 44] = [
-        0x10, 0, 0, 0, b'E', b'V', b'T', b'S', 0, 0, 6, 0, 8, 0, 4, 0, 6, 0, 0, 0, 4, 0, 0, 0, 1, 0, 0, 0, 0x07, 0x40,
-        0x1e, 0x18, 0x24, 0x0a, 0x06, 0, 0x1f, 0, 0x17, 0, 1, 0, 0, 0,
+        0x10, 0, 0, 0, b'E', b'V', b'T', b'S', 0, 0, 6, 0, 8, 0, 4, 0, 6, 0, 0, 0, 4, 0, 0, 0, 1,
+        0, 0, 0, 0x07, 0x40, 0x1e, 0x18, 0x24, 0x0a, 0x06, 0, 0x1f, 0, 0x17, 0, 1, 0, 0, 0,
     ];
 
     #[test]
@@ -165,7 +182,10 @@ mod tests {
         let table = root(&PACKET).unwrap();
         let (bytes, count) = table.vector(0, 16).unwrap().unwrap();
         assert_eq!(count, 1);
-        assert_eq!(i64::from_le_bytes(bytes[..8].try_into().unwrap()), 1_700_000_000_000_007);
+        assert_eq!(
+            i64::from_le_bytes(bytes[..8].try_into().unwrap()),
+            1_700_000_000_000_007
+        );
         assert_eq!(identifier(&PACKET), Some(&b"EVTS"[..]));
     }
 

@@ -1,0 +1,235 @@
+//! AEDAT 4.0 packets: the 8-byte packet header, decompression, and the `EventPacket`
+//! flatbuffer.
+//!
+//! After the file header come packets until the FileDataTable (or the end of the file): an
+//! `i32` stream id, an `i32` byte size, then that many bytes of one size-prefixed flatbuffer,
+//! compressed as a whole with the file's compression (one LZ4 frame or one Zstd frame per
+//! packet). An `EventPacket` (file identifier `EVTS`) has one field, `elements: [Event]`,
+//! where `struct Event { t: int64; x: int16; y: int16; on: bool }` takes 16 bytes (3 bytes of
+//! padding). Timestamps are absolute microseconds.
+
+use super::flatbuf;
+use super::header::Compression;
+use flowgrasp_engine::{Event, Resolution};
+use std::io::Read;
+
+/// Largest compressed or decompressed packet accepted (dv-processing packets are a few MiB);
+/// a larger size field is treated as corruption rather than allocated.
+pub const MAX_PACKET: usize = 256 << 20;
+
+/// Bytes of one `Event` struct.
+pub const EVENT_SIZE: usize = 16;
+
+/// Decompresses one packet's bytes into `out` (cleared first).
+pub fn decompress(compression: Compression, raw: &[u8], out: &mut Vec<u8>) -> Result<(), String> {
+    out.clear();
+    let limit = MAX_PACKET as u64 + 1;
+    let result = match compression {
+        Compression::None => {
+            out.extend_from_slice(raw);
+            Ok(0)
+        }
+        Compression::Lz4 => lz4_flex::frame::FrameDecoder::new(raw)
+            .take(limit)
+            .read_to_end(out),
+        Compression::Zstd => zstd::stream::read::Decoder::with_buffer(raw)
+            .and_then(|decoder| decoder.take(limit).read_to_end(out)),
+    };
+    result.map_err(|e| format!("corrupt {} data: {e}", compression.name()))?;
+    if out.len() > MAX_PACKET {
+        return Err(format!("decompresses to more than {MAX_PACKET} bytes"));
+    }
+    Ok(())
+}
+
+/// The flatbuffer inside a decompressed packet (without its size prefix), checking the
+/// size prefix and the file identifier.
+pub fn flatbuffer<'a>(data: &'a [u8], type_id: &str) -> Result<&'a [u8], String> {
+    let size =
+        flatbuf::u32_at(data, 0).ok_or("packet shorter than its flatbuffer size prefix")? as usize;
+    let body = data.get(4..4usize.saturating_add(size)).ok_or_else(|| {
+        format!(
+            "flatbuffer size prefix {size} exceeds the {}-byte packet",
+            data.len()
+        )
+    })?;
+    let id = flatbuf::identifier(body).unwrap_or(b"");
+    if id != type_id.as_bytes() {
+        return Err(format!(
+            "flatbuffer identifier {:?} is not the stream's {type_id}",
+            String::from_utf8_lossy(id)
+        ));
+    }
+    Ok(body)
+}
+
+/// The `elements` vector of a packet flatbuffer: raw bytes of the structs and their count.
+pub fn elements(body: &[u8], elem_size: usize) -> Result<(&[u8], usize), String> {
+    let table = flatbuf::root(body)?;
+    Ok(table.vector(0, elem_size)?.unwrap_or((&[], 0)))
+}
+
+/// Number of elements of a non-event packet (any vector in field 0), for `info`.
+pub fn element_count(body: &[u8]) -> Result<usize, String> {
+    let table = flatbuf::root(body)?;
+    Ok(table.vector(0, 0)?.map_or(0, |(_, n)| n))
+}
+
+/// A bad event inside a packet.
+pub struct BadEvent {
+    /// Index of the event within the packet.
+    pub index: usize,
+    pub what: String,
+}
+
+/// Decodes `count` Event structs from `bytes` into `out`, checking timestamps (>= 0) and
+/// coordinates (inside `resolution`, when known). On a bad event, `out` has the events
+/// before it.
+pub fn decode_events(
+    bytes: &[u8],
+    resolution: Option<Resolution>,
+    out: &mut Vec<Event>,
+) -> Result<(), BadEvent> {
+    let (w, h) = resolution.map_or((i16::MAX as i32 + 1, i16::MAX as i32 + 1), |r| {
+        (r.width as i32, r.height as i32)
+    });
+    out.reserve(bytes.len() / EVENT_SIZE);
+    let start = out.len();
+    for chunk in bytes.chunks_exact(EVENT_SIZE) {
+        let mut t = [0u8; 8];
+        t.copy_from_slice(&chunk[..8]);
+        let t = i64::from_le_bytes(t);
+        let x = i16::from_le_bytes([chunk[8], chunk[9]]) as i32;
+        let y = i16::from_le_bytes([chunk[10], chunk[11]]) as i32;
+        // Checked together so the common path has one well-predicted branch.
+        if t < 0 || !(0..w).contains(&x) || !(0..h).contains(&y) {
+            let index = out.len() - start;
+            let what = if t < 0 {
+                format!("event {index} of the packet has a negative timestamp {t}")
+            } else {
+                format!("event {index} of the packet at ({x}, {y}) is outside the {w}x{h} sensor")
+            };
+            return Err(BadEvent { index, what });
+        }
+        out.push(Event {
+            t: t as u64,
+            x: x as u16,
+            y: y as u16,
+            polarity: chunk[12] != 0,
+        });
+    }
+    Ok(())
+}
+
+/// Encodes events as one size-prefixed `EventPacket` flatbuffer, laid out as dv-processing
+/// lays it out (vector data 8-byte aligned from the start of the size prefix).
+pub fn encode_events(events: &[Event], out: &mut Vec<u8>) {
+    out.clear();
+    let body = 28 + EVENT_SIZE * events.len();
+    out.reserve(4 + body);
+    out.extend_from_slice(&(body as u32).to_le_bytes());
+    out.extend_from_slice(&16u32.to_le_bytes()); // root table at 16
+    out.extend_from_slice(b"EVTS");
+    out.extend_from_slice(&[0, 0]);
+    for v in [6u16, 8, 4] {
+        out.extend_from_slice(&v.to_le_bytes()); // vtable: 6 bytes, table 8 bytes, field 0 at +4
+    }
+    out.extend_from_slice(&6i32.to_le_bytes()); // table at 16 -> vtable at 10
+    out.extend_from_slice(&4u32.to_le_bytes()); // elements at 20 + 4 = 24
+    out.extend_from_slice(&(events.len() as u32).to_le_bytes());
+    for e in events {
+        out.extend_from_slice(&(e.t as i64).to_le_bytes());
+        out.extend_from_slice(&(e.x as i16).to_le_bytes());
+        out.extend_from_slice(&(e.y as i16).to_le_bytes());
+        out.extend_from_slice(&[e.polarity as u8, 0, 0, 0]);
+    }
+}
+
+/// Compresses one packet with the file's compression.
+pub fn compress(compression: Compression, data: &[u8], out: &mut Vec<u8>) -> Result<(), String> {
+    out.clear();
+    match compression {
+        Compression::None => out.extend_from_slice(data),
+        Compression::Lz4 => {
+            let mut encoder = lz4_flex::frame::FrameEncoder::new(std::mem::take(out));
+            std::io::Write::write_all(&mut encoder, data).map_err(|e| e.to_string())?;
+            *out = encoder.finish().map_err(|e| e.to_string())?;
+        }
+        Compression::Zstd => {
+            *out = zstd::bulk::compress(data, 3).map_err(|e| e.to_string())?;
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn encode_then_decode_in_every_compression() {
+        let events = vec![
+            Event::new(1_700_000_000_000_000, 1, 2, true),
+            Event::new(1_700_000_000_000_005, 3, 4, false),
+        ];
+        let mut packet = Vec::new();
+        encode_events(&events, &mut packet);
+        for compression in [Compression::None, Compression::Lz4, Compression::Zstd] {
+            let (mut raw, mut plain) = (Vec::new(), Vec::new());
+            compress(compression, &packet, &mut raw).unwrap();
+            decompress(compression, &raw, &mut plain).unwrap();
+            let body = flatbuffer(&plain, "EVTS").unwrap();
+            let (bytes, count) = elements(body, EVENT_SIZE).unwrap();
+            assert_eq!(count, 2);
+            let mut out = Vec::new();
+            assert!(
+                decode_events(
+                    bytes,
+                    Some(Resolution {
+                        width: 5,
+                        height: 5
+                    }),
+                    &mut out
+                )
+                .is_ok()
+            );
+            assert_eq!(out, events);
+        }
+    }
+
+    #[test]
+    fn coordinates_outside_the_sensor_keep_the_events_before() {
+        let events = vec![Event::new(1, 1, 2, true), Event::new(2, 9, 4, false)];
+        let mut packet = Vec::new();
+        encode_events(&events, &mut packet);
+        let body = flatbuffer(&packet, "EVTS").unwrap();
+        let (bytes, _) = elements(body, EVENT_SIZE).unwrap();
+        let mut out = Vec::new();
+        let bad = decode_events(
+            bytes,
+            Some(Resolution {
+                width: 5,
+                height: 5,
+            }),
+            &mut out,
+        )
+        .err()
+        .unwrap();
+        assert_eq!((bad.index, out.len()), (1, 1));
+        assert_eq!(
+            bad.what,
+            "event 1 of the packet at (9, 4) is outside the 5x5 sensor"
+        );
+    }
+
+    #[test]
+    fn corrupt_lz4_is_an_error() {
+        let mut raw = Vec::new();
+        compress(Compression::Lz4, &[7u8; 1000], &mut raw).unwrap();
+        let n = raw.len();
+        raw[n / 2] ^= 0xff;
+        raw.truncate(n - 3);
+        let mut out = Vec::new();
+        assert!(decompress(Compression::Lz4, &raw, &mut out).is_err());
+    }
+}
