@@ -37,6 +37,7 @@ pub fn no_params() -> Vec<ParamSpec> {
 pub fn all() -> Vec<Format> {
     vec![
         crate::native::format(),
+        crate::es::format(),
         crate::aedat4::format(),
         crate::evt3::format(),
         crate::evt2::format(),

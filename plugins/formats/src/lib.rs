@@ -4,6 +4,7 @@
 pub mod aedat4;
 pub mod bag;
 pub mod bag_events;
+pub mod es;
 pub mod evt2;
 pub mod evt3;
 pub mod evt3_writer;
