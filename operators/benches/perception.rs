@@ -1,1 +1,121 @@
-fn main() {}
+//! Speed of the perception cores (issue 5 figures). Run with
+//! `cargo bench -p flowgrasp-operators --bench perception`.
+
+mod common {
+    pub mod cpu_time;
+}
+
+use common::cpu_time::ThreadCpuTime;
+use criterion::measurement::Measurement;
+use criterion::{Criterion, Throughput};
+use flowgrasp_engine::{Event, Resolution};
+use flowgrasp_operators::corners_eharris::detector::{EHarris, EHarrisConfig};
+use flowgrasp_operators::mems::{MemsConfig, segment};
+use flowgrasp_operators::noise_background_activity::BackgroundActivityFilter;
+use flowgrasp_operators::synthetic::{
+    MovingRect, Rng, SceneConfig, events_of, render, three_objects,
+};
+use std::hint::black_box;
+
+/// Events of the three-object scene: about 20 000 in each 30 ms window.
+fn three_object_events(duration_us: u64) -> Vec<Event> {
+    let rects: Vec<MovingRect> = three_objects()
+        .into_iter()
+        .map(|r| MovingRect {
+            vx: r.vx * 1.3,
+            vy: r.vy * 1.3,
+            ..r
+        })
+        .collect();
+    let scene = SceneConfig {
+        width: 346,
+        height: 260,
+        duration_us,
+        step_us: 100,
+        events_per_crossing: 1,
+        noise_rate_hz: 20_000.0,
+        seed: 11,
+    };
+    events_of(&render(&rects, &scene))
+}
+
+/// A realistic mix for the noise filter: object edges plus uniform noise over the sensor.
+fn noise_filter_events() -> Vec<Event> {
+    let mut events = three_object_events(300_000);
+    let mut rng = Rng::new(5);
+    for e in events.iter_mut().step_by(3) {
+        e.x = rng.below(346) as u16;
+        e.y = rng.below(260) as u16;
+    }
+    events
+}
+
+fn noise_filter<M: Measurement>(c: &mut Criterion<M>) {
+    let events = noise_filter_events();
+    let mut group = c.benchmark_group("noise_filter");
+    group.throughput(Throughput::Elements(events.len() as u64));
+    let mut kept = Vec::with_capacity(events.len());
+    group.bench_function("background_activity_davis346", |b| {
+        let mut filter = BackgroundActivityFilter::new(Resolution::DAVIS346, 2000);
+        b.iter(|| {
+            kept.clear();
+            filter.filter_into(black_box(&events), &mut kept).unwrap();
+            black_box(kept.len())
+        })
+    });
+    group.finish();
+}
+
+fn eharris<M: Measurement>(c: &mut Criterion<M>) {
+    let events = three_object_events(300_000);
+    let mut group = c.benchmark_group("eharris");
+    group.throughput(Throughput::Elements(events.len() as u64));
+    group.bench_function("score_davis346", |b| {
+        let mut detector = EHarris::new(EHarrisConfig::default());
+        b.iter(|| {
+            let mut corners = 0usize;
+            for e in black_box(&events) {
+                corners += detector.is_corner(e.x, e.y, e.polarity) as usize;
+            }
+            black_box(corners)
+        })
+    });
+    group.finish();
+}
+
+fn mems<M: Measurement>(c: &mut Criterion<M>) {
+    let all = three_object_events(90_000);
+    let window: Vec<Event> = all
+        .into_iter()
+        .filter(|e| e.t >= 30_000 && e.t < 60_000)
+        .collect();
+    let mut group = c.benchmark_group("mems");
+    group.throughput(Throughput::Elements(window.len() as u64));
+    group.bench_function(format!("window_30ms_{}_events", window.len()), |b| {
+        let config = MemsConfig::default();
+        b.iter(|| black_box(segment(black_box(&window), &config).modes.len()))
+    });
+    group.finish();
+}
+
+fn run<M: Measurement>(c: &mut Criterion<M>) {
+    noise_filter(c);
+    eharris(c);
+    mems(c);
+}
+
+/// CPU time of the benchmark thread by default (the machine is shared); wall-clock time with
+/// `FLOWGRASP_BENCH_WALL=1`.
+fn main() {
+    if std::env::var_os("FLOWGRASP_BENCH_WALL").is_some() {
+        let mut c = Criterion::default().configure_from_args();
+        run(&mut c);
+        c.final_summary();
+    } else {
+        let mut c = Criterion::default()
+            .with_measurement(ThreadCpuTime)
+            .configure_from_args();
+        run(&mut c);
+        c.final_summary();
+    }
+}

@@ -16,7 +16,13 @@ impl PolarityFilter {
 }
 
 impl Operator for PolarityFilter {
-    fn on_data(&mut self, _: usize, time: u64, data: Payload, out: &mut Output) -> Result<(), OpError> {
+    fn on_data(
+        &mut self,
+        _: usize,
+        time: u64,
+        data: Payload,
+        out: &mut Output,
+    ) -> Result<(), OpError> {
         if let Payload::Events(mut events) = data {
             self.apply(&mut events);
             out.emit(0, time, Payload::Events(events));
@@ -26,17 +32,30 @@ impl Operator for PolarityFilter {
 }
 
 pub fn spec() -> OperatorSpec {
-    OperatorSpec::operator("filter.polarity", "keep only ON or only OFF events", |ctx| {
-        #[derive(serde::Deserialize)]
-        struct Params {
-            keep: String,
-        }
-        let keep = ctx.params::<Params>()?.keep == "on";
-        Ok(Box::new(PolarityFilter { keep }) as Box<dyn Operator>)
-    })
+    OperatorSpec::operator(
+        "filter.polarity",
+        "keep only ON or only OFF events",
+        |ctx| {
+            #[derive(serde::Deserialize)]
+            struct Params {
+                keep: String,
+            }
+            let keep = ctx.params::<Params>()?.keep == "on";
+            Ok(Box::new(PolarityFilter { keep }) as Box<dyn Operator>)
+        },
+    )
     .input(PortSpec::new("events", PortKind::Events, "events"))
-    .output(PortSpec::new("events", PortKind::Events, "the events of the kept polarity"))
-    .param(ParamSpec::choice("keep", &["on", "off"], "on", "which polarity to keep"))
+    .output(PortSpec::new(
+        "events",
+        PortKind::Events,
+        "the events of the kept polarity",
+    ))
+    .param(ParamSpec::choice(
+        "keep",
+        &["on", "off"],
+        "on",
+        "which polarity to keep",
+    ))
 }
 
 #[cfg(test)]
@@ -45,8 +64,15 @@ mod tests {
 
     #[test]
     fn keeps_only_the_chosen_polarity_in_order() {
-        let mut events = vec![Event::new(1, 0, 0, true), Event::new(2, 1, 0, false), Event::new(3, 2, 0, true)];
+        let mut events = vec![
+            Event::new(1, 0, 0, true),
+            Event::new(2, 1, 0, false),
+            Event::new(3, 2, 0, true),
+        ];
         PolarityFilter { keep: true }.apply(&mut events);
-        assert_eq!(events, vec![Event::new(1, 0, 0, true), Event::new(3, 2, 0, true)]);
+        assert_eq!(
+            events,
+            vec![Event::new(1, 0, 0, true), Event::new(3, 2, 0, true)]
+        );
     }
 }

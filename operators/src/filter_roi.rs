@@ -31,7 +31,13 @@ impl RoiFilter {
 }
 
 impl Operator for RoiFilter {
-    fn on_data(&mut self, _: usize, time: u64, data: Payload, out: &mut Output) -> Result<(), OpError> {
+    fn on_data(
+        &mut self,
+        _: usize,
+        time: u64,
+        data: Payload,
+        out: &mut Output,
+    ) -> Result<(), OpError> {
         if let Payload::Events(mut events) = data {
             self.apply(&mut events);
             out.emit(0, time, Payload::Events(events));
@@ -41,16 +47,26 @@ impl Operator for RoiFilter {
 }
 
 pub fn spec() -> OperatorSpec {
-    OperatorSpec::operator("filter.roi", "keep the events inside a rectangle of the sensor (crop)", |ctx| {
-        Ok(Box::new(ctx.params::<RoiFilter>()?) as Box<dyn Operator>)
-    })
+    OperatorSpec::operator(
+        "filter.roi",
+        "keep the events inside a rectangle of the sensor (crop)",
+        |ctx| Ok(Box::new(ctx.params::<RoiFilter>()?) as Box<dyn Operator>),
+    )
     .input(PortSpec::new("events", PortKind::Events, "events"))
-    .output(PortSpec::new("events", PortKind::Events, "the events inside the rectangle"))
+    .output(PortSpec::new(
+        "events",
+        PortKind::Events,
+        "the events inside the rectangle",
+    ))
     .param(ParamSpec::int("x", 0, "left edge of the rectangle, pixels").range(0.0, 65535.0))
     .param(ParamSpec::int("y", 0, "top edge of the rectangle, pixels").range(0.0, 65535.0))
     .param(ParamSpec::int("width", 65535, "width of the rectangle, pixels").range(0.0, 65535.0))
     .param(ParamSpec::int("height", 65535, "height of the rectangle, pixels").range(0.0, 65535.0))
-    .param(ParamSpec::bool("translate", false, "shift kept events so the rectangle starts at (0, 0)"))
+    .param(ParamSpec::bool(
+        "translate",
+        false,
+        "shift kept events so the rectangle starts at (0, 0)",
+    ))
 }
 
 #[cfg(test)]
@@ -59,10 +75,23 @@ mod tests {
 
     #[test]
     fn keeps_events_inside_and_translates() {
-        let roi = RoiFilter { x: 10, y: 20, width: 5, height: 5, translate: true };
-        let mut events =
-            vec![Event::new(1, 10, 20, true), Event::new(2, 14, 24, false), Event::new(3, 15, 22, true), Event::new(4, 9, 22, true)];
+        let roi = RoiFilter {
+            x: 10,
+            y: 20,
+            width: 5,
+            height: 5,
+            translate: true,
+        };
+        let mut events = vec![
+            Event::new(1, 10, 20, true),
+            Event::new(2, 14, 24, false),
+            Event::new(3, 15, 22, true),
+            Event::new(4, 9, 22, true),
+        ];
         roi.apply(&mut events);
-        assert_eq!(events, vec![Event::new(1, 0, 0, true), Event::new(2, 4, 4, false)]);
+        assert_eq!(
+            events,
+            vec![Event::new(1, 0, 0, true), Event::new(2, 4, 4, false)]
+        );
     }
 }

@@ -4,14 +4,16 @@
 use flowgrasp_engine::Registry;
 
 pub mod corners_eharris;
+pub mod event_windows;
 pub mod filter_polarity;
 pub mod filter_roi;
-pub mod sink_count;
-pub mod window;
+pub mod mems;
 pub mod noise_background_activity;
+pub mod sink_count;
 pub mod synthetic;
 #[cfg(test)]
 mod test_support;
+pub mod window;
 
 /// Registers every operator of this crate.
 pub fn register(registry: &mut Registry) {
@@ -22,4 +24,5 @@ pub fn register(registry: &mut Registry) {
     registry.register(sink_count::spec());
     registry.register(noise_background_activity::spec());
     registry.register(corners_eharris::spec());
+    registry.register(mems::spec());
 }

@@ -97,7 +97,6 @@ impl BackgroundActivityFilter {
                 e.x, e.y, self.resolution.width, self.resolution.height
             )));
         }
-        kept.reserve(events.len());
         let plain = self.options.refractory_us == 0 && self.options.hot_pixel_count == 0;
         if plain {
             self.filter_plain(events, kept);
@@ -118,11 +117,17 @@ impl BackgroundActivityFilter {
         Ok(kept)
     }
 
-    /// The hot loop of the default configuration: branch-free neighbour test.
+    /// The hot loop of the default configuration: branch-free neighbour test and a
+    /// branch-free append (every event is written, the length advances only when it passes),
+    /// since half the events pass and a branch on that mispredicts.
     fn filter_plain(&mut self, events: &[Event], kept: &mut Vec<Event>) {
         let stride = self.stride;
         let dt = self.dt_us;
         let map = &mut self.deadlines[..];
+        let start = kept.len();
+        kept.resize(start + events.len(), Event::default());
+        let out = &mut kept[start..];
+        let mut n = 0usize;
         for e in events {
             let centre = (e.y as usize + 1) * stride + e.x as usize + 1;
             let t = e.t;
@@ -137,10 +142,10 @@ impl BackgroundActivityFilter {
                 | (t < map[down])
                 | (t < map[down + 1]);
             map[centre] = t.saturating_add(dt);
-            if pass {
-                kept.push(*e);
-            }
+            out[n] = *e;
+            n += pass as usize;
         }
+        kept.truncate(start + n);
     }
 
     fn keep_with_options(&mut self, e: &Event) -> bool {

@@ -31,12 +31,19 @@ impl Totals {
     /// `NODE: N events (M on) in B records, times T0..T1 µs`.
     pub fn line(&self, node: &str) -> String {
         let kind = self.kind.map_or("items", |k| k.name());
-        let on = if self.kind == Some(PortKind::Events) { format!(" ({} on)", self.on) } else { String::new() };
+        let on = if self.kind == Some(PortKind::Events) {
+            format!(" ({} on)", self.on)
+        } else {
+            String::new()
+        };
         let span = match (self.first_time, self.last_time) {
             (Some(a), Some(b)) => format!(", times {a}..{b} µs"),
             _ => String::new(),
         };
-        format!("{node}: {} {kind}{on} in {} records{span}", self.items, self.records)
+        format!(
+            "{node}: {} {kind}{on} in {} records{span}",
+            self.items, self.records
+        )
     }
 }
 
@@ -46,7 +53,13 @@ struct CountSink {
 }
 
 impl Operator for CountSink {
-    fn on_data(&mut self, _: usize, time: u64, data: Payload, _: &mut Output) -> Result<(), OpError> {
+    fn on_data(
+        &mut self,
+        _: usize,
+        time: u64,
+        data: Payload,
+        _: &mut Output,
+    ) -> Result<(), OpError> {
         self.totals.add(time, &data);
         Ok(())
     }
@@ -60,9 +73,16 @@ impl Operator for CountSink {
 }
 
 pub fn spec() -> OperatorSpec {
-    OperatorSpec::operator("sink.count", "count records and items of any stream; print the totals at the end", |ctx| {
-        Ok(Box::new(CountSink { node: ctx.node.clone(), totals: Totals::default() }) as Box<dyn Operator>)
-    })
+    OperatorSpec::operator(
+        "sink.count",
+        "count records and items of any stream; print the totals at the end",
+        |ctx| {
+            Ok(Box::new(CountSink {
+                node: ctx.node.clone(),
+                totals: Totals::default(),
+            }) as Box<dyn Operator>)
+        },
+    )
     .input(PortSpec::new("in", PortKind::Any, "the stream to count"))
     .exchange(Exchange::Single)
 }

@@ -28,7 +28,11 @@ pub struct Windows {
 impl Windows {
     /// `length` and `hop` in µs, both at least 1.
     pub fn new(length: u64, hop: u64) -> Self {
-        Windows { length: length.max(1), hop: hop.max(1), open: BTreeMap::new() }
+        Windows {
+            length: length.max(1),
+            hop: hop.max(1),
+            open: BTreeMap::new(),
+        }
     }
 
     /// Adds events (in time order) to every window that contains them.
@@ -52,7 +56,11 @@ impl Windows {
                 break;
             }
             let start = *entry.key();
-            closed.push(Window { start, end, events: entry.remove() });
+            closed.push(Window {
+                start,
+                end,
+                events: entry.remove(),
+            });
         }
         closed
     }
@@ -98,29 +106,60 @@ impl Operator for WindowOperator {
 
 fn window_spec(name: &'static str, doc: &'static str, sliding: bool) -> OperatorSpec {
     let spec = OperatorSpec::operator(name, doc, move |ctx| {
-        let length = ctx.params.get("length_us").and_then(|v| v.as_u64()).unwrap_or(1);
-        let hop = if sliding { ctx.params.get("hop_us").and_then(|v| v.as_u64()).unwrap_or(length) } else { length };
-        Ok(Box::new(WindowOperator { windows: Windows::new(length, hop) }) as Box<dyn Operator>)
+        let length = ctx
+            .params
+            .get("length_us")
+            .and_then(|v| v.as_u64())
+            .unwrap_or(1);
+        let hop = if sliding {
+            ctx.params
+                .get("hop_us")
+                .and_then(|v| v.as_u64())
+                .unwrap_or(length)
+        } else {
+            length
+        };
+        Ok(Box::new(WindowOperator {
+            windows: Windows::new(length, hop),
+        }) as Box<dyn Operator>)
     })
     .input(PortSpec::new("events", PortKind::Events, "events"))
-    .output(PortSpec::new("events", PortKind::Events, "the events of each window, stamped with its end"))
-    .output(PortSpec::new("counts", PortKind::Records, "per window: start_us, end_us, events, on, off"))
+    .output(PortSpec::new(
+        "events",
+        PortKind::Events,
+        "the events of each window, stamped with its end",
+    ))
+    .output(PortSpec::new(
+        "counts",
+        PortKind::Records,
+        "per window: start_us, end_us, events, on, off",
+    ))
     .param(ParamSpec::int("length_us", 30000, "window length, µs").range(1.0, 1e12))
     .exchange(Exchange::Single)
     .ordered();
     if sliding {
-        spec.param(ParamSpec::int("hop_us", 10000, "distance between window starts, µs").range(1.0, 1e12))
+        spec.param(
+            ParamSpec::int("hop_us", 10000, "distance between window starts, µs").range(1.0, 1e12),
+        )
     } else {
         spec
     }
 }
 
 pub fn tumbling_spec() -> OperatorSpec {
-    window_spec("window.tumbling", "back-to-back windows of event time: events and counts per window", false)
+    window_spec(
+        "window.tumbling",
+        "back-to-back windows of event time: events and counts per window",
+        false,
+    )
 }
 
 pub fn sliding_spec() -> OperatorSpec {
-    window_spec("window.sliding", "overlapping windows of event time (length, hop): events and counts per window", true)
+    window_spec(
+        "window.sliding",
+        "overlapping windows of event time (length, hop): events and counts per window",
+        true,
+    )
 }
 
 #[cfg(test)]
@@ -137,10 +176,22 @@ mod tests {
         w.add(&[ev(0), ev(9), ev(10), ev(25)]);
         assert_eq!(w.next_end(), Some(10));
         assert_eq!(w.close(Some(9)), vec![]);
-        assert_eq!(w.close(Some(10)), vec![Window { start: 0, end: 10, events: vec![ev(0), ev(9)] }]);
+        assert_eq!(
+            w.close(Some(10)),
+            vec![Window {
+                start: 0,
+                end: 10,
+                events: vec![ev(0), ev(9)]
+            }]
+        );
         assert_eq!(w.next_end(), Some(20));
         let rest = w.close(None);
-        assert_eq!(rest.iter().map(|w| (w.start, w.events.len())).collect::<Vec<_>>(), vec![(10, 1), (20, 1)]);
+        assert_eq!(
+            rest.iter()
+                .map(|w| (w.start, w.events.len()))
+                .collect::<Vec<_>>(),
+            vec![(10, 1), (20, 1)]
+        );
     }
 
     #[test]
@@ -148,7 +199,10 @@ mod tests {
         let mut w = Windows::new(30, 10);
         w.add(&[ev(5), ev(25)]);
         let all = w.close(None);
-        let spans: Vec<_> = all.iter().map(|w| (w.start, w.end, w.events.len())).collect();
+        let spans: Vec<_> = all
+            .iter()
+            .map(|w| (w.start, w.end, w.events.len()))
+            .collect();
         // t=5 lies in [0,30); t=25 in [0,30), [10,40), [20,50).
         assert_eq!(spans, vec![(0, 30, 2), (10, 40, 1), (20, 50, 1)]);
     }
