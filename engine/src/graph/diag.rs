@@ -40,11 +40,13 @@ pub struct Pos {
 pub struct Diagnostics {
     pub file: String,
     pub list: Vec<Diagnostic>,
+    /// The `--set` arguments, in command-line order (their problems are listed in it).
+    pub overrides: Vec<String>,
 }
 
 impl Diagnostics {
     pub fn new(file: &str) -> Self {
-        Diagnostics { file: file.to_owned(), list: Vec::new() }
+        Diagnostics { file: file.to_owned(), list: Vec::new(), overrides: Vec::new() }
     }
 
     pub fn at(&mut self, pos: Pos, message: impl Into<String>) {
@@ -62,12 +64,15 @@ impl Diagnostics {
         self.list.is_empty()
     }
 
-    /// Sorted by position so that output reads top to bottom; overrides first.
+    /// Overrides first, in command-line order, then by position in the file, so the output
+    /// reads top to bottom.
     pub fn sorted(mut self) -> Self {
+        let overrides = std::mem::take(&mut self.overrides);
         self.list.sort_by_key(|d| match &d.location {
-            Location::Override(_) => (0, 0, 0),
+            Location::Override(arg) => (0, overrides.iter().position(|a| a == arg).unwrap_or(0), 0),
             Location::File { line, col, .. } => (1, *line, *col),
         });
+        self.overrides = overrides;
         self
     }
 }

@@ -58,6 +58,7 @@ pub fn load_str(
     overrides: &[String],
 ) -> Result<ValidatedGraph, Diagnostics> {
     let mut diags = Diagnostics::new(file);
+    diags.overrides = overrides.to_vec();
     let mut graph = parse::parse(text, &mut diags);
     overrides::apply(&mut graph, overrides, &mut diags);
     let checked = check::check(&graph, registry, base_dir, &mut diags);
