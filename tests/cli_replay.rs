@@ -1,0 +1,177 @@
+//! Replay of text recordings: exact timestamps, order checks, pacing, bad input.
+
+mod common;
+use common::*;
+use std::time::Instant;
+
+fn run_graph(dir: &std::path::Path, graph: &str) -> std::process::Output {
+    let g = write(dir, "g.yaml", graph);
+    flowgrasp(&["run", arg(&g)])
+}
+
+#[test]
+fn events_keep_their_recorded_microseconds() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "e.txt", "0.000001000 5 6 1\n0.0000015 7 8 0\n0.25 9 10 1\n1.999999 1 2 0\n");
+    let out = run_graph(dir.path(), &replay_graph("replay.text", "e.txt", ", batch_events: 2", "out.jsonl"));
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let lines = std::fs::read_to_string(dir.path().join("out.jsonl")).unwrap();
+    assert_eq!(
+        lines,
+        concat!(
+            r#"{"t":1,"kind":"events","data":[{"t":1,"x":5,"y":6,"polarity":true},{"t":2,"x":7,"y":8,"polarity":false}]}"#,
+            "\n",
+            r#"{"t":250000,"kind":"events","data":[{"t":250000,"x":9,"y":10,"polarity":true},{"t":1999999,"x":1,"y":2,"polarity":false}]}"#,
+            "\n"
+        )
+    );
+    assert_eq!(stdout(&out), "n: 4 events (2 on) in 2 records, times 1..250000 µs\n");
+}
+
+#[test]
+fn a_batch_never_splits_equal_timestamps() {
+    let dir = tempfile::tempdir().unwrap();
+    let events: Vec<_> = [10, 10, 10, 20, 20, 30].iter().enumerate().map(|(i, t)| (*t as u64, i as u16, 0, 1)).collect();
+    write(dir.path(), "e.txt", &rpg_text(&events));
+    let out = run_graph(dir.path(), &replay_graph("replay.text", "e.txt", ", batch_events: 2", "out.jsonl"));
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let text = std::fs::read_to_string(dir.path().join("out.jsonl")).unwrap();
+    let stamps: Vec<(u64, usize)> = text
+        .lines()
+        .map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).unwrap();
+            (v["t"].as_u64().unwrap(), v["data"].as_array().unwrap().len())
+        })
+        .collect();
+    assert_eq!(stamps, vec![(10, 3), (20, 2), (30, 1)]);
+}
+
+#[test]
+fn csv_with_header_in_microseconds() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "e.csv", "t,x,y,p\n100,1,2,1\n150,3,4,0\n");
+    let out = run_graph(dir.path(), &replay_graph("replay.csv", "e.csv", "", "out.jsonl"));
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert_eq!(stdout(&out), "n: 2 events (1 on) in 1 records, times 100..100 µs\n");
+}
+
+#[test]
+fn backwards_timestamp_is_an_error_naming_the_line_after_delivering_what_came_before() {
+    let dir = tempfile::tempdir().unwrap();
+    let e = write(dir.path(), "e.txt", "0.000010 1 1 1\n0.000020 2 2 1\n0.000015 3 3 1\n0.000030 4 4 1\n");
+    let out = run_graph(dir.path(), &replay_graph("replay.text", "e.txt", "", "out.jsonl"));
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(stdout(&out), "n: 2 events (2 on) in 1 records, times 10..10 µs\n");
+    let err = stderr(&out);
+    assert!(
+        err.ends_with(&format!(
+            "error: node 'src': {}:3: timestamp 15 µs goes back from 20 µs (set reorder_us to allow reordering)\n",
+            arg(&e)
+        )),
+        "{err}"
+    );
+}
+
+#[test]
+fn reorder_buffer_sorts_within_its_bound_and_refuses_beyond() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "e.txt", "0.000010 1 1 1\n0.000020 2 2 1\n0.000015 3 3 1\n0.000030 4 4 1\n");
+    let out = run_graph(dir.path(), &replay_graph("replay.text", "e.txt", ", reorder_us: 10", "out.jsonl"));
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let text = std::fs::read_to_string(dir.path().join("out.jsonl")).unwrap();
+    let times: Vec<u64> = text
+        .lines()
+        .flat_map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).unwrap();
+            v["data"].as_array().unwrap().iter().map(|e| e["t"].as_u64().unwrap()).collect::<Vec<_>>()
+        })
+        .collect();
+    assert_eq!(times, vec![10, 15, 20, 30]);
+
+    let e = write(dir.path(), "far.txt", "0.000010 1 1 1\n0.000100 2 2 1\n0.000120 2 2 1\n0.000050 3 3 1\n");
+    let out = run_graph(dir.path(), &replay_graph("replay.text", "far.txt", ", reorder_us: 10", "out.jsonl"));
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        stderr(&out).ends_with(&format!(
+            "error: node 'src': {}:4: timestamp 50 µs goes back by 70 µs, more than reorder_us = 10\n",
+            arg(&e)
+        )),
+        "{}",
+        stderr(&out)
+    );
+    // The events released before the fault (t = 10, 100) were delivered.
+    assert_eq!(stdout(&out), "n: 2 events (2 on) in 1 records, times 10..10 µs\n");
+}
+
+#[test]
+fn malformed_line_reports_line_and_content_and_keeps_earlier_events() {
+    let dir = tempfile::tempdir().unwrap();
+    let e = write(dir.path(), "e.txt", "0.000010 1 1 1\n0.000020 2 2 0\n0.000030 three 3 1\n");
+    let out = run_graph(dir.path(), &replay_graph("replay.text", "e.txt", "", "out.jsonl"));
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(stdout(&out), "n: 2 events (1 on) in 1 records, times 10..10 µs\n");
+    assert!(stderr(&out).ends_with(&format!(
+        "error: node 'src': {}:3: malformed event line \"0.000030 three 3 1\": expected 't x y p' with t in seconds, x and y pixel numbers, p 0 or 1\n",
+        arg(&e)
+    )), "{}", stderr(&out));
+}
+
+#[test]
+fn empty_file_gives_zero_events_and_success() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "e.txt", "");
+    let out = run_graph(dir.path(), &replay_graph("replay.text", "e.txt", "", "out.jsonl"));
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert_eq!(stdout(&out), "n: 0 items in 0 records\n");
+    assert_eq!(std::fs::read_to_string(dir.path().join("out.jsonl")).unwrap(), "");
+}
+
+#[test]
+fn missing_event_file_is_a_runtime_failure() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = run_graph(dir.path(), &replay_graph("replay.text", "absent.txt", "", "out.jsonl"));
+    assert_eq!(out.status.code(), Some(1));
+    let path = dir.path().join("absent.txt");
+    assert!(
+        stderr(&out).ends_with(&format!(
+            "error: node 'src': {}: cannot open: No such file or directory (os error 2)\n",
+            path.display()
+        )),
+        "{}",
+        stderr(&out)
+    );
+}
+
+#[test]
+fn speed_paces_against_the_wall_clock() {
+    let dir = tempfile::tempdir().unwrap();
+    // 0.4 s of event time at 2x real time takes at least 0.2 s.
+    let events: Vec<_> = (0..=40).map(|i| (i * 10_000u64, 1, 1, 1)).collect();
+    write(dir.path(), "e.txt", &rpg_text(&events));
+    let started = Instant::now();
+    let out = run_graph(dir.path(), &replay_graph("replay.text", "e.txt", ", speed: 2.0, batch_events: 1", "out.jsonl"));
+    let took = started.elapsed().as_secs_f64();
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert_eq!(stdout(&out), "n: 41 events (41 on) in 41 records, times 0..400000 µs\n");
+    assert!(took >= 0.2, "paced replay took only {took} s");
+}
+
+#[test]
+fn the_demo_graph_counts_the_sample() {
+    let out = flowgrasp(&["run", "graphs/demo_replay.yaml"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let text = stdout(&out);
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 11);
+    assert_eq!(
+        lines[0],
+        r#"{"t":100000,"kind":"records","data":{"start_us":0,"end_us":100000,"events":1076,"on":1076,"off":0}}"#
+    );
+    let windowed: u64 = lines[..10]
+        .iter()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["data"]["events"].as_u64().unwrap())
+        .sum();
+    assert_eq!(windowed, 27477);
+    assert!(text.contains("total: 27477 events (27477 on) in 4 records, times 47..780195 µs\n"), "{text}");
+    assert!(stderr(&out).contains("flowgrasp: 63000 events in "), "{}", stderr(&out));
+}
