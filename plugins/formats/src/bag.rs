@@ -18,11 +18,11 @@ pub fn normalise_type(msg_type: &str) -> String {
     msg_type.replace("/msg/", "/")
 }
 
-/// One message, borrowed from the reader until the next call.
-pub struct Message<'a> {
+/// One message; its bytes are [`MessageSource::data`] until the next call of `next`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Message {
     /// Index into [`MessageSource::topics`].
     pub topic: usize,
-    pub data: &'a [u8],
     /// 0-based number of the message in the bag, in reading order (all topics).
     pub number: u64,
     /// Receive time stamped by the recorder, ns.
@@ -37,8 +37,10 @@ pub trait MessageSource {
     fn topics(&self) -> &[Topic];
     /// Restricts the stream to these topics (indices into `topics`).
     fn select(&mut self, topics: &[usize]);
-    /// The next message of a selected topic, or `None` at the end.
-    fn next(&mut self) -> Result<Option<Message<'_>>, OpError>;
+    /// Moves to the next message of a selected topic, or returns `None` at the end.
+    fn next(&mut self) -> Result<Option<Message>, OpError>;
+    /// The serialised bytes of the message `next` returned last.
+    fn data(&self) -> &[u8];
 }
 
 /// The message types that carry events.

@@ -126,10 +126,11 @@ impl BagEventReader {
             return Ok(false);
         };
         let number = message.number;
+        let data = self.source.data();
         self.message = number;
         if self.dvs {
             let before = out.len();
-            match ros_msgs::dvs_event_array(message.data, self.wire, out) {
+            match ros_msgs::dvs_event_array(data, self.wire, out) {
                 Ok(r) => {
                     self.set_resolution(r.width as u32, r.height as u32);
                     if let Some(e) = self
@@ -152,7 +153,7 @@ impl BagEventReader {
             }
             return Ok(true);
         }
-        let packet = match ros_msgs::event_packet(message.data, self.wire) {
+        let packet = match ros_msgs::event_packet(data, self.wire) {
             Ok(p) => p,
             Err(what) => return self.corrupt(number, what).map(|_| true),
         };

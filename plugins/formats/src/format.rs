@@ -40,6 +40,7 @@ pub fn all() -> Vec<Format> {
         crate::es::format(),
         crate::aedat4::format(),
         crate::evt3::format(),
+        crate::rosbag2::format(),
         crate::evt2::format(),
         crate::rosbag1::format(),
         crate::text::csv_format(),
@@ -53,6 +54,9 @@ pub fn by_name(name: &str) -> Option<Format> {
 
 /// The format of a file: by magic bytes first, then by extension.
 pub fn detect(path: &Path) -> Result<Format, OpError> {
+    if crate::rosbag2::is_bag_dir(path) {
+        return by_name("rosbag2").ok_or_else(|| OpError::new("rosbag2 format missing"));
+    }
     let mut head = Vec::new();
     let mut file =
         std::fs::File::open(path).map_err(|e| OpError::new(format!("{}: cannot open: {e}", path.display())))?;

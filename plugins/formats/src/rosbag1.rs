@@ -47,6 +47,8 @@ pub struct Bag1 {
     in_chunk: bool,
     /// Data of a message outside a chunk.
     record: Vec<u8>,
+    /// The current message's bytes: a range of `chunk`, or `record` when `None`.
+    current: Option<std::ops::Range<usize>>,
     number: u64,
 }
 
@@ -145,6 +147,7 @@ impl Bag1 {
             chunk_offset: 0,
             in_chunk: false,
             record: Vec::new(),
+            current: None,
             number: 0,
         };
         let mut magic = [0u8; 13];
@@ -397,7 +400,14 @@ impl MessageSource for Bag1 {
             .collect();
     }
 
-    fn next(&mut self) -> Result<Option<Message<'_>>, OpError> {
+    fn data(&self) -> &[u8] {
+        match &self.current {
+            Some(range) => &self.chunk[range.clone()],
+            None => &self.record,
+        }
+    }
+
+    fn next(&mut self) -> Result<Option<Message>, OpError> {
         loop {
             if self.in_chunk {
                 if self.chunk_pos >= self.chunk.len() {
@@ -425,9 +435,9 @@ impl MessageSource for Bag1 {
                         };
                         if self.selected.get(topic) == Some(&true) {
                             let log_time_ns = record.u64(b"time").map_or(0, ros1_time_ns);
+                            self.current = Some(range);
                             return Ok(Some(Message {
                                 topic,
-                                data: &self.chunk[range],
                                 number,
                                 log_time_ns,
                             }));
@@ -465,9 +475,9 @@ impl MessageSource for Bag1 {
                     self.record = data;
                     if self.selected.get(topic) == Some(&true) {
                         let log_time_ns = record.u64(b"time").map_or(0, ros1_time_ns);
+                        self.current = None;
                         return Ok(Some(Message {
                             topic,
-                            data: &self.record,
                             number,
                             log_time_ns,
                         }));

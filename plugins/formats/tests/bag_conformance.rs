@@ -25,3 +25,14 @@ fn check(path: &std::path::Path, format: &str) {
 fn ros1_bag_matches_the_reference_decode() {
     check(&data("evt3_640x480_ros1.bag"), "auto");
 }
+
+#[test]
+fn ros2_db3_matches_the_reference_decode() {
+    check(&data("evt3_640x480_ros2/test_events_1.db3"), "auto");
+}
+
+#[test]
+fn ros2_bag_directory_matches_the_reference_decode() {
+    check(&data("evt3_640x480_ros2"), "auto");
+    check(&data("evt3_640x480_ros2"), "rosbag2");
+}

@@ -1,0 +1,93 @@
+//! Bag fixtures made by tests/fixtures/make_bags.py (rosbags 0.11.9 and mcap 1.6.0 from pip;
+//! the script says how each file was made and prints the expected values used here):
+//! - evt3_ros2_subset_{zstd,lz4}.mcap: the first 120 messages of the shared ROS 2 sample bag,
+//!   copied into MCAP files with zstd and lz4 chunks; expected values from the script's own
+//!   EVT 3.0 decoder, which it first checks against the reference decode of the whole bag;
+//! - mono_pose_camera_ros2/: a ROS 2 MCAP bag written by rosbags with `mono` EventPacket
+//!   messages, PoseStamped and CameraInfo;
+//! - dvs_pose_camera_ros1.bag: a ROS 1 bag (lz4 chunks) written by rosbags with
+//!   dvs_msgs/EventArray, PoseStamped and CameraInfo.
+
+#[path = "common_digest.rs"]
+mod common;
+
+use common::{Summary, data, read_all, summarise};
+use flowgrasp_engine::Resolution;
+use flowgrasp_formats::format::{self, Options};
+
+fn options(pairs: &[(&str, &str)]) -> Options {
+    pairs
+        .iter()
+        .map(|(k, v)| (k.to_string(), serde_json::Value::from(*v)))
+        .collect()
+}
+
+#[test]
+fn mcap_with_zstd_and_lz4_chunks_match_the_reference_prefix() {
+    let expected = Summary {
+        events: 37_571,
+        on: 11_594,
+        first: (7_139_845, 479, 441, false),
+        last: (7_626_322, 204, 136, true),
+        sha256: "c0ba0893f4eafd8d965dac02def9a4b51dbde726c64cf2f3d8aa4fb299cc341a".into(),
+    };
+    for name in ["evt3_ros2_subset_zstd.mcap", "evt3_ros2_subset_lz4.mcap"] {
+        let path = data(name);
+        assert_eq!(format::detect(&path).unwrap().name, "rosbag2");
+        assert_eq!(
+            summarise(&read_all(&path, "auto", &Options::new())),
+            expected,
+            "{name}"
+        );
+    }
+}
+
+#[test]
+fn mono_encoding_in_a_ros2_mcap_bag() {
+    let path = data("mono_pose_camera_ros2");
+    let events = read_all(&path, "auto", &Options::new());
+    let expected = Summary {
+        events: 4000,
+        on: 1983,
+        first: (100_000_000, 29, 46, false),
+        last: (100_199_950, 210, 88, true),
+        sha256: "0c2c13ba4903fa1a8826fe36a6388645bffe909b892bd5a5903c571e6800b7b0".into(),
+    };
+    assert_eq!(summarise(&events), expected);
+    let reader = format::open(&path, "rosbag2", &options(&[("topic", "/events")])).unwrap();
+    assert_eq!(reader.resolution(), Some(Resolution::DAVIS346));
+}
+
+#[test]
+fn dvs_event_array_in_a_ros1_bag_with_lz4_chunks() {
+    let events = read_all(&data("dvs_pose_camera_ros1.bag"), "auto", &Options::new());
+    let expected = Summary {
+        events: 3000,
+        on: 1475,
+        first: (1_400_000_000_000_000, 158, 41, true),
+        last: (1_400_000_000_148_960, 97, 21, true),
+        sha256: "f648932393227decbf68624c328adbc4a82581f123b9c1b616b700aebd958f8e".into(),
+    };
+    assert_eq!(summarise(&events), expected);
+}
+
+#[test]
+fn a_topic_that_is_not_events_or_missing_is_a_clear_error() {
+    let path = data("dvs_pose_camera_ros1.bag");
+    let err = format::open(&path, "auto", &options(&[("topic", "/optitrack/pose")]))
+        .err()
+        .unwrap();
+    assert!(
+        err.message()
+            .contains("topic '/optitrack/pose' has type geometry_msgs/PoseStamped, not events"),
+        "{err}"
+    );
+    let err = format::open(&path, "auto", &options(&[("topic", "/nope")]))
+        .err()
+        .unwrap();
+    assert!(
+        err.message()
+            .contains("no topic '/nope' (topics: /dvs/events (dvs_msgs/EventArray)"),
+        "{err}"
+    );
+}
