@@ -82,7 +82,7 @@ fn a_cut_recording_replays_every_complete_block_and_says_where_it_stopped() {
     let direct = std::fs::read_to_string(dir.path().join("direct.jsonl")).unwrap();
     let replayed = std::fs::read_to_string(dir.path().join("replayed.jsonl")).unwrap();
     let first_ten: String = direct.lines().take(10).map(|l| format!("{l}\n")).collect();
-    assert_eq!(replayed, first_ten);
+    assert!(replayed == first_ten, "replayed {} lines, not the 10 complete blocks", replayed.lines().count());
     let cut_path = dir.path().join("cut.fgr");
     assert!(
         stderr(&out).contains(&format!(

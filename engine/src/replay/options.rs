@@ -23,9 +23,14 @@ impl Default for ReplayOptions {
 
 impl ReplayOptions {
     /// The parameters a replay source declares (to add to its own).
+    /// The pacing parameter alone (replays of recordings keep their recorded batches).
+    pub fn speed_param() -> ParamSpec {
+        ParamSpec::float("speed", 0.0, "0 = as fast as possible; S > 0 paces events at S x real time").range(0.0, 1e6)
+    }
+
     pub fn params() -> Vec<ParamSpec> {
         vec![
-            ParamSpec::float("speed", 0.0, "0 = as fast as possible; S > 0 paces events at S x real time").range(0.0, 1e6),
+            Self::speed_param(),
             ParamSpec::int("reorder_us", 0, "allow timestamps to go back by up to this many µs (re-sorted); 0 = refuse")
                 .range(0.0, 1e9),
             ParamSpec::int("batch_events", 16384, "target events per batch").range(1.0, 16777216.0),

@@ -1,13 +1,13 @@
 //! A graph source that replays any [`EventReader`] with its recorded timestamps.
 
 use super::options::ReplayOptions;
+use super::pacer::Pacer;
 use super::reader::EventReader;
 use super::reorder::Monotonic;
 use crate::event::Event;
 use crate::operator::{Source, SourceOutput, SourceStatus};
 use crate::payload::Payload;
 use crate::OpError;
-use std::time::{Duration, Instant};
 
 /// Replays events in batches whose timely time is their first event's time. A batch never
 /// splits a run of events with the same timestamp, so batch times strictly increase: that
@@ -23,8 +23,7 @@ pub struct ReplaySource {
     reader_done: bool,
     /// An error from the reader or the order check, raised once `pending` is out.
     error: Option<OpError>,
-    /// Wall clock and event time of the first batch, for pacing.
-    clock: Option<(Instant, u64)>,
+    pacer: Pacer,
     /// Output port of the events.
     port: usize,
 }
@@ -39,7 +38,7 @@ impl ReplaySource {
             chunk: Vec::new(),
             reader_done: false,
             error: None,
-            clock: None,
+            pacer: Pacer::new(options.speed),
             port: 0,
         }
     }
@@ -95,12 +94,8 @@ impl Source for ReplaySource {
         }
         if len > 0 {
             let t0 = self.pending[0].t;
-            if self.options.speed > 0.0 {
-                let (start, first_t) = *self.clock.get_or_insert((Instant::now(), t0));
-                let due = start + Duration::from_secs_f64((t0 - first_t) as f64 / 1e6 / self.options.speed);
-                if Instant::now() < due {
-                    return Ok(SourceStatus::WaitUntil(due));
-                }
+            if let Some(due) = self.pacer.wait_until(t0) {
+                return Ok(SourceStatus::WaitUntil(due));
             }
             let rest = self.pending.split_off(len);
             let batch = std::mem::replace(&mut self.pending, rest);

@@ -4,7 +4,7 @@
 use crate::format::{no_params, Format, Options};
 use flowgrasp_engine::operator::{Operator, Output, Source, SourceOutput, SourceStatus};
 use flowgrasp_engine::recording::{Header, RecordingReader, RecordingWriter, MAGIC};
-use flowgrasp_engine::replay::{EventWriter, ReplayOptions, ReplaySource};
+use flowgrasp_engine::replay::{EventWriter, Pacer, ReplayOptions};
 use flowgrasp_engine::spec::{Exchange, OperatorSpec, ParamSpec, PortSpec};
 use flowgrasp_engine::{BuildContext, Event, OpError, Payload, PortKind, Resolution};
 use std::fs::File;
@@ -49,21 +49,17 @@ fn recorded_kind(path: &Path) -> Result<PortKind, String> {
     PortKind::from_name(kind).ok_or_else(|| format!("{}: unknown recorded kind '{kind}'", path.display()))
 }
 
-/// `replay.native`: replays a recording of any kind. Events go through the replay machinery
-/// (pacing, order check); other kinds are emitted block by block at their recorded times.
+/// `replay.native`: replays a recording of any kind block by block, each block at its
+/// recorded timely time, so the stream is the one that was recorded, batch for batch.
 pub fn replay_spec() -> OperatorSpec {
-    OperatorSpec::source("replay.native", "replay a flowgrasp recording (.fgr) of any stream kind", |ctx| {
+    OperatorSpec::source("replay.native", "replay a flowgrasp recording (.fgr) of any stream kind, batch for batch", |ctx| {
         let path = PathBuf::from(ctx.params::<PathParam>()?.path);
-        let reader = RecordingReader::open(&path)?;
-        if reader.header().kind == "events" {
-            let options = ReplayOptions::from_params(&ctx.params)?;
-            return Ok(Box::new(ReplaySource::new(Box::new(reader), options)) as Box<dyn Source>);
-        }
-        Ok(Box::new(PayloadReplay { reader }))
+        let speed = ReplayOptions::from_params(&ctx.params)?.speed;
+        Ok(Box::new(BlockReplay { reader: RecordingReader::open(&path)?, pacer: Pacer::new(speed), next: None }) as Box<dyn Source>)
     })
     .output(PortSpec::new("out", PortKind::Any, "the recorded stream (its kind is in the file header)"))
     .param(ParamSpec::path("path", "recording file (.fgr)"))
-    .params(ReplayOptions::params())
+    .param(ReplayOptions::speed_param())
     .output_kinds(|params| {
         let path = params.get("path").and_then(|p| p.as_str()).ok_or("parameter 'path' is missing")?;
         Ok(vec![recorded_kind(Path::new(path))?])
@@ -75,24 +71,36 @@ struct PathParam {
     path: String,
 }
 
-/// Replays a non-event recording block by block.
-struct PayloadReplay {
+/// Replays a recording one block (one recorded record) per poll.
+struct BlockReplay {
     reader: RecordingReader<BufReader<File>>,
+    pacer: Pacer,
+    /// A block read but not yet due (pacing).
+    next: Option<(u64, Payload)>,
 }
 
-impl Source for PayloadReplay {
+impl Source for BlockReplay {
     fn poll(&mut self, out: &mut SourceOutput) -> Result<SourceStatus, OpError> {
-        let mut events = Vec::new();
-        match self.reader.next_block(&mut events)? {
-            Some((time, payload)) => {
-                let payload = payload.unwrap_or(Payload::Events(events));
-                let time = time.max(out.frontier());
-                out.emit(0, time, payload);
-                out.advance_to(time);
-                Ok(SourceStatus::Continue)
-            }
-            None => Ok(SourceStatus::Done),
+        if self.next.is_none() {
+            let mut events = Vec::new();
+            self.next = self.reader.next_block(&mut events)?.map(|(time, payload)| (time, payload.unwrap_or(Payload::Events(events))));
         }
+        let Some((time, _)) = &self.next else { return Ok(SourceStatus::Done) };
+        if let Some(due) = self.pacer.wait_until(*time) {
+            return Ok(SourceStatus::WaitUntil(due));
+        }
+        if let Some((time, payload)) = self.next.take() {
+            if time < out.frontier() {
+                return Err(OpError::new(format!(
+                    "block {}: recorded time {time} µs goes back from {} µs",
+                    self.reader.blocks() - 1,
+                    out.frontier()
+                )));
+            }
+            out.emit(0, time, payload);
+            out.advance_to(time);
+        }
+        Ok(SourceStatus::Continue)
     }
 }
 
