@@ -11,6 +11,11 @@
 //! pixel is exactly the 25 locations of its patch with the most recent latest events, which a
 //! per-polarity surface of arrival numbers gives directly. One event then touches one pixel
 //! instead of 81 queues, with the same corners (the unit tests check it against the queues).
+//!
+//! Finding the 25th most recent arrival of a patch fast: arrivals only grow, so the cut of a
+//! pixel's patch never decreases. Each pixel remembers its last cut; only the arrivals at or
+//! above it are candidates (usually a few more than 25), and the new cut is found among them
+//! by dropping the oldest candidates.
 
 /// Half the patch size (the patch is 9 x 9).
 pub const PATCH_RADIUS: usize = 4;
@@ -54,11 +59,14 @@ pub struct EHarris {
     config: EHarrisConfig,
     /// `arrival[p][y * width + x]`, 0 = never fired; arrival numbers start at 1.
     arrival: [Vec<u64>; 2],
+    /// The last cut (n-th most recent arrival) of each pixel's patch, 0 = none yet.
+    cuts: [Vec<u64>; 2],
     counter: [u64; 2],
     window: [f64; GRAD * GRAD],
-    /// Sobel responses of every 5-bit row segment, indexed by the segment's bits.
-    deriv_lut: [i32; 32],
-    smooth_lut: [i32; 32],
+    /// For every 9-bit row of a patch, the horizontal derivative and smoothing responses of
+    /// its 5 segments of 5 columns (padded to 8 lanes).
+    deriv_lut: Vec<[i32; 8]>,
+    smooth_lut: Vec<[i32; 8]>,
 }
 
 impl EHarris {
@@ -69,10 +77,11 @@ impl EHarris {
         EHarris {
             config,
             arrival: [vec![0; pixels], vec![0; pixels]],
+            cuts: [vec![0; pixels], vec![0; pixels]],
             counter: [0; 2],
             window: gaussian_window(1.0),
-            deriv_lut: row_lut(&DERIV),
-            smooth_lut: row_lut(&SMOOTH),
+            deriv_lut: patch_row_lut(&DERIV),
+            smooth_lut: patch_row_lut(&SMOOTH),
         }
     }
 
@@ -106,27 +115,44 @@ impl EHarris {
 
     /// The binary patch around (x, y) as 9 row masks (bit i = column i), or `None` when fewer
     /// than `queue_len` locations of the patch have fired (the queue is not full).
-    fn binary_patch(&self, p: usize, x: usize, y: usize) -> Option<[u16; PATCH]> {
+    fn binary_patch(&mut self, p: usize, x: usize, y: usize) -> Option<[u16; PATCH]> {
         let w = self.config.width as usize;
+        let n = self.config.queue_len;
         let surface = &self.arrival[p];
         let mut values = [0u64; PATCH * PATCH];
-        let mut fired = 0;
         for r in 0..PATCH {
             let start = (y + r - PATCH_RADIUS) * w + x - PATCH_RADIUS;
-            let row = &surface[start..start + PATCH];
-            for (c, &v) in row.iter().enumerate() {
-                values[r * PATCH + c] = v;
-                fired += (v != 0) as usize;
-            }
+            values[r * PATCH..(r + 1) * PATCH].copy_from_slice(&surface[start..start + PATCH]);
         }
-        let n = self.config.queue_len;
-        if fired < n {
+        // Candidates: arrivals at or above the last cut (never-fired locations are 0 and only
+        // count while no cut exists yet, as the `max(1)` excludes them).
+        let floor = self.cuts[p][y * w + x].max(1);
+        let mut candidates = [0u64; PATCH * PATCH];
+        let mut m = 0usize;
+        for &v in &values {
+            candidates[m] = v;
+            m += (v >= floor) as usize;
+        }
+        if m < n {
             return None;
         }
-        // The n-th most recent arrival: every location at or after it is in the queue.
-        let mut sorted = values;
-        let (_, nth, _) = sorted.select_nth_unstable_by(n - 1, |a, b| b.cmp(a));
-        let cut = *nth;
+        let candidates = &mut candidates[..m];
+        let drop = m - n;
+        let cut = if drop <= 4 {
+            // Drop the oldest few: repeated minimum, cheap for the usual handful.
+            for _ in 0..drop {
+                let (i, _) = candidates
+                    .iter()
+                    .enumerate()
+                    .min_by_key(|(_, v)| **v)
+                    .unwrap_or((0, &0));
+                candidates[i] = u64::MAX;
+            }
+            candidates.iter().copied().min().unwrap_or(u64::MAX)
+        } else {
+            *candidates.select_nth_unstable(drop).1
+        };
+        self.cuts[p][y * w + x] = cut;
         let mut rows = [0u16; PATCH];
         for (r, mask) in rows.iter_mut().enumerate() {
             for c in 0..PATCH {
@@ -136,36 +162,52 @@ impl EHarris {
         Some(rows)
     }
 
-    /// Harris score of a binary patch: separable Sobel via row look-up tables.
+    /// Harris score of a binary patch: the separable Sobel kernel, horizontal passes from
+    /// look-up tables of whole rows, vertical passes on 8-lane arrays the compiler vectorises.
     fn harris(&self, rows: &[u16; PATCH]) -> f64 {
-        // Horizontal passes: derivative and smoothing of each 5-wide segment of each row.
-        let mut hd = [[0i32; GRAD]; PATCH];
-        let mut hs = [[0i32; GRAD]; PATCH];
+        let mut hd = [[0i32; 8]; PATCH];
+        let mut hs = [[0i32; 8]; PATCH];
         for r in 0..PATCH {
-            for c in 0..GRAD {
-                let bits = ((rows[r] >> c) & 0x1f) as usize;
-                hd[r][c] = self.deriv_lut[bits];
-                hs[r][c] = self.smooth_lut[bits];
-            }
+            hd[r] = self.deriv_lut[rows[r] as usize & 0x1ff];
+            hs[r] = self.smooth_lut[rows[r] as usize & 0x1ff];
         }
-        let (mut a, mut b, mut cc) = (0.0, 0.0, 0.0);
+        let (mut a, mut b, mut c) = ([0f64; 8], [0f64; 8], [0f64; 8]);
         for gy in 0..GRAD {
-            for gx in 0..GRAD {
-                let mut ix = 0i32;
-                let mut iy = 0i32;
-                for i in 0..KERNEL {
-                    ix += SMOOTH[i] * hd[gy + i][gx];
-                    iy += DERIV[i] * hs[gy + i][gx];
+            let mut ix = [0i32; 8];
+            let mut iy = [0i32; 8];
+            for i in 0..KERNEL {
+                for lane in 0..8 {
+                    ix[lane] += SMOOTH[i] * hd[gy + i][lane];
+                    iy[lane] += DERIV[i] * hs[gy + i][lane];
                 }
-                let weight = self.window[gy * GRAD + gx];
-                let (ix, iy) = (ix as f64, iy as f64);
-                a += weight * ix * ix;
-                b += weight * iy * iy;
-                cc += weight * ix * iy;
+            }
+            let mut weight = [0f64; 8];
+            weight[..GRAD].copy_from_slice(&self.window[gy * GRAD..(gy + 1) * GRAD]);
+            for lane in 0..8 {
+                let (fx, fy) = (ix[lane] as f64, iy[lane] as f64);
+                a[lane] += weight[lane] * fx * fx;
+                b[lane] += weight[lane] * fy * fy;
+                c[lane] += weight[lane] * fx * fy;
             }
         }
-        a * b - cc * cc - self.config.k * (a + b) * (a + b)
+        let (a, b, c): (f64, f64, f64) = (a.iter().sum(), b.iter().sum(), c.iter().sum());
+        a * b - c * c - self.config.k * (a + b) * (a + b)
     }
+}
+
+/// For every 9-bit patch row (bit j = column j), the dot products of `kernel` with its five
+/// 5-column segments, in lanes 0..5.
+fn patch_row_lut(kernel: &[i32; KERNEL]) -> Vec<[i32; 8]> {
+    let segment = row_lut(kernel);
+    (0..512usize)
+        .map(|bits| {
+            let mut lanes = [0i32; 8];
+            for (c, lane) in lanes.iter_mut().enumerate().take(GRAD) {
+                *lane = segment[(bits >> c) & 0x1f];
+            }
+            lanes
+        })
+        .collect()
 }
 
 /// For every 5-bit row segment (bit j = column j), the dot product with `kernel`.
@@ -321,6 +363,7 @@ mod tests {
     #[test]
     fn corner_edge_and_flat_patches() {
         let d = EHarris::new(EHarrisConfig::default());
+        let d = &d;
         let mut corner = [0u16; PATCH];
         for r in 4..PATCH {
             corner[r] = 0b1_1111_0000; // a filled quadrant
