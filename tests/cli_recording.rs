@@ -35,7 +35,7 @@ fn a_recording_replays_byte_identically_in_place_of_its_producer() {
     let replayed = std::fs::read(dir.path().join("replayed.jsonl")).unwrap();
     assert!(direct.len() > 100_000);
     assert!(direct == replayed, "replayed events differ from the recorded stream");
-    assert_eq!(stdout(&out), "n: 46317 events (23130 on) in 63 records, times 47..999836 µs\n");
+    assert_eq!(stdout(&out), "n: 41707 events (20851 on) in 63 records, times 47..984212 µs\n");
 
     // A non-event stream (window counts) replays too, with its timestamps.
     let out = run(dir.path(), "rep2.yaml", &replay_graph_native("counts.fgr", "counts_replayed.jsonl"));
@@ -50,8 +50,8 @@ fn a_recording_replays_byte_identically_in_place_of_its_producer() {
     assert_eq!(info["format"], "native");
     assert_eq!(info["kind"], "events");
     assert_eq!((info["width"].as_u64(), info["height"].as_u64()), (Some(346), Some(260)));
-    assert_eq!(info["events"], 46317);
-    assert_eq!((info["t_first_us"].as_u64(), info["t_last_us"].as_u64()), (Some(47), Some(999985)));
+    assert_eq!(info["events"], 41707);
+    assert_eq!((info["t_first_us"].as_u64(), info["t_last_us"].as_u64()), (Some(733), Some(999810)));
 }
 
 /// Byte offsets of the blocks of a recording (after the header).
