@@ -5,9 +5,12 @@ pub mod arm;
 pub mod events;
 pub mod hand;
 pub mod kinematics;
+pub mod metrics;
 pub mod render;
 pub mod rng;
 pub mod scene;
+pub mod trajectory;
+pub mod world;
 
 use flowgrasp_engine::Registry;
 
