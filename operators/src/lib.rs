@@ -9,6 +9,7 @@ pub mod filter_polarity;
 pub mod filter_roi;
 pub mod mems;
 pub mod noise_background_activity;
+pub mod orientation_pca;
 pub mod sink_count;
 pub mod synthetic;
 #[cfg(test)]
@@ -25,4 +26,5 @@ pub fn register(registry: &mut Registry) {
     registry.register(noise_background_activity::spec());
     registry.register(corners_eharris::spec());
     registry.register(mems::spec());
+    registry.register(orientation_pca::spec());
 }
