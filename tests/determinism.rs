@@ -49,9 +49,11 @@ fn outputs_are_byte_identical_for_any_worker_count() {
             }
         }
     }
+    // Checked against an independent count of the sample (ON events in the crop, each in
+    // every 30 ms window that holds it).
     let (files, count) = reference.unwrap();
-    assert_eq!(count, "n: 113127 events (113127 on) in 99 records, times 30000..1010000 µs\n");
-    assert_eq!(String::from_utf8_lossy(&files[1]).lines().count(), 99);
+    assert_eq!(count, "n: 77373 events (77373 on) in 100 records, times 30000..1020000 µs\n");
+    assert_eq!(String::from_utf8_lossy(&files[1]).lines().count(), 100);
 }
 
 fn free_port() -> u16 {
