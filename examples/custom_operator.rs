@@ -93,14 +93,15 @@ nodes:
     inputs: { in: cool.events }
 ";
 
-/// A recording with background events and one hot pixel at (100, 100) firing every 100 µs.
+/// A recording with background events (rows 150..200) and one hot pixel at (100, 100)
+/// firing every 100 µs.
 fn write_demo_events(path: &std::path::Path) -> std::io::Result<()> {
     let mut text = String::new();
     for i in 0..10_000u64 {
         let t = i * 100;
         text.push_str(&format!("{}.{:06} 100 100 1\n", t / 1_000_000, t % 1_000_000));
         if i % 10 == 0 {
-            text.push_str(&format!("{}.{:06} {} {} 0\n", t / 1_000_000, t % 1_000_000, (i / 10) % 346, (i / 10) % 260));
+            text.push_str(&format!("{}.{:06} {} {} 0\n", t / 1_000_000, t % 1_000_000, (i / 10) % 346, 150 + (i / 10) % 50));
         }
     }
     std::fs::write(path, text)
@@ -160,6 +161,6 @@ mod tests {
         registry.register(hot_pixel_spec());
         let yaml = GRAPH.replace("EVENTS", "x.txt").replace("max_events: 20", "max_events: 0");
         let err = flowgrasp::engine::graph::load_str(&yaml, "demo.yaml", std::path::Path::new(""), &registry, &[]).unwrap_err();
-        assert_eq!(err.to_string(), "demo.yaml:10:39: error: node 'cool': parameter 'max_events' = 0 is out of range [1, 1000000000]\n");
+        assert_eq!(err.to_string(), "demo.yaml:11:46: error: node 'cool': parameter 'max_events' = 0 is out of range [1, 1000000000]\n");
     }
 }
