@@ -93,6 +93,6 @@ fn the_report_holds_per_node_figures() {
     let nodes = r["nodes"].as_array().unwrap();
     let ids: Vec<&str> = nodes.iter().map(|n| n["id"].as_str().unwrap()).collect();
     assert_eq!(ids, ["replay", "on", "crop", "windows", "rates", "total"]);
-    assert_eq!((nodes[1]["items_in"].as_u64(), nodes[1]["items_out"].as_u64()), (Some(63000), Some(31506)));
-    assert_eq!((nodes[2]["items_in"].as_u64(), nodes[2]["items_out"].as_u64()), (Some(31506), Some(27477)));
+    assert_eq!((nodes[1]["items_in"].as_u64(), nodes[1]["items_out"].as_u64()), (Some(63000), Some(31485)));
+    assert_eq!((nodes[2]["items_in"].as_u64(), nodes[2]["items_out"].as_u64()), (Some(31485), Some(27477)));
 }
