@@ -1,0 +1,237 @@
+//! `sim.cell`: the source of the simulated work cell. Each poll simulates one slice
+//! [t, t + slice) after applying every command `sim.robot` received (all stamped before t, as
+//! the engine polls again only when the sinks have consumed everything before t), emits the
+//! slice's outputs at time t, advances to t + slice and waits for the sinks (lock-step).
+
+use super::link::{LINK_KEY, SimLink};
+use super::params::{CellParams, cell_params};
+use crate::world::World;
+use flowgrasp_engine::payload::Record;
+use flowgrasp_engine::spec::{OperatorSpec, PortSpec};
+use flowgrasp_engine::{
+    BuildContext, OpError, Payload, PortKind, Source, SourceOutput, SourceStatus,
+};
+use std::rc::Rc;
+
+pub const EVENTS: usize = 0;
+pub const LABELS: usize = 1;
+pub const POSES: usize = 2;
+pub const CAMERA: usize = 3;
+pub const ROBOT_STATE: usize = 4;
+pub const OBJECTS: usize = 5;
+pub const METRICS: usize = 6;
+
+pub struct CellSource {
+    world: World,
+    link: Rc<SimLink>,
+    slice_us: u64,
+    end_us: u64,
+    stop_when_done: bool,
+    labels: bool,
+    started: bool,
+}
+
+impl CellSource {
+    pub fn new(world: World, link: Rc<SimLink>, params: &CellParams) -> Self {
+        CellSource {
+            world,
+            link,
+            slice_us: params.slice_us,
+            end_us: (params.duration_s * 1e6) as u64,
+            stop_when_done: params.stop_when_done,
+            labels: params.labels,
+            started: false,
+        }
+    }
+
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+}
+
+impl Source for CellSource {
+    fn poll(&mut self, out: &mut SourceOutput) -> Result<SourceStatus, OpError> {
+        let t = self.world.now_us();
+        if !self.started {
+            self.started = true;
+            out.emit(CAMERA, t, Payload::Camera(self.world.geometry()));
+        }
+        let mut records: Vec<Record> = Vec::new();
+        for command in self.link.drain() {
+            records.extend(self.world.apply(&command));
+        }
+        let done = t >= self.end_us || (self.stop_when_done && self.world.all_placed());
+        if done {
+            records.push(self.world.summary());
+            out.emit(METRICS, t, Payload::Records(records));
+            return Ok(SourceStatus::Done);
+        }
+        let slice = self.world.step(self.slice_us);
+        records.extend(slice.records);
+        let emit = |out: &mut SourceOutput, port, payload: Payload| {
+            if !payload.is_empty() {
+                out.emit(port, t, payload);
+            }
+        };
+        emit(out, EVENTS, Payload::Events(slice.events));
+        if self.labels {
+            emit(out, LABELS, Payload::Labels(slice.labels));
+        }
+        emit(out, POSES, Payload::Poses(slice.poses));
+        emit(out, ROBOT_STATE, Payload::RobotState(slice.states));
+        emit(out, OBJECTS, Payload::Objects(slice.objects));
+        emit(out, METRICS, Payload::Records(records));
+        out.advance_to(t + self.slice_us);
+        Ok(SourceStatus::WaitForSinks)
+    }
+}
+
+fn build(ctx: &mut BuildContext) -> Result<Box<dyn Source>, OpError> {
+    let params: CellParams = ctx.params()?;
+    let config = params
+        .world_config(&ctx.base_dir)
+        .map_err(|e| OpError::new(format!("node '{}': {e}", ctx.node)))?;
+    let world =
+        World::new(config).map_err(|e| OpError::new(format!("node '{}': {e}", ctx.node)))?;
+    let link = ctx.shared.get_or_init(LINK_KEY, SimLink::default)?;
+    Ok(Box::new(CellSource::new(world, link, &params)))
+}
+
+pub fn cell_spec() -> OperatorSpec {
+    OperatorSpec::source("sim.cell", "simulated work cell: UR10, eye-in-hand DAVIS346, Barrett hand, objects (closed loop with sim.robot)", build)
+        .output(PortSpec::new("events", PortKind::Events, "DAVIS346 events"))
+        .output(PortSpec::new("labels", PortKind::Labels, "the same events with the id of the object that caused them (0: background, noise)"))
+        .output(PortSpec::new("poses", PortKind::Poses, "camera-to-world poses at 500 Hz (nominal hand-eye unless true_poses)"))
+        .output(PortSpec::new("camera", PortKind::Camera, "camera geometry with the nominal hand-eye transform, once at the start"))
+        .output(PortSpec::new("robot_state", PortKind::RobotState, "joints, TCP pose and speed, gripper at 500 Hz"))
+        .output(PortSpec::new("objects", PortKind::Objects, "ground-truth object poses, once per slice"))
+        .output(PortSpec::new("metrics", PortKind::Records, "grasp metrics, refused commands, protective stops, final summary"))
+        .params(cell_params())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plugin::robot_spec;
+    use flowgrasp_engine::Operator;
+    use flowgrasp_engine::payload::{ArmCommand, Command};
+    use flowgrasp_engine::spec::Constructor;
+
+    fn build_pair(params: serde_json::Value) -> (Box<dyn Source>, Box<dyn Operator>) {
+        let mut ctx = BuildContext::for_test("cell", params);
+        // Defaults as the engine fills them.
+        for p in cell_params() {
+            if let Some(v) = p.default.to_json() {
+                ctx.params.entry(p.name).or_insert(v);
+            }
+        }
+        let Constructor::Source(make_cell) = cell_spec().constructor else {
+            panic!("sim.cell is a source")
+        };
+        let Constructor::Operator(make_robot) = robot_spec().constructor else {
+            panic!("sim.robot is an operator")
+        };
+        let cell = make_cell(&mut ctx).unwrap_or_else(|e| panic!("{e}"));
+        let robot = make_robot(&mut ctx).unwrap_or_else(|e| panic!("{e}"));
+        (cell, robot)
+    }
+
+    #[test]
+    fn commands_through_the_sink_reach_the_world_in_lock_step() {
+        let (mut cell, mut robot) =
+            build_pair(serde_json::json!({"scene": "single", "duration_s": 0.1}));
+        let mut out = SourceOutput::new(0);
+        assert_eq!(
+            cell.poll(&mut out).expect("poll"),
+            SourceStatus::WaitForSinks
+        );
+        let first = out.take();
+        assert!(
+            first
+                .iter()
+                .any(|(port, _, p)| *port == CAMERA && matches!(p, Payload::Camera(_)))
+        );
+        assert_eq!(out.frontier(), 10_000);
+        let z0 = first
+            .iter()
+            .find_map(|(port, _, p)| match (port, p) {
+                (&ROBOT_STATE, Payload::RobotState(s)) => Some(s[0].tcp_pose.translation.z),
+                _ => None,
+            })
+            .expect("robot state");
+        // Too fast a twist is refused and reported; a slow one moves the arm up.
+        let commands = vec![
+            Command::Arm {
+                t: 5000,
+                command: ArmCommand::TcpVelocity {
+                    twist: [0.0, 0.0, 5.0, 0.0, 0.0, 0.0],
+                    acceleration: 1.0,
+                    duration_s: 1.0,
+                },
+            },
+            Command::Arm {
+                t: 6000,
+                command: ArmCommand::TcpVelocity {
+                    twist: [0.0, 0.0, 0.1, 0.0, 0.0, 0.0],
+                    acceleration: 5.0,
+                    duration_s: 1.0,
+                },
+            },
+        ];
+        robot
+            .on_data(
+                0,
+                5000,
+                Payload::Commands(commands),
+                &mut flowgrasp_engine::Output::default(),
+            )
+            .expect("sink");
+        let mut z_last = z0;
+        let mut refused = 0;
+        let mut status = SourceStatus::WaitForSinks;
+        while status == SourceStatus::WaitForSinks {
+            status = cell.poll(&mut out).expect("poll");
+            for (port, time, payload) in out.take() {
+                assert!(time < 100_001);
+                match (port, payload) {
+                    (METRICS, Payload::Records(r)) => {
+                        refused += r.iter().filter(|r| r.0["type"] == "refused").count()
+                    }
+                    (ROBOT_STATE, Payload::RobotState(s)) => {
+                        z_last = s.last().map_or(z_last, |s| s.tcp_pose.translation.z)
+                    }
+                    _ => {}
+                }
+            }
+        }
+        assert_eq!(status, SourceStatus::Done);
+        assert_eq!(refused, 1);
+        assert!(z_last > z0 + 0.003, "arm did not rise: {z0} -> {z_last}");
+    }
+
+    #[test]
+    fn bad_params_are_clear_errors() {
+        let mut ctx = BuildContext::for_test("cell", serde_json::json!({}));
+        for p in cell_params() {
+            if let Some(v) = p.default.to_json() {
+                ctx.params.entry(p.name).or_insert(v);
+            }
+        }
+        ctx.params.insert("scene".into(), "three_box".into());
+        let Constructor::Source(make_cell) = cell_spec().constructor else {
+            panic!("source")
+        };
+        let err = make_cell(&mut ctx)
+            .err()
+            .expect("unknown scene")
+            .to_string();
+        assert!(
+            err.contains("node 'cell'") && err.contains("three_boxes"),
+            "{err}"
+        );
+        ctx.params.insert("scene".into(), "single".into());
+        ctx.params.insert("slice_us".into(), 3000.into());
+        let err = make_cell(&mut ctx).err().expect("bad slice").to_string();
+        assert!(err.contains("multiple of 2000"), "{err}");
+    }
+}

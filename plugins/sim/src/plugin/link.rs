@@ -1,0 +1,30 @@
+//! The link between `sim.robot` (which receives commands) and `sim.cell` (which owns the
+//! world and applies them at the start of its next slice). Both nodes are on worker 0: the
+//! source because sources are built there, the sink because it declares `Exchange::Single`.
+//! The link is created by whichever node is built first, so the build order does not matter.
+
+use flowgrasp_engine::payload::Command;
+use std::cell::RefCell;
+
+/// Key of the link in the worker's `SharedState`.
+pub const LINK_KEY: &str = "flowgrasp-sim/link";
+
+#[derive(Default)]
+pub struct SimLink {
+    commands: RefCell<Vec<Command>>,
+}
+
+impl SimLink {
+    pub fn push(&self, commands: impl IntoIterator<Item = Command>) {
+        self.commands.borrow_mut().extend(commands);
+    }
+
+    /// Takes the queued commands in stamp order (stable: equal stamps keep arrival order).
+    pub fn drain(&self) -> Vec<Command> {
+        let mut commands = std::mem::take(&mut *self.commands.borrow_mut());
+        commands.sort_by_key(|c| match c {
+            Command::Arm { t, .. } | Command::Gripper { t, .. } => *t,
+        });
+        commands
+    }
+}

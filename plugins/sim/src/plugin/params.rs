@@ -1,0 +1,241 @@
+//! Parameters of `sim.cell`: their declarations (for the graph checker and `describe`) and
+//! the typed struct they deserialise into.
+
+use crate::events::EventConfig;
+use crate::kinematics::Workspace;
+use crate::render::MountingErrors;
+use crate::scene::{Lighting, PRESETS, SceneSpec, load_scene_file};
+use crate::trajectory::Trajectory;
+use crate::world::WorldConfig;
+use flowgrasp_engine::spec::{ParamDefault, ParamSpec, ParamType};
+use serde::Deserialize;
+use std::path::Path;
+
+pub fn cell_params() -> Vec<ParamSpec> {
+    let list = |name, default: &'static [f64], doc| {
+        ParamSpec::new(
+            name,
+            ParamType::FloatList,
+            ParamDefault::FloatList(default),
+            doc,
+        )
+    };
+    vec![
+        ParamSpec::string(
+            "scene",
+            "three_boxes",
+            "scene preset (three_boxes, sizes, shapes, single, cluttered) or a .yaml scene file",
+        ),
+        ParamSpec::int("seed", 7, "seed of object placement, thresholds and noise").min(0.0),
+        ParamSpec::choice(
+            "lighting",
+            &["normal", "low"],
+            "normal",
+            "lighting; low dims the scene and uses v2e's noisy preset",
+        ),
+        ParamSpec::int(
+            "slice_us",
+            10_000,
+            "lock-step slice length (us, multiple of 2000): commands act at the next slice",
+        )
+        .range(2000.0, 1_000_000.0),
+        ParamSpec::float(
+            "duration_s",
+            120.0,
+            "simulated time after which the cell stops",
+        )
+        .range(0.0, 86_400.0),
+        ParamSpec::bool(
+            "stop_when_done",
+            true,
+            "stop once every object lies in the drop box",
+        ),
+        ParamSpec::choice(
+            "trajectory",
+            &["none", "linear", "slosh"],
+            "none",
+            "scripted camera motion (none: driven by sim.robot)",
+        ),
+        ParamSpec::float("speed", 0.1, "speed of the linear trajectory, m/s").range(0.0, 1.0),
+        list(
+            "start_pose",
+            &[0.7, 0.0, 0.45, 0.0],
+            "initial TCP pose pointing down: x, y, z (m), yaw (deg)",
+        ),
+        list(
+            "tilt_deg",
+            &[0.0, 0.0],
+            "camera mounting tilt about its x and y axes, degrees",
+        ),
+        list(
+            "offset_m",
+            &[0.0, 0.0, 0.0],
+            "camera mounting offset from its nominal place in the TCP frame, metres",
+        ),
+        list(
+            "workspace",
+            &[-1.2, 1.2, -1.2, 1.2, 0.02, 1.2],
+            "TCP workspace box: xmin xmax ymin ymax zmin zmax (m)",
+        ),
+        ParamSpec::float(
+            "threshold",
+            0.2,
+            "mean contrast threshold C (log intensity)",
+        )
+        .range(0.01, 2.0),
+        ParamSpec::float(
+            "threshold_sigma",
+            0.0,
+            "per-pixel threshold sigma; unset: 0.03 (normal) or 0.05 (low)",
+        )
+        .unset(),
+        ParamSpec::int("refractory_us", 500, "refractory period, microseconds")
+            .range(0.0, 100_000.0),
+        ParamSpec::float(
+            "leak_hz",
+            0.0,
+            "leak event rate per pixel; unset: 0.01 (normal) or 0.1 (low)",
+        )
+        .unset(),
+        ParamSpec::float(
+            "shot_noise_hz",
+            0.0,
+            "shot noise rate per pixel; unset: 0.001 (normal) or 5 (low)",
+        )
+        .unset(),
+        ParamSpec::float(
+            "cutoff_hz",
+            0.0,
+            "photoreceptor low-pass cutoff (0 off); unset: 0 (normal) or 30 (low)",
+        )
+        .unset(),
+        ParamSpec::float(
+            "lambda_flow_px",
+            0.5,
+            "adaptive sampling: image motion between renders, pixels (ESIM)",
+        )
+        .range(0.01, 10.0),
+        ParamSpec::float(
+            "lambda_intensity",
+            0.0,
+            "adaptive sampling: log change between renders as a fraction of C (0 off)",
+        )
+        .range(0.0, 10.0),
+        ParamSpec::int(
+            "max_render_dt_us",
+            10_000,
+            "longest interval between renders while moving, us",
+        )
+        .range(100.0, 1_000_000.0),
+        ParamSpec::float(
+            "max_aperture",
+            0.30,
+            "Barrett hand opening between the finger sides, metres",
+        )
+        .range(0.02, 0.5),
+        ParamSpec::float("closing_time_s", 1.0, "time for the fingers to close fully")
+            .range(0.01, 10.0),
+        ParamSpec::bool(
+            "true_poses",
+            false,
+            "emit camera poses of the true mounting instead of the nominal one",
+        ),
+        ParamSpec::bool("labels", true, "emit per-event object labels"),
+    ]
+}
+
+#[derive(Clone, Debug, Deserialize)]
+pub struct CellParams {
+    pub scene: String,
+    pub seed: u64,
+    pub lighting: String,
+    pub slice_us: u64,
+    pub duration_s: f64,
+    pub stop_when_done: bool,
+    pub trajectory: String,
+    pub speed: f64,
+    pub start_pose: Vec<f64>,
+    pub tilt_deg: Vec<f64>,
+    pub offset_m: Vec<f64>,
+    pub workspace: Vec<f64>,
+    pub threshold: f64,
+    #[serde(default)]
+    pub threshold_sigma: Option<f64>,
+    pub refractory_us: u64,
+    #[serde(default)]
+    pub leak_hz: Option<f64>,
+    #[serde(default)]
+    pub shot_noise_hz: Option<f64>,
+    #[serde(default)]
+    pub cutoff_hz: Option<f64>,
+    pub lambda_flow_px: f64,
+    pub lambda_intensity: f64,
+    pub max_render_dt_us: u64,
+    pub max_aperture: f64,
+    pub closing_time_s: f64,
+    pub true_poses: bool,
+    pub labels: bool,
+}
+
+impl CellParams {
+    /// The defaults, as the engine fills them in (for the CLI and tests).
+    pub fn defaults() -> Self {
+        let mut map = serde_json::Map::new();
+        for p in cell_params() {
+            if let Some(v) = p.default.to_json() {
+                map.insert(p.name.into(), v);
+            }
+        }
+        serde_json::from_value(serde_json::Value::Object(map))
+            .expect("defaults match the params struct")
+    }
+
+    fn fixed<const N: usize>(name: &str, v: &[f64]) -> Result<[f64; N], String> {
+        <[f64; N]>::try_from(v)
+            .map_err(|_| format!("{name}: expected {N} numbers, got {}", v.len()))
+    }
+
+    /// The world this cell simulates; `base` resolves relative scene file paths.
+    pub fn world_config(&self, base: &Path) -> Result<WorldConfig, String> {
+        let scene = if PRESETS.contains(&self.scene.as_str())
+            || !(self.scene.ends_with(".yaml") || self.scene.ends_with(".yml"))
+        {
+            SceneSpec::preset(&self.scene)?
+        } else {
+            load_scene_file(&base.join(&self.scene))?
+        };
+        let lighting = Lighting::parse(&self.lighting)?;
+        if self.slice_us % crate::arm::TICK_US != 0 || self.slice_us == 0 {
+            return Err(format!(
+                "slice_us = {} must be a positive multiple of 2000 (the 500 Hz state period)",
+                self.slice_us
+            ));
+        }
+        let mut config = WorldConfig::new(scene, self.seed, lighting);
+        let defaults = EventConfig::for_lighting(lighting);
+        config.events = EventConfig {
+            threshold: self.threshold,
+            threshold_sigma: self.threshold_sigma.unwrap_or(defaults.threshold_sigma),
+            threshold_min: defaults.threshold_min.min(self.threshold),
+            refractory_us: self.refractory_us,
+            leak_hz: self.leak_hz.unwrap_or(defaults.leak_hz),
+            shot_noise_hz: self.shot_noise_hz.unwrap_or(defaults.shot_noise_hz),
+            cutoff_hz: self.cutoff_hz.unwrap_or(defaults.cutoff_hz),
+        };
+        config.events.validate()?;
+        config.mounting = MountingErrors {
+            tilt_deg: Self::fixed("tilt_deg", &self.tilt_deg)?,
+            offset_m: Self::fixed("offset_m", &self.offset_m)?,
+        };
+        config.start_pose = Self::fixed("start_pose", &self.start_pose)?;
+        config.workspace = Workspace::from_list(&self.workspace)?;
+        config.trajectory = Trajectory::parse(&self.trajectory, self.speed)?;
+        config.lambda_flow_px = self.lambda_flow_px;
+        config.lambda_intensity = self.lambda_intensity;
+        config.max_render_dt_us = self.max_render_dt_us;
+        config.max_aperture = self.max_aperture;
+        config.closing_time_s = self.closing_time_s;
+        config.true_poses = self.true_poses;
+        Ok(config)
+    }
+}
