@@ -98,10 +98,36 @@ fn mems<M: Measurement>(c: &mut Criterion<M>) {
     group.finish();
 }
 
+fn registration<M: Measurement>(c: &mut Criterion<M>) {
+    use flowgrasp_operators::register_inexact_model::{RegistrationConfig, register};
+    use nalgebra::{Rotation3, Vector3};
+    // A 15 x 10 x 12 cm box, yaw 0.5 rad, 6 of its corners with 1 mm noise.
+    let rotation = Rotation3::from_axis_angle(&Vector3::z_axis(), 0.5);
+    let size = Vector3::new(0.15, 0.10, 0.12);
+    let mut rng = Rng::new(3);
+    let mut points = Vec::new();
+    for i in [0usize, 1, 2, 3, 4, 7] {
+        let m = Vector3::new(
+            (i & 1) as f64 - 0.5,
+            ((i >> 1) & 1) as f64 - 0.5,
+            ((i >> 2) & 1) as f64 - 0.5,
+        );
+        let noise = Vector3::new(rng.normal(), rng.normal(), rng.normal()) * 0.001;
+        points.push(rotation * m.component_mul(&size) + Vector3::new(0.4, 0.1, 0.06) + noise);
+    }
+    let mut group = c.benchmark_group("registration");
+    group.bench_function("box_6_corners", |b| {
+        let config = RegistrationConfig::default();
+        b.iter(|| black_box(register(black_box(&points), &config).map(|r| r.residual)))
+    });
+    group.finish();
+}
+
 fn run<M: Measurement>(c: &mut Criterion<M>) {
     noise_filter(c);
     eharris(c);
     mems(c);
+    registration(c);
 }
 
 /// CPU time of the benchmark thread by default (the machine is shared); wall-clock time with

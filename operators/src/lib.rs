@@ -10,6 +10,7 @@ pub mod filter_roi;
 pub mod mems;
 pub mod noise_background_activity;
 pub mod orientation_pca;
+pub mod register_inexact_model;
 pub mod sink_count;
 pub mod synthetic;
 #[cfg(test)]
@@ -27,4 +28,5 @@ pub fn register(registry: &mut Registry) {
     registry.register(corners_eharris::spec());
     registry.register(mems::spec());
     registry.register(orientation_pca::spec());
+    registry.register(register_inexact_model::spec());
 }
