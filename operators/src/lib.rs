@@ -3,6 +3,7 @@
 
 use flowgrasp_engine::Registry;
 
+pub mod cloud_outlier;
 pub mod corners_eharris;
 pub mod event_windows;
 pub mod filter_polarity;
@@ -12,6 +13,7 @@ pub mod noise_background_activity;
 pub mod orientation_pca;
 pub mod register_inexact_model;
 pub mod sink_count;
+pub mod spatial;
 pub mod synthetic;
 #[cfg(test)]
 mod test_support;
@@ -29,4 +31,5 @@ pub fn register(registry: &mut Registry) {
     registry.register(mems::spec());
     registry.register(orientation_pca::spec());
     registry.register(register_inexact_model::spec());
+    registry.register(cloud_outlier::spec());
 }
