@@ -2,8 +2,10 @@
 //! objects on a table) as the source `sim.cell` and the sink `sim.robot`.
 
 pub mod arm;
+pub mod cli;
 pub mod events;
 pub mod hand;
+pub mod image_out;
 pub mod kinematics;
 pub mod metrics;
 pub mod plugin;

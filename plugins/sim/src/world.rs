@@ -502,9 +502,10 @@ mod tests {
         assert!(out.states.windows(2).all(|s| s[1].t - s[0].t == 2000));
         assert_eq!(out.objects.len(), 3);
         // Normal light: leak 0.01 Hz and shot noise 0.001 Hz over 89 960 pixels for 0.1 s:
-        // about 90 + 9 events, nothing else.
+        // a first leak event needs a drift of C_on - d with d uniform over C_on + C_off, so
+        // about 90 / 2 leak events, plus 9 shot events, nothing else.
         assert!(
-            (60..140).contains(&out.events.len()),
+            (25..90).contains(&out.events.len()),
             "{} events",
             out.events.len()
         );

@@ -5,8 +5,8 @@
 //! an event at the interpolated crossing time and moves the reference by one threshold.
 //! Crossings inside the refractory period move the reference but emit nothing (v2e). Leak
 //! lowers the reference at leak_hz thresholds per second, so a static pixel fires ON events
-//! at that rate (v2e's leak model); the reference starts at a random phase below the level,
-//! so leak events do not fire in sync. Shot noise: Poisson events at random pixels and times
+//! at that rate (v2e's leak model); the reference starts at a random phase between the
+//! thresholds, so leak events do not fire in sync. Shot noise: Poisson events at random pixels and times
 //! that leave the reference alone, so the configured rate is the observed rate.
 
 use super::config::EventConfig;
@@ -80,18 +80,18 @@ impl EventSim {
         self.max_rate
     }
 
-    /// Starts the model from the first render at time `t`.
+    /// Starts the model from the first render at time `t`. Each pixel's reference starts at
+    /// a random phase strictly between its OFF and ON thresholds, as a pixel that has been
+    /// watching for a while would be: no event fires without a change, leak events do not
+    /// fire in sync, and the first ON and OFF events are equally likely.
     pub fn start(&mut self, log: &[f32], t: u64) {
-        let mut phase = stream(self.seed, "leak-phase");
+        let mut phase = stream(self.seed, "reference-phase");
         for i in 0..self.level.len() {
             self.level[i] = log[i];
-            // Random phase only matters with leak; without it the reference equals the level.
-            let u: f32 = if self.config.leak_hz > 0.0 {
-                phase.random()
-            } else {
-                0.0
-            };
-            self.reference[i] = log[i] - u * self.on[i];
+            let u: f32 = phase.random_range(1e-6..1.0 - 1e-6);
+            let (c_on, c_off) = (self.on[i], self.off[i]);
+            // log - reference lies in (-c_off, c_on).
+            self.reference[i] = log[i] - (-c_off + u * (c_on + c_off));
         }
         self.last_t = t;
         self.started = true;
@@ -299,12 +299,13 @@ mod tests {
         let mut config = EventConfig::for_lighting(Lighting::Normal).noiseless();
         config.leak_hz = 0.5;
         let frame = edge_frame(20.0, 0.8, 0.2);
-        // 10 s at 0.5 Hz: every pixel drifts by exactly 5 of its thresholds from a phase in
-        // [0, 1) threshold, so it fires 5 ON events (the last may fall just past the end).
+        // 10 s at 0.5 Hz: every pixel's reference drifts down by exactly 5 of its ON
+        // thresholds, from a phase d = L - ref uniform in (-C_off, C_on): it fires
+        // floor(5 + d / C_on) ON events, 4.5 on average when C_on ~ C_off.
         let events = run(config, (0..=1000).map(|k| (k * 10_000, frame.clone())));
         let per_pixel = events.len() as f64 / (W * H) as f64;
         assert!(
-            (4.5..=5.0).contains(&per_pixel),
+            (4.3..=4.7).contains(&per_pixel),
             "{per_pixel} leak events per pixel"
         );
         assert!(events.iter().all(|e| e.polarity));
