@@ -16,6 +16,8 @@ pub mod prophesee_header;
 pub mod ros_msgs;
 pub mod rosbag1;
 pub mod rosbag2;
+pub mod rpg_calib;
+pub mod rpg_groundtruth;
 pub mod text;
 pub mod tools;
 pub mod word_stream;
@@ -43,6 +45,8 @@ pub fn register(registry: &mut Registry) {
     registry.register(native::replay_spec());
     registry.register(native::record_spec());
     registry.register(jsonl::spec());
+    registry.register(rpg_groundtruth::replay_poses_spec());
+    registry.register(rpg_calib::replay_camera_spec());
 }
 
 /// The replay source of one format (or of any, when `format` is `None`).
