@@ -154,15 +154,10 @@ fn adapter_behaviour() {
     let g = graph::load_str(yaml, "t.yaml", std::path::Path::new(""), &registry, &[]).unwrap();
     for workers in [1, 3] {
         SEEN.lock().unwrap().clear();
-        let summary = runtime::run(&g, Arc::new(registry::clone_registry()), &RunOptions::workers(workers)).unwrap();
+        let summary = runtime::run(&g, Arc::new(registry()), &RunOptions::workers(workers)).unwrap();
         assert_eq!(summary.errors, vec!["node 'src': disk on fire".to_owned()]);
         assert_eq!(*SEEN.lock().unwrap(), vec![(10, 1), (20, 1), (30, 1), (40, 1)], "-w {workers}");
         assert_eq!(summary.events, 4);
     }
 }
 
-mod registry {
-    pub fn clone_registry() -> flowgrasp_engine::Registry {
-        super::registry()
-    }
-}
