@@ -93,3 +93,20 @@ pub fn choose_topic(
             }),
     }
 }
+
+/// Opens a bag of any kind: a ROS 1 `.bag`, or a ROS 2 bag directory, `.db3` or `.mcap`.
+pub fn open(path: &std::path::Path) -> Result<Box<dyn MessageSource>, OpError> {
+    let mut head = [0u8; 16];
+    let n = if path.is_dir() {
+        0
+    } else {
+        std::fs::File::open(path)
+            .and_then(|mut f| std::io::Read::read(&mut f, &mut head))
+            .map_err(|e| OpError::new(format!("{}: cannot open: {e}", path.display())))?
+    };
+    if head[..n].starts_with(crate::rosbag1::MAGIC) {
+        Ok(Box::new(crate::rosbag1::Bag1::open(path)?))
+    } else {
+        Ok(Box::new(crate::rosbag2::Bag2::open(path)?))
+    }
+}

@@ -33,8 +33,20 @@ pub fn format() -> Format {
 
 fn open(path: &Path, options: &Options) -> Result<Box<dyn EventReader>, OpError> {
     let name = path.display().to_string();
-    let mut file =
-        File::open(path).map_err(|e| OpError::new(format!("{name}: cannot open: {e}")))?;
+    let file = File::open(path).map_err(|e| OpError::new(format!("{name}: cannot open: {e}")))?;
+    open_reader(
+        std::io::BufReader::with_capacity(1 << 16, file),
+        &name,
+        options,
+    )
+}
+
+/// A reader of a RAW stream from any input (`name` is used in errors).
+pub fn open_reader<R: std::io::Read + 'static>(
+    mut file: R,
+    name: &str,
+    options: &Options,
+) -> Result<Box<dyn EventReader>, OpError> {
     let (header, rest) = prophesee_header::read(&mut file, &name)?;
     match header.encoding {
         Some(Encoding::Evt2) => {}

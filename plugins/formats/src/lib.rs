@@ -4,6 +4,7 @@
 pub mod aedat4;
 pub mod bag;
 pub mod bag_events;
+pub mod bag_poses;
 pub mod es;
 pub mod evt2;
 pub mod evt3;
@@ -45,6 +46,8 @@ pub fn register(registry: &mut Registry) {
     registry.register(native::replay_spec());
     registry.register(native::record_spec());
     registry.register(jsonl::spec());
+    registry.register(bag_poses::replay_poses_spec());
+    registry.register(bag_poses::replay_camera_spec());
     registry.register(rpg_groundtruth::replay_poses_spec());
     registry.register(rpg_calib::replay_camera_spec());
 }

@@ -27,8 +27,8 @@ const OP_MESSAGE: u8 = 0x05;
 const OP_CHUNK: u8 = 0x06;
 const OP_DATA_END: u8 = 0x0F;
 
-pub struct Mcap {
-    input: BufReader<File>,
+pub struct Mcap<R = BufReader<File>> {
+    input: R,
     name: String,
     file_len: u64,
     pos: u64,
@@ -106,9 +106,20 @@ impl Mcap {
         let name = path.display().to_string();
         let file =
             File::open(path).map_err(|e| OpError::new(format!("{name}: cannot open: {e}")))?;
-        let file_len = file.metadata().map(|m| m.len()).unwrap_or(0);
+        let file_len = file
+            .metadata()
+            .map(|m| m.len())
+            .map_err(|e| OpError::new(format!("{name}: {e}")))?;
+        Mcap::from_reader(BufReader::with_capacity(1 << 20, file), &name, file_len)
+    }
+}
+
+impl<R: Read + Seek> Mcap<R> {
+    /// Reads from any seekable input of `file_len` bytes (`name` is used in errors).
+    pub fn from_reader(input: R, name: &str, file_len: u64) -> Result<Mcap<R>, OpError> {
+        let name = name.to_owned();
         let mut m = Mcap {
-            input: BufReader::with_capacity(1 << 20, file),
+            input,
             name,
             file_len,
             pos: 0,
@@ -138,7 +149,9 @@ impl Mcap {
             m.seek(summary)?;
             m.scan(false)?;
         } else {
-            m.scan(true)?;
+            // A damaged tail ends the scan; streaming reports it where the events stop.
+            let _ = m.scan(true);
+            m.in_chunk = false;
         }
         m.seek(data_start)?;
         m.selected = vec![true; m.topics.len()];
@@ -389,7 +402,7 @@ impl Mcap {
     }
 }
 
-impl MessageSource for Mcap {
+impl<R: Read + Seek> MessageSource for Mcap<R> {
     fn name(&self) -> &str {
         &self.name
     }

@@ -27,8 +27,8 @@ const OP_CHUNK: u8 = 0x05;
 const OP_CONNECTION: u8 = 0x07;
 
 /// A ROS 1 bag read as a stream of messages.
-pub struct Bag1 {
-    input: BufReader<File>,
+pub struct Bag1<R = BufReader<File>> {
+    input: R,
     name: String,
     file_len: u64,
     /// File offset of the next top-level record.
@@ -131,9 +131,20 @@ impl Bag1 {
         let name = path.display().to_string();
         let file =
             File::open(path).map_err(|e| OpError::new(format!("{name}: cannot open: {e}")))?;
-        let file_len = file.metadata().map(|m| m.len()).unwrap_or(u64::MAX);
+        let file_len = file
+            .metadata()
+            .map(|m| m.len())
+            .map_err(|e| OpError::new(format!("{name}: {e}")))?;
+        Bag1::from_reader(BufReader::with_capacity(1 << 20, file), &name, file_len)
+    }
+}
+
+impl<R: Read + Seek> Bag1<R> {
+    /// Reads from any seekable input of `file_len` bytes (`name` is used in errors).
+    pub fn from_reader(input: R, name: &str, file_len: u64) -> Result<Bag1<R>, OpError> {
+        let name = name.to_owned();
         let mut bag = Bag1 {
-            input: BufReader::with_capacity(1 << 20, file),
+            input,
             name,
             file_len,
             pos: 0,
@@ -179,7 +190,9 @@ impl Bag1 {
             }
         } else {
             // Not indexed (a recording cut short): find the connections in a first pass.
-            bag.scan_connections(data_start)?;
+            // A damaged tail ends the scan; streaming reports it where the events stop.
+            let _ = bag.scan_connections(data_start);
+            bag.in_chunk = false;
             bag.end = file_len;
         }
         bag.seek(data_start)?;
@@ -381,7 +394,7 @@ impl Bag1 {
     }
 }
 
-impl MessageSource for Bag1 {
+impl<R: Read + Seek> MessageSource for Bag1<R> {
     fn name(&self) -> &str {
         &self.name
     }

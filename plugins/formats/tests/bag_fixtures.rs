@@ -91,3 +91,71 @@ fn a_topic_that_is_not_events_or_missing_is_a_clear_error() {
         "{err}"
     );
 }
+
+#[test]
+fn poses_and_camera_info_from_a_ros2_mcap_bag() {
+    use flowgrasp_formats::bag_poses::{BagPoseReader, read_camera};
+    let path = data("mono_pose_camera_ros2");
+    let mut reader = BagPoseReader::open(&path, &Options::new()).unwrap();
+    let mut poses = Vec::new();
+    while let Some(p) = reader.next_pose().unwrap() {
+        poses.push(p);
+    }
+    assert_eq!(poses.len(), 20);
+    assert_eq!(poses[3].t, 100_030_000);
+    assert!((poses[3].pose.translation.vector.x - 0.3).abs() < 1e-12);
+    let camera = read_camera(&path, &Options::new()).unwrap();
+    assert_eq!(camera.resolution, Resolution::DAVIS346);
+    assert_eq!((camera.intrinsics.fx, camera.intrinsics.cy), (250.0, 131.0));
+    assert_eq!(camera.distortion.k1, -0.1);
+}
+
+#[test]
+fn poses_and_camera_sources_from_a_ros1_bag() {
+    use flowgrasp_engine::operator::{SourceOutput, SourceStatus};
+    use flowgrasp_engine::spec::Constructor;
+    use flowgrasp_engine::{BuildContext, Payload};
+    let path = data("dvs_pose_camera_ros1.bag");
+    let build = |spec: flowgrasp_engine::OperatorSpec, params: serde_json::Value| {
+        let Constructor::Source(ctor) = spec.constructor else {
+            panic!("not a source")
+        };
+        ctor(&mut BuildContext::for_test("n", params)).unwrap()
+    };
+    let params = serde_json::json!({ "path": path, "batch_poses": 8 });
+    let mut source = build(flowgrasp_formats::bag_poses::replay_poses_spec(), params);
+    let mut out = SourceOutput::new(0);
+    let mut poses = Vec::new();
+    loop {
+        let status = source.poll(&mut out).unwrap();
+        for (_, time, payload) in out.take() {
+            let Payload::Poses(batch) = payload else {
+                panic!("not poses")
+            };
+            assert_eq!(time, batch[0].t);
+            poses.extend(batch);
+        }
+        if status == SourceStatus::Done {
+            break;
+        }
+    }
+    assert_eq!(poses.len(), 30);
+    assert_eq!(poses[0].t, 1_400_000_000_000_000);
+    let r = poses[0].pose.rotation;
+    assert!(
+        (r.j - std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-12,
+        "{r:?}"
+    );
+
+    let params = serde_json::json!({ "path": path, "t_us": 5 });
+    let mut source = build(flowgrasp_formats::bag_poses::replay_camera_spec(), params);
+    let mut out = SourceOutput::new(0);
+    assert_eq!(source.poll(&mut out).unwrap(), SourceStatus::Done);
+    let records = out.take();
+    let Payload::Camera(camera) = &records[0].2 else {
+        panic!("not a camera")
+    };
+    assert_eq!(records[0].1, 5);
+    assert_eq!(camera.resolution, Resolution::DAVIS240);
+    assert_eq!(camera.intrinsics.fx, 199.0);
+}
