@@ -7,6 +7,7 @@ pub mod logging;
 mod progress;
 mod report;
 mod run;
+mod sim;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -64,6 +65,9 @@ enum Command {
         #[arg(long, default_value = "auto")]
         format: String,
     },
+    /// The simulated work cell: render views, record streams.
+    #[command(subcommand)]
+    Sim(sim::SimCommand),
     /// Convert an event file to another format (by the output's extension).
     Convert {
         input: PathBuf,
@@ -82,5 +86,6 @@ pub fn dispatch(cli: Cli) -> Result<(), Failure> {
         Command::Describe { name } => catalogue::describe(&name),
         Command::Info { file, format } => files::info(&file, &format),
         Command::Convert { input, output, format } => files::convert(&input, &output, &format),
+        Command::Sim(command) => sim::run(command),
     }
 }

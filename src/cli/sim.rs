@@ -1,0 +1,103 @@
+//! `flowgrasp sim render` and `flowgrasp sim record`: look at the simulated cell, and record
+//! its streams for replay and tests.
+
+use super::Failure;
+use clap::{Args, Subcommand};
+use flowgrasp::sim::cli::{self, RecordArgs, RenderArgs};
+use std::path::PathBuf;
+
+#[derive(Subcommand)]
+pub enum SimCommand {
+    /// Write PNGs: rendered intensity, an event frame over a time slice, a top view with ids.
+    Render(RenderOptions),
+    /// Record events, poses and ground truth of a camera trajectory to native recordings.
+    Record(RecordOptions),
+}
+
+#[derive(Args)]
+pub struct Scene {
+    /// Scene preset (three_boxes, sizes, shapes, single, cluttered) or a YAML scene file.
+    #[arg(long, default_value = "three_boxes")]
+    scene: String,
+    /// Seed of the object poses and sensor noise.
+    #[arg(long, default_value_t = 7)]
+    seed: u64,
+    /// Lighting: normal or low.
+    #[arg(long, default_value = "normal")]
+    lighting: String,
+}
+
+#[derive(Args)]
+pub struct RenderOptions {
+    #[command(flatten)]
+    scene: Scene,
+    /// Output directory.
+    #[arg(long)]
+    out: PathBuf,
+    /// Time slice of the event frame, ms.
+    #[arg(long, default_value_t = 30.0)]
+    window_ms: f64,
+    /// Camera speed during the slice, m/s.
+    #[arg(long, default_value_t = 0.1)]
+    speed: f64,
+}
+
+#[derive(Args)]
+pub struct RecordOptions {
+    #[command(flatten)]
+    scene: Scene,
+    /// Camera trajectory: linear or slosh.
+    #[arg(long, default_value = "linear")]
+    trajectory: String,
+    /// Linear speed, m/s.
+    #[arg(long, default_value_t = 0.1)]
+    speed: f64,
+    /// Simulated duration, s.
+    #[arg(long, default_value_t = 1.0)]
+    duration: f64,
+    /// Simulation slice, µs (a multiple of 2000).
+    #[arg(long, default_value_t = 10_000)]
+    slice_us: u64,
+    /// Events recording (.fgr); the other streams are written beside it.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+pub fn run(command: SimCommand) -> Result<(), Failure> {
+    match command {
+        SimCommand::Render(o) => {
+            let args = RenderArgs {
+                scene: o.scene.scene,
+                seed: o.scene.seed,
+                lighting: o.scene.lighting,
+                out: o.out,
+                window_ms: o.window_ms,
+                speed: o.speed,
+            };
+            let report = cli::render(&args).map_err(|e| Failure::runtime(format!("error: {e}")))?;
+            for path in [&report.intensity, &report.events, &report.top] {
+                println!("{}", path.display());
+            }
+            eprintln!("event frame: {} events", report.event_count);
+            Ok(())
+        }
+        SimCommand::Record(o) => {
+            let args = RecordArgs {
+                scene: o.scene.scene,
+                seed: o.scene.seed,
+                lighting: o.scene.lighting,
+                trajectory: o.trajectory,
+                speed: o.speed,
+                duration_s: o.duration,
+                slice_us: o.slice_us,
+                out: o.out,
+            };
+            let report = cli::record(&args).map_err(|e| Failure::runtime(format!("error: {e}")))?;
+            for (kind, path) in &report.files {
+                println!("{kind}: {}", path.display());
+            }
+            eprintln!("recorded {} events", report.events);
+            Ok(())
+        }
+    }
+}
