@@ -123,11 +123,74 @@ fn registration<M: Measurement>(c: &mut Criterion<M>) {
     group.finish();
 }
 
+/// 25 boxes of 8 corner blobs of 10 points: 2 000 points.
+fn box_corner_cloud() -> Vec<[f64; 3]> {
+    let mut rng = Rng::new(4);
+    let mut points = Vec::new();
+    for b in 0..25 {
+        let origin = [0.3 * (b % 5) as f64, 0.3 * (b / 5) as f64, 0.0];
+        for corner in 0..8 {
+            let c = [
+                (corner & 1) as f64 * 0.1,
+                ((corner >> 1) & 1) as f64 * 0.08,
+                ((corner >> 2) & 1) as f64 * 0.06,
+            ];
+            for _ in 0..10 {
+                points.push([0, 1, 2].map(|k| origin[k] + c[k] + 0.004 * rng.normal()));
+            }
+        }
+    }
+    points
+}
+
+fn clustering<M: Measurement>(c: &mut Criterion<M>) {
+    use flowgrasp_operators::cloud_cluster::{
+        ClusterConfig, IncrementalClusterer, clusters_from_scratch,
+    };
+    let cloud = box_corner_cloud();
+    let config = ClusterConfig {
+        tolerance: 0.12,
+        min_size: 3,
+        max_size: 100_000,
+        accumulate: false,
+    };
+    let mut group = c.benchmark_group("clustering_2000_points");
+    group.throughput(Throughput::Elements(cloud.len() as u64));
+    group.bench_function("union_find_kd_tree", |b| {
+        b.iter(|| black_box(clusters_from_scratch(black_box(&cloud), &config).len()))
+    });
+    group.bench_function("dataflow_from_scratch", |b| {
+        b.iter(|| {
+            black_box(
+                IncrementalClusterer::new(config)
+                    .update(black_box(&cloud))
+                    .len(),
+            )
+        })
+    });
+    // The incremental case: the cloud changes by one box (80 points) per update.
+    let mut moved = cloud.clone();
+    for p in moved[..80].iter_mut() {
+        p[2] += 0.5;
+    }
+    group.bench_function("dataflow_update_80_points", |b| {
+        let mut clusterer = IncrementalClusterer::new(config);
+        clusterer.update(&cloud);
+        let mut flip = false;
+        b.iter(|| {
+            flip = !flip;
+            black_box(clusterer.update(if flip { &moved } else { &cloud }).len())
+        })
+    });
+    group.finish();
+}
+
 fn run<M: Measurement>(c: &mut Criterion<M>) {
     noise_filter(c);
     eharris(c);
     mems(c);
     registration(c);
+    clustering(c);
 }
 
 /// CPU time of the benchmark thread by default (the machine is shared); wall-clock time with

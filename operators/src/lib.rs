@@ -3,6 +3,7 @@
 
 use flowgrasp_engine::Registry;
 
+pub mod cloud_cluster;
 pub mod cloud_outlier;
 pub mod corners_eharris;
 pub mod event_windows;
@@ -32,4 +33,5 @@ pub fn register(registry: &mut Registry) {
     registry.register(orientation_pca::spec());
     registry.register(register_inexact_model::spec());
     registry.register(cloud_outlier::spec());
+    registry.register(cloud_cluster::spec());
 }
