@@ -12,11 +12,23 @@ fn file(data: &[u8]) -> Vec<u8> {
     if data.starts_with(header::MAGIC) {
         return data.to_vec();
     }
-    let Some((first, rest)) = data.split_first() else { return Vec::new() };
+    let Some((first, rest)) = data.split_first() else {
+        return Vec::new();
+    };
     let compression = [Compression::None, Compression::Lz4, Compression::Zstd][*first as usize % 3];
     let streams = [
-        Stream { id: 0, type_id: "EVTS".into(), name: "events".into(), size: Some((64, 48)) },
-        Stream { id: 1, type_id: "IMUS".into(), name: "imu".into(), size: None },
+        Stream {
+            id: 0,
+            type_id: "EVTS".into(),
+            name: "events".into(),
+            size: Some((64, 48)),
+        },
+        Stream {
+            id: 1,
+            type_id: "IMUS".into(),
+            name: "imu".into(),
+            size: None,
+        },
     ];
     let mut bytes = header::write(compression, -1, &streams);
     bytes.extend_from_slice(rest);
@@ -26,7 +38,12 @@ fn file(data: &[u8]) -> Vec<u8> {
 fuzz_target!(|data: &[u8]| {
     let bytes = file(data);
     for on_error in [OnError::Fail, OnError::Skip] {
-        let Ok(mut reader) = Aedat4Reader::new(std::io::Cursor::new(&bytes[..]), "fuzz.aedat4", None, on_error) else {
+        let Ok(mut reader) = Aedat4Reader::new(
+            std::io::Cursor::new(&bytes[..]),
+            "fuzz.aedat4",
+            None,
+            on_error,
+        ) else {
             return;
         };
         let resolution = reader.resolution();
@@ -36,7 +53,10 @@ fuzz_target!(|data: &[u8]| {
             out.clear();
             let more = reader.read(&mut out, 4096);
             for e in &out {
-                assert!(resolution.is_none_or(|r| r.contains(e.x, e.y)), "events stay inside the sensor");
+                assert!(
+                    resolution.is_none_or(|r| r.contains(e.x, e.y)),
+                    "events stay inside the sensor"
+                );
                 let _ = reader.locate(last);
                 last += 1;
             }

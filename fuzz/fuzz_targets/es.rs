@@ -11,7 +11,9 @@ fn file(data: &[u8]) -> Vec<u8> {
     if data.starts_with(MAGIC) {
         return data.to_vec();
     }
-    let Some((first, rest)) = data.split_first() else { return Vec::new() };
+    let Some((first, rest)) = data.split_first() else {
+        return Vec::new();
+    };
     let kind = first % 3;
     let mut bytes = MAGIC.to_vec();
     bytes.extend_from_slice(&[2, 0, 0, kind]);
@@ -25,7 +27,12 @@ fn file(data: &[u8]) -> Vec<u8> {
 fuzz_target!(|data: &[u8]| {
     let bytes = file(data);
     for (on_error, flip_y) in [(OnError::Fail, true), (OnError::Skip, false)] {
-        let Ok(mut reader) = EsReader::new(std::io::Cursor::new(&bytes[..]), "fuzz.es", flip_y, on_error) else {
+        let Ok(mut reader) = EsReader::new(
+            std::io::Cursor::new(&bytes[..]),
+            "fuzz.es",
+            flip_y,
+            on_error,
+        ) else {
             return;
         };
         let resolution = reader.resolution();

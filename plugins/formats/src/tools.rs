@@ -57,7 +57,14 @@ pub fn info(path: &Path, format_name: &str) -> Result<Value, OpError> {
             break;
         }
     }
-    Ok(describe(format.name, reader.as_ref(), &span))
+    let mut info = describe(format.name, reader.as_ref(), &span);
+    // AEDAT4 files also hold frames, IMU samples and triggers: list every stream.
+    if format.name == "aedat4"
+        && let (Value::Object(map), Ok(Value::Object(streams))) = (&mut info, crate::aedat4::aedat4_streams(path))
+    {
+        map.extend(streams);
+    }
+    Ok(info)
 }
 
 fn describe(format: &str, reader: &dyn EventReader, span: &Span) -> Value {

@@ -91,6 +91,10 @@ fn info_reports_the_exact_time_span() {
     assert_eq!(info["t_first_us"], 1_700_000_000_000_021u64);
     assert_eq!(info["t_last_us"], 1_700_000_000_387_720u64);
     assert_eq!(info["width"], 346);
+    // The non-event streams are reported too (merged from aedat4_streams).
+    assert_eq!(info["compression"], "ZSTD");
+    assert_eq!(info["streams"][1]["type"], "IMUS");
+    assert_eq!(info["streams"][2]["elements"], 10);
 }
 
 fn sample_events(n: usize) -> Vec<Event> {

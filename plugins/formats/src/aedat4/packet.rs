@@ -82,7 +82,7 @@ pub struct BadEvent {
     pub what: String,
 }
 
-/// Decodes `count` Event structs from `bytes` into `out`, checking timestamps (>= 0) and
+/// Decodes the Event structs of `bytes` into `out`, checking timestamps (>= 0) and
 /// coordinates (inside `resolution`, when known). On a bad event, `out` has the events
 /// before it.
 pub fn decode_events(
@@ -90,35 +90,51 @@ pub fn decode_events(
     resolution: Option<Resolution>,
     out: &mut Vec<Event>,
 ) -> Result<(), BadEvent> {
-    let (w, h) = resolution.map_or((i16::MAX as i32 + 1, i16::MAX as i32 + 1), |r| {
-        (r.width as i32, r.height as i32)
-    });
-    out.reserve(bytes.len() / EVENT_SIZE);
+    let limit = i16::MAX as u32 + 1;
+    let (w, h) = resolution.map_or((limit, limit), |r| (r.width as u32, r.height as u32));
     let start = out.len();
-    for chunk in bytes.chunks_exact(EVENT_SIZE) {
-        let mut t = [0u8; 8];
-        t.copy_from_slice(&chunk[..8]);
-        let t = i64::from_le_bytes(t);
-        let x = i16::from_le_bytes([chunk[8], chunk[9]]) as i32;
-        let y = i16::from_le_bytes([chunk[10], chunk[11]]) as i32;
-        // Checked together so the common path has one well-predicted branch.
-        if t < 0 || !(0..w).contains(&x) || !(0..h).contains(&y) {
-            let index = out.len() - start;
-            let what = if t < 0 {
-                format!("event {index} of the packet has a negative timestamp {t}")
-            } else {
-                format!("event {index} of the packet at ({x}, {y}) is outside the {w}x{h} sensor")
-            };
-            return Err(BadEvent { index, what });
+    // Decode first, check after: two tight loops the compiler vectorises. As unsigned
+    // numbers, negative times are above i64::MAX and negative coordinates above i16::MAX.
+    out.extend(bytes.chunks_exact(EVENT_SIZE).map(|c| {
+        let field = |at: usize| {
+            u64::from_le_bytes([
+                c[at],
+                c[at + 1],
+                c[at + 2],
+                c[at + 3],
+                c[at + 4],
+                c[at + 5],
+                c[at + 6],
+                c[at + 7],
+            ])
+        };
+        Event {
+            t: field(0),
+            x: u16::from_le_bytes([c[8], c[9]]),
+            y: u16::from_le_bytes([c[10], c[11]]),
+            polarity: c[12] != 0,
         }
-        out.push(Event {
-            t: t as u64,
-            x: x as u16,
-            y: y as u16,
-            polarity: chunk[12] != 0,
-        });
+    }));
+    let bad = |e: &Event| e.t > i64::MAX as u64 || e.x as u32 >= w || e.y as u32 >= h;
+    let any_bad = out[start..].iter().fold(false, |acc, e| acc | bad(e));
+    if !any_bad {
+        return Ok(());
     }
-    Ok(())
+    let index = out[start..].iter().position(bad).unwrap_or(0);
+    let e = out[start + index];
+    out.truncate(start + index);
+    let what = if e.t > i64::MAX as u64 {
+        format!(
+            "event {index} of the packet has a negative timestamp {}",
+            e.t as i64
+        )
+    } else {
+        format!(
+            "event {index} of the packet at ({}, {}) is outside the {w}x{h} sensor",
+            e.x as i16, e.y as i16
+        )
+    };
+    Err(BadEvent { index, what })
 }
 
 /// Encodes events as one size-prefixed `EventPacket` flatbuffer, laid out as dv-processing

@@ -21,6 +21,16 @@ pub struct StreamCounts {
     pub bytes: u64,
 }
 
+/// Where the events of the packet just read went.
+enum Next {
+    /// Straight into the caller's batch (this many).
+    Direct(usize),
+    /// Into `pending`: the packet is larger than the room left in the batch.
+    Pending,
+    /// No more packets.
+    End,
+}
+
 /// How far back `locate` can map an event index to its packet.
 const RECENT_PACKETS: usize = 4096;
 
@@ -173,12 +183,12 @@ impl<R: Read + Seek> Aedat4Reader<R> {
         self.input.read_exact(&mut self.raw)
     }
 
-    /// Reads packets until one yields events (into `pending`) or the packets end.
-    /// Returns false at the end.
-    fn next_packet(&mut self) -> Result<bool, OpError> {
+    /// Reads packets until one yields events (into `out` when they fit in `room`, else into
+    /// `pending`) or the packets end.
+    fn next_packet(&mut self, out: &mut Vec<Event>, room: usize) -> Result<Next, OpError> {
         loop {
             if self.offset >= self.end {
-                return Ok(false);
+                return Ok(Next::End);
             }
             let (number, offset) = (self.packet, self.offset);
             if self.end - offset < 8 {
@@ -188,7 +198,7 @@ impl<R: Read + Seek> Aedat4Reader<R> {
                     offset,
                     "file ends inside the packet header (truncated)",
                 )?;
-                return Ok(false);
+                return Ok(Next::End);
             }
             let mut head = [0u8; 8];
             self.input
@@ -206,7 +216,7 @@ impl<R: Read + Seek> Aedat4Reader<R> {
                     offset,
                     &format!("impossible packet size {size} (stream {stream_id})"),
                 )?;
-                return Ok(false);
+                return Ok(Next::End);
             }
             let size = size as u64;
             if size > available {
@@ -216,7 +226,7 @@ impl<R: Read + Seek> Aedat4Reader<R> {
                     offset,
                     &format!("packet of {size} bytes but only {available} remain (truncated file, stream {stream_id})"),
                 )?;
-                return Ok(false);
+                return Ok(Next::End);
             }
             self.offset = offset + 8 + size;
             let counts = self.counts.entry(stream_id).or_default();
@@ -239,49 +249,82 @@ impl<R: Read + Seek> Aedat4Reader<R> {
             }
             self.read_bytes(size as usize)
                 .map_err(|e| self.error(number, offset, &format!("read error: {e}")))?;
-            let mut plain = std::mem::take(&mut self.plain);
-            let decoded = packet::decompress(self.header.compression, &self.raw, &mut plain)
-                .and_then(|()| self.decode(&plain));
-            self.plain = plain;
-            match decoded {
-                Ok(None) => {}
-                Ok(Some(bad)) => {
-                    // Events before the bad one are delivered in fail mode; in skip mode the
-                    // whole packet is dropped.
-                    if self.on_error == OnError::Fail {
-                        self.note_packet(number, offset);
-                        return Err(self.error(number, offset, &bad));
-                    }
-                    self.pending.clear();
-                    self.corrupt(number, offset, &bad)?;
-                    continue;
-                }
-                Err(what) => {
-                    self.pending.clear();
+            let compressed = self.header.compression != Compression::None;
+            if compressed {
+                let mut plain = std::mem::take(&mut self.plain);
+                let result = packet::decompress(self.header.compression, &self.raw, &mut plain);
+                self.plain = plain;
+                if let Err(what) = result {
                     self.corrupt(number, offset, &what)?;
                     continue;
                 }
             }
-            if self.pending.is_empty() {
-                continue;
+            let data = if compressed {
+                std::mem::take(&mut self.plain)
+            } else {
+                std::mem::take(&mut self.raw)
+            };
+            let decoded = self.decode(&data, out, room, number, offset);
+            if compressed {
+                self.plain = data;
+            } else {
+                self.raw = data;
             }
-            self.note_packet(number, offset);
-            return Ok(true);
+            match decoded? {
+                Some(next) => return Ok(next),
+                None => continue,
+            }
         }
     }
 
-    /// Decodes the events of a decompressed packet into `pending`. `Ok(Some(what))` names a
-    /// bad event; `pending` then holds the events before it.
-    fn decode(&mut self, plain: &[u8]) -> Result<Option<String>, String> {
-        let body = packet::flatbuffer(plain, "EVTS")?;
-        let (bytes, _) = packet::elements(body, EVENT_SIZE)?;
-        self.pending.clear();
-        self.pending_at = 0;
-        Ok(
-            packet::decode_events(bytes, self.resolution, &mut self.pending)
-                .err()
-                .map(|bad| bad.what),
-        )
+    /// Decodes a decompressed event packet into `out` when it fits in `room`, else into
+    /// `pending`. `None`: the packet was empty or skipped.
+    fn decode(
+        &mut self,
+        data: &[u8],
+        out: &mut Vec<Event>,
+        room: usize,
+        number: u64,
+        offset: u64,
+    ) -> Result<Option<Next>, OpError> {
+        let located =
+            packet::flatbuffer(data, "EVTS").and_then(|body| packet::elements(body, EVENT_SIZE));
+        let (bytes, count) = match located {
+            Ok(found) => found,
+            Err(what) => {
+                self.corrupt(number, offset, &what)?;
+                return Ok(None);
+            }
+        };
+        if count == 0 {
+            return Ok(None);
+        }
+        let direct = count <= room;
+        let before = out.len();
+        let target = if direct { &mut *out } else { &mut self.pending };
+        let result = packet::decode_events(bytes, self.resolution, target);
+        self.note_packet(number, offset);
+        match result {
+            Ok(()) if direct => {
+                self.delivered += count as u64;
+                Ok(Some(Next::Direct(count)))
+            }
+            Ok(()) => Ok(Some(Next::Pending)),
+            Err(bad) if self.on_error == OnError::Fail => {
+                // The events before the bad one are handed out (those in `pending` by `read`).
+                if direct {
+                    self.delivered += bad.index as u64;
+                }
+                Err(self.error(number, offset, &bad.what))
+            }
+            Err(bad) => {
+                out.truncate(before);
+                self.pending.clear();
+                self.recent.pop_back();
+                self.corrupt(number, offset, &bad.what)?;
+                Ok(None)
+            }
+        }
     }
 
     fn note_packet(&mut self, number: u64, offset: u64) {
@@ -321,9 +364,10 @@ impl<R: Read + Seek> EventReader for Aedat4Reader<R> {
             if self.pending_at == self.pending.len() {
                 self.pending.clear();
                 self.pending_at = 0;
-                match self.next_packet() {
-                    Ok(true) => {}
-                    Ok(false) => self.done = true,
+                match self.next_packet(out, room) {
+                    Ok(Next::Direct(n)) => room -= n,
+                    Ok(Next::Pending) => {}
+                    Ok(Next::End) => self.done = true,
                     Err(e) => {
                         // Hand out what the failing packet decoded before its bad event.
                         self.delivered += self.pending.len() as u64;
