@@ -150,8 +150,8 @@ fn adapter_behaviour() {
 
     // A failing source: everything emitted before the failure reaches the sink.
     let yaml = "version: 1\nname: t\nnodes:\n  - id: src\n    op: test.counter\n    params: { n: 4, fail: true }\n  - id: sink\n    op: test.collect\n    inputs: { in: src.events }\n";
-    let registry = registry();
-    let g = graph::load_str(yaml, "t.yaml", std::path::Path::new(""), &registry, &[]).unwrap();
+    let reg = registry();
+    let g = graph::load_str(yaml, "t.yaml", std::path::Path::new(""), &reg, &[]).unwrap();
     for workers in [1, 3] {
         SEEN.lock().unwrap().clear();
         let summary = runtime::run(&g, Arc::new(registry()), &RunOptions::workers(workers)).unwrap();
