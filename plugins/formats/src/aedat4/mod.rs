@@ -4,6 +4,7 @@
 
 mod flatbuf;
 pub mod header;
+mod lz4frame;
 pub mod packet;
 mod reader;
 mod writer;
@@ -166,7 +167,9 @@ fn count_elements(
         raw.resize(size as usize, 0);
         input.read_exact(&mut raw).map_err(|e| e.to_string())?;
         let n = packet::decompress(header.compression, &raw, &mut plain)
-            .and_then(|()| packet::flatbuffer(&plain, &stream.type_id).map(|b| b.to_vec()))
+            .and_then(|used| {
+                packet::flatbuffer(&plain[..used], &stream.type_id).map(|b| b.to_vec())
+            })
             .and_then(|body| {
                 if stream.type_id == "FRME" {
                     Ok(1)

@@ -20,26 +20,31 @@ pub const MAX_PACKET: usize = 256 << 20;
 /// Bytes of one `Event` struct.
 pub const EVENT_SIZE: usize = 16;
 
-/// Decompresses one packet's bytes into `out` (cleared first).
-pub fn decompress(compression: Compression, raw: &[u8], out: &mut Vec<u8>) -> Result<(), String> {
-    out.clear();
-    let limit = MAX_PACKET as u64 + 1;
-    let result = match compression {
+/// Decompresses one packet's bytes into `out[..n]` and returns `n`. `out` is a reused
+/// scratch buffer: it only grows, and its bytes past `n` mean nothing.
+pub fn decompress(
+    compression: Compression,
+    raw: &[u8],
+    out: &mut Vec<u8>,
+) -> Result<usize, String> {
+    let n = match compression {
         Compression::None => {
+            out.clear();
             out.extend_from_slice(raw);
-            Ok(0)
+            raw.len()
         }
-        Compression::Lz4 => lz4_flex::frame::FrameDecoder::new(raw)
-            .take(limit)
-            .read_to_end(out),
-        Compression::Zstd => zstd::stream::read::Decoder::with_buffer(raw)
-            .and_then(|decoder| decoder.take(limit).read_to_end(out)),
+        Compression::Lz4 => super::lz4frame::decompress(raw, out, MAX_PACKET)?,
+        Compression::Zstd => {
+            out.clear();
+            zstd::stream::read::Decoder::with_buffer(raw)
+                .and_then(|decoder| decoder.take(MAX_PACKET as u64 + 1).read_to_end(out))
+                .map_err(|e| format!("corrupt ZSTD data: {e}"))?
+        }
     };
-    result.map_err(|e| format!("corrupt {} data: {e}", compression.name()))?;
-    if out.len() > MAX_PACKET {
+    if n > MAX_PACKET {
         return Err(format!("decompresses to more than {MAX_PACKET} bytes"));
     }
-    Ok(())
+    Ok(n)
 }
 
 /// The flatbuffer inside a decompressed packet (without its size prefix), checking the
@@ -193,8 +198,8 @@ mod tests {
         for compression in [Compression::None, Compression::Lz4, Compression::Zstd] {
             let (mut raw, mut plain) = (Vec::new(), Vec::new());
             compress(compression, &packet, &mut raw).unwrap();
-            decompress(compression, &raw, &mut plain).unwrap();
-            let body = flatbuffer(&plain, "EVTS").unwrap();
+            let n = decompress(compression, &raw, &mut plain).unwrap();
+            let body = flatbuffer(&plain[..n], "EVTS").unwrap();
             let (bytes, count) = elements(body, EVENT_SIZE).unwrap();
             assert_eq!(count, 2);
             let mut out = Vec::new();

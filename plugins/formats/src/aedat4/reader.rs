@@ -48,6 +48,7 @@ pub struct Aedat4Reader<R: Read + Seek> {
     /// Number of the next packet (all streams, 0-based).
     packet: u64,
     raw: Vec<u8>,
+    /// Decompressed packet bytes (a prefix of it; the buffer only grows).
     plain: Vec<u8>,
     /// Decoded events of the current packet not yet handed out.
     pending: Vec<Event>,
@@ -250,13 +251,14 @@ impl<R: Read + Seek> Aedat4Reader<R> {
             self.read_bytes(size as usize)
                 .map_err(|e| self.error(number, offset, &format!("read error: {e}")))?;
             let compressed = self.header.compression != Compression::None;
+            let mut used = self.raw.len();
             if compressed {
-                let mut plain = std::mem::take(&mut self.plain);
-                let result = packet::decompress(self.header.compression, &self.raw, &mut plain);
-                self.plain = plain;
-                if let Err(what) = result {
-                    self.corrupt(number, offset, &what)?;
-                    continue;
+                match packet::decompress(self.header.compression, &self.raw, &mut self.plain) {
+                    Ok(n) => used = n,
+                    Err(what) => {
+                        self.corrupt(number, offset, &what)?;
+                        continue;
+                    }
                 }
             }
             let data = if compressed {
@@ -264,7 +266,7 @@ impl<R: Read + Seek> Aedat4Reader<R> {
             } else {
                 std::mem::take(&mut self.raw)
             };
-            let decoded = self.decode(&data, out, room, number, offset);
+            let decoded = self.decode(&data[..used], out, room, number, offset);
             if compressed {
                 self.plain = data;
             } else {
