@@ -1,1 +1,61 @@
-fn main() {}
+//! Real-time factor of the simulated cell: one second of camera motion at 0.1 m/s over the
+//! `three_boxes` scene (events included), on one core. RTF = simulated time / wall time;
+//! the target is RTF >= 1. Run: `cargo bench -p flowgrasp-sim --bench realtime`.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use flowgrasp_sim::scene::{Lighting, SceneSpec};
+use flowgrasp_sim::trajectory::Trajectory;
+use flowgrasp_sim::world::{World, WorldConfig};
+use std::time::Instant;
+
+fn one_second(lighting: Lighting) -> (usize, u64) {
+    let spec = SceneSpec::preset("three_boxes").expect("preset");
+    let mut config = WorldConfig::new(spec, 7, lighting);
+    config.trajectory = Trajectory::Linear { speed: 0.1 };
+    let mut world = World::new(config).expect("world");
+    let mut events = 0;
+    while world.now_us() < 1_000_000 {
+        events += world.step(10_000).events.len();
+    }
+    (events, world.renders)
+}
+
+/// CPU time of this thread (user + system), seconds, from /proc (Linux; 10 ms ticks). The
+/// machine is shared, so wall time overstates the cost; both are reported.
+fn thread_cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/thread-self/stat").ok()?;
+    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
+    let rest = stat.rsplit_once(')')?.1;
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
+fn bench(c: &mut Criterion) {
+    // One timed run first, for the figures the note reports.
+    for lighting in [Lighting::Normal, Lighting::Low] {
+        let start = Instant::now();
+        let cpu0 = thread_cpu_seconds();
+        let (events, renders) = one_second(lighting);
+        let wall = start.elapsed().as_secs_f64();
+        let cpu = cpu0
+            .zip(thread_cpu_seconds())
+            .map(|(a, b)| b - a)
+            .unwrap_or(f64::NAN);
+        println!(
+            "three_boxes {lighting:?} light, 1 s at 0.1 m/s: {events} events ({:.3} Mev/s of simulated time), {renders} renders, wall {wall:.3} s (RTF {:.2}), CPU {cpu:.2} s (RTF {:.2})",
+            events as f64 / 1e6,
+            1.0 / wall,
+            1.0 / cpu
+        );
+    }
+    let mut group = c.benchmark_group("sim_cell");
+    group.sample_size(10);
+    group.bench_function("three_boxes_1s_linear_0.1mps", |b| {
+        b.iter(|| one_second(Lighting::Normal))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -53,7 +53,7 @@ impl WorldConfig {
             lighting,
             events: EventConfig::for_lighting(lighting),
             mounting: MountingErrors::default(),
-            start_pose: [0.7, 0.0, 0.45, 0.0],
+            start_pose: [0.7, 0.08, 0.5, 0.0],
             tcp_length: 0.25,
             max_aperture: Reach::default().max_aperture,
             closing_time_s: 1.0,
@@ -395,7 +395,14 @@ impl World {
                     (s * 1e6) as u64,
                 );
                 self.render_at(tr, &pose, &mut out);
-                self.next_render_us = tr + self.render_step_us();
+                // Spread the renders evenly up to the slice end, which needs one anyway.
+                let dt = self.render_step_us().max(1);
+                let remaining = t1.saturating_sub(tr);
+                self.next_render_us = if remaining > 0 {
+                    tr + (remaining / remaining.div_ceil(dt)).max(1)
+                } else {
+                    tr + dt
+                };
             }
             t = tb;
         }

@@ -59,8 +59,8 @@ pub fn cell_params() -> Vec<ParamSpec> {
         ParamSpec::float("speed", 0.1, "speed of the linear trajectory, m/s").range(0.0, 1.0),
         list(
             "start_pose",
-            &[0.7, 0.0, 0.45, 0.0],
-            "initial TCP pose pointing down: x, y, z (m), yaw (deg)",
+            &[0.7, 0.08, 0.5, 0.0],
+            "initial TCP pose pointing down: x, y, z (m), yaw (deg); the default centres the camera over the objects",
         ),
         list(
             "tilt_deg",

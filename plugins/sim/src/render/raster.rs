@@ -84,13 +84,21 @@ impl Renderer {
         frame.object.resize(n, 0);
         let objects = self.prepare(scene, camera);
         let rotation = camera.rotation.to_rotation_matrix();
+        let env = TraceEnv {
+            origin: camera.translation.vector,
+            scale: scene.lighting.scale(),
+            table_shade: AMBIENT + (1.0 - AMBIENT) * scene.light_dir.z.max(0.0),
+        };
         let mut keys = vec![0u16; n];
         let mut min_depth = f64::INFINITY;
+        let (mut row, mut candidates) = (Vec::new(), Vec::new());
         for v in 0..h {
+            objects_in_row(&objects, v as i32, &mut row);
             for u in 0..w {
                 let i = v * w + u;
                 let dir = rotation * self.bearings[i];
-                let hit = self.trace(scene, camera, &objects, &dir, u as i32, v as i32);
+                candidates_at(&objects, &row, u as i32, &mut candidates);
+                let hit = self.trace(scene, &env, &objects, &candidates, &dir);
                 keys[i] = hit.key;
                 frame.object[i] = hit.object;
                 frame.intensity[i] = hit.radiance as f32;
@@ -120,23 +128,25 @@ impl Renderer {
             (-0.375, 0.125),
         ];
         for v in 0..h {
+            objects_in_row(&objects, v as i32, &mut row);
             for u in 0..w {
                 let i = v * w + u;
                 if !edge[i] {
                     continue;
                 }
+                candidates_at(&objects, &row, u as i32, &mut candidates);
                 let mut sum = 0.0;
                 for (du, dv) in OFFSETS {
                     let b = self.intrinsics.back_project(u as f64 + du, v as f64 + dv);
                     sum += self
-                        .trace(scene, camera, &objects, &(rotation * b), u as i32, v as i32)
+                        .trace(scene, &env, &objects, &candidates, &(rotation * b))
                         .radiance;
                 }
                 frame.intensity[i] = (sum / 4.0) as f32;
             }
         }
         for i in 0..n {
-            frame.log[i] = (frame.intensity[i] as f64 + LOG_EPS).ln() as f32;
+            frame.log[i] = (frame.intensity[i] + LOG_EPS as f32).ln();
         }
         frame.min_depth = min_depth;
     }
@@ -193,30 +203,31 @@ impl Renderer {
             .collect()
     }
 
-    /// The surface a world-frame ray from the camera centre meets first.
+    /// The surface a world-frame ray from the camera centre meets first. `candidates` are
+    /// the objects whose image bounding box holds the pixel.
+    #[inline]
     fn trace(
         &self,
         scene: &Scene,
-        camera: &Isometry3<f64>,
+        env: &TraceEnv,
         objects: &[PreparedObject],
+        candidates: &[usize],
         dir: &Vector3<f64>,
-        u: i32,
-        v: i32,
     ) -> Hit {
-        let scale = scene.lighting.scale();
-        let mut best: Option<Hit> = None;
-        for o in objects {
-            let [u0, u1, v0, v1] = o.bbox;
-            if u < u0 || u > u1 || v < v0 || v > v1 {
-                continue;
-            }
+        let mut best = Hit {
+            key: SURFACE_FLOOR,
+            object: 0,
+            radiance: env.scale * FLOOR_RADIANCE,
+            depth: f64::INFINITY,
+        };
+        for &index in candidates {
+            let o = &objects[index];
             let (mut enter, mut exit, mut face) = (0.0f64, f64::INFINITY, usize::MAX);
-            let mut inside = true;
             for (k, (normal, offset, _)) in o.planes.iter().enumerate() {
                 let nb = normal.dot(dir);
                 if nb.abs() < 1e-12 {
                     if *offset < 0.0 {
-                        inside = false;
+                        face = usize::MAX;
                         break;
                     }
                     continue;
@@ -231,38 +242,32 @@ impl Renderer {
                     exit = t;
                 }
                 if enter > exit {
-                    inside = false;
+                    face = usize::MAX;
                     break;
                 }
             }
-            if !inside || face == usize::MAX {
-                continue;
-            }
             // Depth along the optical axis: the bearing has z = 1 in the camera frame, and
             // `dir` is that bearing rotated, so the ray parameter is the depth.
-            if best.as_ref().is_none_or(|b| enter < b.depth) {
-                let radiance = scale * o.albedo * o.planes[face].2;
-                best = Some(Hit {
+            if face != usize::MAX && enter < best.depth {
+                best = Hit {
                     key: o.id * 16 + face as u16,
                     object: o.id,
-                    radiance,
+                    radiance: env.scale * o.albedo * o.planes[face].2,
                     depth: enter,
-                });
+                };
             }
         }
-        let origin = camera.translation.vector;
         // The table plane z = 0, if the ray goes down towards it before any object hit.
         if dir.z < -1e-12 {
-            let s = -origin.z / dir.z;
-            if s > 0.0 && best.as_ref().is_none_or(|b| s < b.depth) {
-                let (x, y) = (origin.x + s * dir.x, origin.y + s * dir.y);
+            let s = -env.origin.z / dir.z;
+            if s > 0.0 && s < best.depth {
+                let (x, y) = (env.origin.x + s * dir.x, env.origin.y + s * dir.y);
                 let table = &scene.table;
-                let shade = AMBIENT + (1.0 - AMBIENT) * scene.light_dir.z.max(0.0);
-                let hit = if scene.drop_box.contains(x, y) {
+                return if scene.drop_box.contains(x, y) {
                     Hit {
                         key: SURFACE_DROP_BOX,
                         object: 0,
-                        radiance: scale * DROP_BOX_ALBEDO * shade,
+                        radiance: env.scale * DROP_BOX_ALBEDO * env.table_shade,
                         depth: s,
                     }
                 } else if table.contains(x, y) {
@@ -270,27 +275,47 @@ impl Renderer {
                     Hit {
                         key: SURFACE_TABLE,
                         object: 0,
-                        radiance: scale * albedo * shade,
+                        radiance: env.scale * albedo * env.table_shade,
                         depth: s,
                     }
                 } else {
                     Hit {
                         key: SURFACE_FLOOR,
                         object: 0,
-                        radiance: scale * FLOOR_RADIANCE,
+                        radiance: env.scale * FLOOR_RADIANCE,
                         depth: s,
                     }
                 };
-                return hit;
             }
         }
-        best.unwrap_or(Hit {
-            key: SURFACE_FLOOR,
-            object: 0,
-            radiance: scale * FLOOR_RADIANCE,
-            depth: f64::INFINITY,
-        })
+        best
     }
+}
+
+/// Per-render constants of `trace`.
+struct TraceEnv {
+    origin: Vector3<f64>,
+    scale: f64,
+    table_shade: f64,
+}
+
+/// Objects whose bounding box spans row `v`.
+fn objects_in_row(objects: &[PreparedObject], v: i32, out: &mut Vec<usize>) {
+    out.clear();
+    out.extend(
+        (0..objects.len()).filter(|&k| (objects[k].bbox[2]..=objects[k].bbox[3]).contains(&v)),
+    );
+}
+
+/// Of those, the ones whose bounding box holds column `u`.
+#[inline]
+fn candidates_at(objects: &[PreparedObject], row: &[usize], u: i32, out: &mut Vec<usize>) {
+    out.clear();
+    out.extend(
+        row.iter()
+            .copied()
+            .filter(|&i| (objects[i].bbox[0]..=objects[i].bbox[1]).contains(&u)),
+    );
 }
 
 #[cfg(test)]

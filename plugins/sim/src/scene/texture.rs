@@ -9,7 +9,8 @@ use rand::RngExt;
 pub struct NoiseTexture {
     /// World coordinates of cell (0, 0) and the cell size, metres.
     origin: (f64, f64),
-    cell: f64,
+    /// 1 / cell size (cells per metre).
+    inv_cell: f64,
     width: usize,
     height: usize,
     values: Vec<f32>,
@@ -26,7 +27,7 @@ impl NoiseTexture {
             .collect();
         NoiseTexture {
             origin: (x0, y0),
-            cell,
+            inv_cell: 1.0 / cell,
             width,
             height,
             values,
@@ -36,8 +37,8 @@ impl NoiseTexture {
     /// Bilinear lookup; clamps at the border.
     #[inline]
     pub fn sample(&self, x: f64, y: f64) -> f32 {
-        let fx = ((x - self.origin.0) / self.cell).clamp(0.0, (self.width - 2) as f64);
-        let fy = ((y - self.origin.1) / self.cell).clamp(0.0, (self.height - 2) as f64);
+        let fx = ((x - self.origin.0) * self.inv_cell).clamp(0.0, (self.width - 2) as f64);
+        let fy = ((y - self.origin.1) * self.inv_cell).clamp(0.0, (self.height - 2) as f64);
         let (ix, iy) = (fx as usize, fy as usize);
         let (tx, ty) = ((fx - ix as f64) as f32, (fy - iy as f64) as f32);
         let i = iy * self.width + ix;
