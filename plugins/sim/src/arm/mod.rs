@@ -579,4 +579,50 @@ mod tests {
         assert!(notices[0].1.contains("workspace"));
         assert!(!arm.is_moving());
     }
+
+    #[test]
+    fn joint_velocity_stops_at_the_joint_limit() {
+        let mut arm = arm_above_table();
+        let speed = arm.limits.speed[5];
+        let spin = ArmCommand::JointVelocity {
+            qd: [0.0, 0.0, 0.0, 0.0, 0.0, speed],
+            acceleration: 10.0,
+            duration_s: 20.0,
+        };
+        arm.command(&spin, 0).expect("accepted");
+        let mut t = TICK_US;
+        while t <= 10_000_000 {
+            arm.tick(t);
+            assert!(
+                arm.limits.violation(&arm.q).is_none(),
+                "left the limits at {t}: {:?}",
+                arm.q
+            );
+            t += TICK_US;
+        }
+        // Wrist 3 turned up to its +2 pi limit and the arm stopped there.
+        assert!(
+            arm.q[5] > 2.0 * std::f64::consts::PI - speed * 0.002 - 1e-9,
+            "{}",
+            arm.q[5]
+        );
+        assert!(!arm.is_moving());
+        let notices = arm.take_notices();
+        assert!(
+            notices.iter().any(|(_, n)| n.contains("joint 5")),
+            "{notices:?}"
+        );
+    }
+
+    #[test]
+    fn ik_picks_the_solution_nearest_to_the_current_joints() {
+        let arm = arm_above_table();
+        let mut pose = arm.tcp();
+        pose.translation.vector += Vector3::new(0.01, -0.01, 0.005);
+        let q = arm.solve(&pose).expect("reachable");
+        // A small move gives a small joint change (not another of the 8 branches).
+        let change = (0..6).map(|i| (q[i] - arm.q[i]).abs()).fold(0.0, f64::max);
+        assert!(change < 0.1, "joint change {change} rad for a 1.5 cm move");
+        assert!((arm.kin.fk(&q).translation.vector - pose.translation.vector).norm() < 1e-9);
+    }
 }

@@ -234,4 +234,26 @@ mod tests {
         let err = make_cell(&mut ctx).err().expect("bad slice").to_string();
         assert!(err.contains("multiple of 2000"), "{err}");
     }
+
+    /// Same seed and params: the same payloads, byte for byte (as JSON); another seed differs.
+    #[test]
+    fn outputs_are_deterministic_for_a_seed() {
+        let run = |seed: u64| -> Vec<u8> {
+            let params = serde_json::json!({"scene": "shapes", "seed": seed, "duration_s": 0.03, "trajectory": "slosh", "lighting": "low"});
+            let (mut cell, _) = build_pair(params);
+            let mut out = SourceOutput::new(0);
+            let mut bytes = Vec::new();
+            while cell.poll(&mut out).expect("poll") != SourceStatus::Done {
+                for (port, time, payload) in out.take() {
+                    bytes.extend(format!("{port} {time} ").bytes());
+                    bytes.extend(serde_json::to_vec(&payload.to_json()).expect("json"));
+                }
+            }
+            bytes
+        };
+        let a = run(5);
+        assert!(a.len() > 10_000, "{} bytes", a.len());
+        assert_eq!(a, run(5));
+        assert_ne!(a, run(6));
+    }
 }
