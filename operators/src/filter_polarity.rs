@@ -1,8 +1,9 @@
 //! `filter.polarity`: keeps the events of one polarity.
 
-use flowgrasp_engine::operator::{Operator, Output};
+use crate::per_batch::PerBatch;
+use flowgrasp_engine::operator::Operator;
 use flowgrasp_engine::spec::{OperatorSpec, ParamSpec, PortSpec};
-use flowgrasp_engine::{Event, OpError, Payload, PortKind};
+use flowgrasp_engine::{Event, PortKind};
 
 /// Keeps ON (`true`) or OFF (`false`) events.
 pub struct PolarityFilter {
@@ -15,22 +16,6 @@ impl PolarityFilter {
     }
 }
 
-impl Operator for PolarityFilter {
-    fn on_data(
-        &mut self,
-        _: usize,
-        time: u64,
-        data: Payload,
-        out: &mut Output,
-    ) -> Result<(), OpError> {
-        if let Payload::Events(mut events) = data {
-            self.apply(&mut events);
-            out.emit(0, time, Payload::Events(events));
-        }
-        Ok(())
-    }
-}
-
 pub fn spec() -> OperatorSpec {
     OperatorSpec::operator(
         "filter.polarity",
@@ -40,8 +25,12 @@ pub fn spec() -> OperatorSpec {
             struct Params {
                 keep: String,
             }
-            let keep = ctx.params::<Params>()?.keep == "on";
-            Ok(Box::new(PolarityFilter { keep }) as Box<dyn Operator>)
+            let filter = PolarityFilter {
+                keep: ctx.params::<Params>()?.keep == "on",
+            };
+            Ok(Box::new(PerBatch(move |events: &mut Vec<Event>| {
+                filter.apply(events)
+            })) as Box<dyn Operator>)
         },
     )
     .input(PortSpec::new("events", PortKind::Events, "events"))

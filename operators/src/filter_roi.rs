@@ -1,8 +1,9 @@
 //! `filter.roi`: keeps the events inside a rectangle of the sensor (a crop).
 
-use flowgrasp_engine::operator::{Operator, Output};
+use crate::per_batch::PerBatch;
+use flowgrasp_engine::operator::Operator;
 use flowgrasp_engine::spec::{OperatorSpec, ParamSpec, PortSpec};
-use flowgrasp_engine::{Event, OpError, Payload, PortKind};
+use flowgrasp_engine::{Event, PortKind};
 use serde::Deserialize;
 
 /// The rectangle `[x, x + width) x [y, y + height)`; with `translate`, kept events are
@@ -30,27 +31,17 @@ impl RoiFilter {
     }
 }
 
-impl Operator for RoiFilter {
-    fn on_data(
-        &mut self,
-        _: usize,
-        time: u64,
-        data: Payload,
-        out: &mut Output,
-    ) -> Result<(), OpError> {
-        if let Payload::Events(mut events) = data {
-            self.apply(&mut events);
-            out.emit(0, time, Payload::Events(events));
-        }
-        Ok(())
-    }
-}
-
 pub fn spec() -> OperatorSpec {
     OperatorSpec::operator(
         "filter.roi",
         "keep the events inside a rectangle of the sensor (crop)",
-        |ctx| Ok(Box::new(ctx.params::<RoiFilter>()?) as Box<dyn Operator>),
+        |ctx| {
+            let roi = ctx.params::<RoiFilter>()?;
+            Ok(
+                Box::new(PerBatch(move |events: &mut Vec<Event>| roi.apply(events)))
+                    as Box<dyn Operator>,
+            )
+        },
     )
     .input(PortSpec::new("events", PortKind::Events, "events"))
     .output(PortSpec::new(

@@ -10,6 +10,7 @@ pub mod event_windows;
 pub mod filter_polarity;
 pub mod filter_roi;
 pub mod mems;
+pub mod per_batch;
 pub mod noise_background_activity;
 pub mod orientation_pca;
 pub mod register_inexact_model;
