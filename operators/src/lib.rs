@@ -6,6 +6,7 @@ use flowgrasp_engine::Registry;
 pub mod cloud_cluster;
 pub mod cloud_outlier;
 pub mod corners_eharris;
+pub mod emvs;
 pub mod event_windows;
 pub mod filter_polarity;
 pub mod filter_roi;
@@ -35,4 +36,6 @@ pub fn register(registry: &mut Registry) {
     registry.register(register_inexact_model::spec());
     registry.register(cloud_outlier::spec());
     registry.register(cloud_cluster::spec());
+    registry.register(emvs::spec());
+    registry.register(emvs::merge_spec());
 }
