@@ -15,26 +15,30 @@ pub(crate) const BODY_PREFIX: usize = 13;
 /// Appends the body of an events block. Every `events[i].t - base` must fit in u32.
 pub(crate) fn encode_events(time: u64, base: u64, events: &[Event], body: &mut Vec<u8>) {
     let n = events.len();
-    body.reserve(BODY_PREFIX + 8 + n * 8 + n.div_ceil(8));
     body.push(ENCODING_EVENTS);
     body.extend_from_slice(&time.to_le_bytes());
     body.extend_from_slice(&(n as u32).to_le_bytes());
     body.extend_from_slice(&base.to_le_bytes());
-    for e in events {
-        body.extend_from_slice(&((e.t - base) as u32).to_le_bytes());
+    let start = body.len();
+    body.resize(start + n * 8 + n.div_ceil(8), 0);
+    // Column by column into the pre-sized buffer: simple loops the compiler vectorises.
+    let (dts, rest) = body[start..].split_at_mut(n * 4);
+    let (xs, rest) = rest.split_at_mut(n * 2);
+    let (ys, bits) = rest.split_at_mut(n * 2);
+    for (out, e) in dts.chunks_exact_mut(4).zip(events) {
+        out.copy_from_slice(&((e.t - base) as u32).to_le_bytes());
     }
-    for e in events {
-        body.extend_from_slice(&e.x.to_le_bytes());
+    for (out, e) in xs.chunks_exact_mut(2).zip(events) {
+        out.copy_from_slice(&e.x.to_le_bytes());
     }
-    for e in events {
-        body.extend_from_slice(&e.y.to_le_bytes());
+    for (out, e) in ys.chunks_exact_mut(2).zip(events) {
+        out.copy_from_slice(&e.y.to_le_bytes());
     }
-    for chunk in events.chunks(8) {
-        let mut byte = 0u8;
-        for (i, e) in chunk.iter().enumerate() {
-            byte |= (e.polarity as u8) << i;
-        }
-        body.push(byte);
+    for (byte, chunk) in bits.iter_mut().zip(events.chunks(8)) {
+        *byte = chunk
+            .iter()
+            .enumerate()
+            .fold(0u8, |b, (i, e)| b | (e.polarity as u8) << i);
     }
 }
 
@@ -55,7 +59,10 @@ pub(crate) enum Decoded {
 /// Decodes a body; events are appended to `events`. Errors say what is wrong.
 pub(crate) fn decode(body: &[u8], events: &mut Vec<Event>) -> Result<Decoded, String> {
     if body.len() < BODY_PREFIX {
-        return Err(format!("block body of {} bytes is shorter than its {BODY_PREFIX}-byte prefix", body.len()));
+        return Err(format!(
+            "block body of {} bytes is shorter than its {BODY_PREFIX}-byte prefix",
+            body.len()
+        ));
     }
     let time = u64::from_le_bytes(body[1..9].try_into().map_err(|_| "time field")?);
     let count = u32::from_le_bytes(body[9..13].try_into().map_err(|_| "count field")?) as usize;
@@ -64,30 +71,38 @@ pub(crate) fn decode(body: &[u8], events: &mut Vec<Event>) -> Result<Decoded, St
         ENCODING_EVENTS => {
             let expected = 8 + count * 8 + count.div_ceil(8);
             if data.len() != expected {
-                return Err(format!("events block of {count} events needs {expected} data bytes, has {}", data.len()));
+                return Err(format!(
+                    "events block of {count} events needs {expected} data bytes, has {}",
+                    data.len()
+                ));
             }
             let (base, rest) = data.split_at(8);
             let base = u64::from_le_bytes(base.try_into().map_err(|_| "base field")?);
             let (dts, rest) = rest.split_at(count * 4);
             let (xs, rest) = rest.split_at(count * 2);
             let (ys, bits) = rest.split_at(count * 2);
-            events.reserve(count);
-            let decoded = dts
-                .chunks_exact(4)
-                .zip(xs.chunks_exact(2))
-                .zip(ys.chunks_exact(2))
-                .enumerate()
-                .map(|(i, ((dt, x), y))| Event {
-                    t: base + u32::from_le_bytes([dt[0], dt[1], dt[2], dt[3]]) as u64,
-                    x: u16::from_le_bytes([x[0], x[1]]),
-                    y: u16::from_le_bytes([y[0], y[1]]),
-                    polarity: (bits[i >> 3] >> (i & 7)) & 1 == 1,
-                });
-            events.extend(decoded);
+            let old = events.len();
+            events.resize(old + count, Event::default());
+            let out = &mut events[old..];
+            for (e, dt) in out.iter_mut().zip(dts.chunks_exact(4)) {
+                e.t = base + u32::from_le_bytes([dt[0], dt[1], dt[2], dt[3]]) as u64;
+            }
+            for (e, x) in out.iter_mut().zip(xs.chunks_exact(2)) {
+                e.x = u16::from_le_bytes([x[0], x[1]]);
+            }
+            for (e, y) in out.iter_mut().zip(ys.chunks_exact(2)) {
+                e.y = u16::from_le_bytes([y[0], y[1]]);
+            }
+            for (chunk, byte) in out.chunks_mut(8).zip(bits) {
+                for (i, e) in chunk.iter_mut().enumerate() {
+                    e.polarity = (byte >> i) & 1 == 1;
+                }
+            }
             Ok(Decoded::Events { time })
         }
         ENCODING_JSON => {
-            let payload: Payload = serde_json::from_slice(data).map_err(|e| format!("JSON block: {e}"))?;
+            let payload: Payload =
+                serde_json::from_slice(data).map_err(|e| format!("JSON block: {e}"))?;
             Ok(Decoded::Json { time, payload })
         }
         other => Err(format!("unknown block encoding {other}")),

@@ -4,7 +4,7 @@
 //! Seconds are converted to microseconds with integer arithmetic, rounding to the nearest
 //! microsecond (half up), so `0.003811000` is exactly 3811 µs with no floating-point error.
 
-use crate::format::{no_params, Format, Options};
+use crate::format::{Format, Options, no_params};
 use flowgrasp_engine::replay::{EventReader, EventWriter};
 use flowgrasp_engine::{Event, OpError};
 use std::fs::File;
@@ -38,7 +38,8 @@ pub fn csv_format() -> Format {
 }
 
 fn open_text(path: &Path, _: &Options) -> Result<Box<dyn EventReader>, OpError> {
-    let file = File::open(path).map_err(|e| OpError::new(format!("{}: cannot open: {e}", path.display())))?;
+    let file = File::open(path)
+        .map_err(|e| OpError::new(format!("{}: cannot open: {e}", path.display())))?;
     Ok(Box::new(TextReader::new(file, &path.display().to_string())))
 }
 
@@ -98,7 +99,12 @@ impl<R: Read> TextReader<R> {
             match self.input.read(&mut self.buf[len..]) {
                 Ok(n) => break n,
                 Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
-                Err(e) => return Err(OpError::new(format!("{}:{}: read error: {e}", self.name, self.line))),
+                Err(e) => {
+                    return Err(OpError::new(format!(
+                        "{}:{}: read error: {e}",
+                        self.name, self.line
+                    )));
+                }
             }
         };
         self.buf.truncate(len + n);
@@ -126,7 +132,11 @@ impl<R: Read> TextReader<R> {
         let style = match self.style {
             Some(style) => style,
             None => {
-                let style = if line.contains(&b',') { Style::Csv } else { Style::Seconds };
+                let style = if line.contains(&b',') {
+                    Style::Csv
+                } else {
+                    Style::Seconds
+                };
                 self.style = Some(style);
                 if line.iter().any(|b| b.is_ascii_alphabetic()) {
                     self.skip_line(); // header line such as `t,x,y,p`
@@ -147,7 +157,8 @@ impl<R: Read> TextReader<R> {
                 self.line,
                 String::from_utf8_lossy(&line[..line.len().min(80)]),
                 match style {
-                    Style::Seconds => "'t x y p' with t in seconds, x and y pixel numbers, p 0 or 1",
+                    Style::Seconds =>
+                        "'t x y p' with t in seconds, x and y pixel numbers, p 0 or 1",
                     Style::Csv => "'t,x,y,p' with t in integer µs, x and y pixel numbers, p 0 or 1",
                 }
             ))),
@@ -160,7 +171,9 @@ impl<R: Read> EventReader for TextReader<R> {
         let target = out.len() + max;
         loop {
             while out.len() < target {
-                let Some(nl) = self.buf[self.start..].iter().position(|b| *b == b'\n') else { break };
+                let Some(nl) = self.buf[self.start..].iter().position(|b| *b == b'\n') else {
+                    break;
+                };
                 let end = self.start + nl;
                 let line = std::mem::take(&mut self.buf);
                 let result = self.parse_line(&line[self.start..end], out);
@@ -188,56 +201,108 @@ impl<R: Read> EventReader for TextReader<R> {
 }
 
 fn trim(line: &[u8]) -> &[u8] {
-    let start = line.iter().position(|b| !b.is_ascii_whitespace()).unwrap_or(line.len());
-    let end = line.iter().rposition(|b| !b.is_ascii_whitespace()).map_or(start, |i| i + 1);
+    let start = line
+        .iter()
+        .position(|b| !b.is_ascii_whitespace())
+        .unwrap_or(line.len());
+    let end = line
+        .iter()
+        .rposition(|b| !b.is_ascii_whitespace())
+        .map_or(start, |i| i + 1);
     &line[start..end]
 }
 
+/// Parses one trimmed line in a single pass over its bytes (the hot loop of text replay).
 fn parse_event(line: &[u8], style: Style) -> Option<Event> {
-    let mut fields = line
-        .split(|b| if style == Style::Csv { *b == b',' } else { b.is_ascii_whitespace() })
-        .filter(|f| style == Style::Csv || !f.is_empty());
-    let t = fields.next().map(trim)?;
+    let mut cursor = Cursor { bytes: line, at: 0 };
     let t = match style {
-        Style::Seconds => parse_seconds_as_us(t)?,
-        Style::Csv => parse_uint(t)?,
+        Style::Seconds => cursor.seconds_as_us()?,
+        Style::Csv => cursor.uint()?,
     };
-    let x = u16::try_from(parse_uint(trim(fields.next()?))?).ok()?;
-    let y = u16::try_from(parse_uint(trim(fields.next()?))?).ok()?;
-    let polarity = match trim(fields.next()?) {
+    cursor.separator(style)?;
+    let x = u16::try_from(cursor.uint()?).ok()?;
+    cursor.separator(style)?;
+    let y = u16::try_from(cursor.uint()?).ok()?;
+    cursor.separator(style)?;
+    let polarity = match &line[cursor.at..] {
         b"1" | b"+1" => true,
         b"0" | b"-1" => false,
         _ => return None,
     };
-    fields.next().is_none().then_some(Event { t, x, y, polarity })
+    Some(Event { t, x, y, polarity })
 }
 
-fn parse_uint(digits: &[u8]) -> Option<u64> {
-    if digits.is_empty() || digits.len() > 19 {
-        return None;
-    }
-    digits.iter().try_fold(0u64, |acc, b| b.is_ascii_digit().then(|| acc * 10 + (b - b'0') as u64))
+struct Cursor<'a> {
+    bytes: &'a [u8],
+    at: usize,
 }
 
-/// `SSS.ffffff[f...]` to microseconds, rounding the seventh fractional digit half up.
-fn parse_seconds_as_us(text: &[u8]) -> Option<u64> {
-    let (int, frac) = match text.iter().position(|b| *b == b'.') {
-        Some(dot) => (&text[..dot], &text[dot + 1..]),
-        None => (text, &b""[..]),
-    };
-    if int.is_empty() && frac.is_empty() {
-        return None;
+impl Cursor<'_> {
+    fn peek(&self) -> Option<u8> {
+        self.bytes.get(self.at).copied()
     }
-    let seconds = if int.is_empty() { 0 } else { parse_uint(int)? };
-    if !frac.iter().all(u8::is_ascii_digit) {
-        return None;
+
+    /// Whitespace between fields, or a comma with optional spaces around it for CSV.
+    fn separator(&mut self, style: Style) -> Option<()> {
+        let start = self.at;
+        while self.peek().is_some_and(|b| b == b' ' || b == b'\t') {
+            self.at += 1;
+        }
+        if style == Style::Csv {
+            (self.peek() == Some(b',')).then_some(())?;
+            self.at += 1;
+            while self.peek().is_some_and(|b| b == b' ' || b == b'\t') {
+                self.at += 1;
+            }
+            return Some(());
+        }
+        (self.at > start).then_some(())
     }
-    let mut micros = 0u64;
-    for i in 0..6 {
-        micros = micros * 10 + frac.get(i).map_or(0, |d| (d - b'0') as u64);
+
+    /// Up to 19 decimal digits (at least one).
+    fn uint(&mut self) -> Option<u64> {
+        let start = self.at;
+        let mut value = 0u64;
+        while let Some(d) = self.peek().filter(u8::is_ascii_digit) {
+            value = value * 10 + (d - b'0') as u64;
+            self.at += 1;
+        }
+        (self.at > start && self.at - start <= 19).then_some(value)
     }
-    let round_up = frac.get(6).is_some_and(|d| *d >= b'5');
-    seconds.checked_mul(1_000_000)?.checked_add(micros + round_up as u64)
+
+    /// `SSS.ffffff[f...]` to microseconds, rounding the seventh fractional digit half up.
+    fn seconds_as_us(&mut self) -> Option<u64> {
+        let start = self.at;
+        let seconds = if self.peek().is_some_and(|b| b.is_ascii_digit()) {
+            self.uint()?
+        } else {
+            0
+        };
+        let mut micros = 0u64;
+        let mut round_up = false;
+        if self.peek() == Some(b'.') {
+            self.at += 1;
+            let mut digits = 0;
+            while let Some(d) = self.peek().filter(u8::is_ascii_digit) {
+                match digits {
+                    0..6 => micros = micros * 10 + (d - b'0') as u64,
+                    6 => round_up = d >= b'5',
+                    _ => {}
+                }
+                digits += 1;
+                self.at += 1;
+            }
+            for _ in digits..6 {
+                micros *= 10;
+            }
+        }
+        if self.at == start || (self.at == start + 1 && self.bytes[start] == b'.') {
+            return None;
+        }
+        seconds
+            .checked_mul(1_000_000)?
+            .checked_add(micros + round_up as u64)
+    }
 }
 
 /// Writes text or CSV events.
@@ -250,7 +315,8 @@ pub struct TextWriter {
 
 impl TextWriter {
     fn create(path: &Path, style: Style) -> Result<Self, OpError> {
-        let file = File::create(path).map_err(|e| OpError::new(format!("{}: cannot create: {e}", path.display())))?;
+        let file = File::create(path)
+            .map_err(|e| OpError::new(format!("{}: cannot create: {e}", path.display())))?;
         let mut writer = TextWriter {
             out: BufWriter::with_capacity(1 << 20, file),
             name: path.display().to_string(),
@@ -264,7 +330,9 @@ impl TextWriter {
     }
 
     fn put(&mut self, bytes: &[u8]) -> Result<(), OpError> {
-        self.out.write_all(bytes).map_err(|e| OpError::new(format!("{}: write: {e}", self.name)))
+        self.out
+            .write_all(bytes)
+            .map_err(|e| OpError::new(format!("{}: write: {e}", self.name)))
     }
 }
 
@@ -277,7 +345,15 @@ impl EventWriter for TextWriter {
             // Writing into a Vec cannot fail.
             let _ = match self.style {
                 Style::Csv => writeln!(line, "{},{},{},{}", e.t, e.x, e.y, p),
-                Style::Seconds => writeln!(line, "{}.{:06} {} {} {}", e.t / 1_000_000, e.t % 1_000_000, e.x, e.y, p),
+                Style::Seconds => writeln!(
+                    line,
+                    "{}.{:06} {} {} {}",
+                    e.t / 1_000_000,
+                    e.t % 1_000_000,
+                    e.x,
+                    e.y,
+                    p
+                ),
             };
             self.put(&line)?;
         }
@@ -286,7 +362,9 @@ impl EventWriter for TextWriter {
     }
 
     fn finish(&mut self) -> Result<(), OpError> {
-        self.out.flush().map_err(|e| OpError::new(format!("{}: flush: {e}", self.name)))
+        self.out
+            .flush()
+            .map_err(|e| OpError::new(format!("{}: flush: {e}", self.name)))
     }
 }
 
@@ -308,7 +386,9 @@ mod tests {
 
     #[test]
     fn rpg_seconds_become_exact_microseconds() {
-        let events = read_all("0.003811000 96 133 0\n0.003820 127 171 1\n1.0000005 1 2 1\n12 3 4 0").unwrap();
+        let events =
+            read_all("0.003811000 96 133 0\n0.003820 127 171 1\n1.0000005 1 2 1\n12 3 4 0")
+                .unwrap();
         assert_eq!(
             events,
             vec![
@@ -323,12 +403,16 @@ mod tests {
     #[test]
     fn csv_with_header_in_microseconds() {
         let events = read_all("t,x,y,p\n10,1,2,1\n11,3,4,0\n").unwrap();
-        assert_eq!(events, vec![Event::new(10, 1, 2, true), Event::new(11, 3, 4, false)]);
+        assert_eq!(
+            events,
+            vec![Event::new(10, 1, 2, true), Event::new(11, 3, 4, false)]
+        );
     }
 
     #[test]
     fn malformed_line_names_line_and_content_and_keeps_earlier_events() {
-        let (events, err) = read_all("t,x,y,p\n10,1,2,1\n11,3,4,0\n12,abc,4,0\n13,1,1,1\n").unwrap_err();
+        let (events, err) =
+            read_all("t,x,y,p\n10,1,2,1\n11,3,4,0\n12,abc,4,0\n13,1,1,1\n").unwrap_err();
         assert_eq!(events.len(), 2);
         assert_eq!(
             err.message(),
@@ -349,6 +433,10 @@ mod tests {
     #[test]
     fn coordinates_beyond_u16_are_malformed() {
         let (_, err) = read_all("0.1 70000 1 1\n").unwrap_err();
-        assert!(err.message().starts_with("mem.txt:1: malformed event line \"0.1 70000 1 1\""), "{err}");
+        assert!(
+            err.message()
+                .starts_with("mem.txt:1: malformed event line \"0.1 70000 1 1\""),
+            "{err}"
+        );
     }
 }
