@@ -43,6 +43,8 @@ pub struct WorldConfig {
     pub true_poses: bool,
     /// Render and generate events (off: kinematics, grasps and ground truth only).
     pub render: bool,
+    /// Pixel binning of the camera (1 = DAVIS346 346 x 260; tests use coarser cameras).
+    pub binning: u16,
 }
 
 impl WorldConfig {
@@ -64,6 +66,7 @@ impl WorldConfig {
             max_render_dt_us: 10_000,
             true_poses: false,
             render: true,
+            binning: 1,
         }
     }
 }
@@ -146,7 +149,7 @@ impl World {
         arm.q = arm
             .solve(&start)
             .map_err(|e| format!("start pose ({x}, {y}, {z}, {yaw} deg): {e}"))?;
-        let camera = SimCamera::davis346(config.mounting);
+        let camera = SimCamera::binned(config.mounting, config.binning);
         let res = camera.geometry.resolution;
         let renderer = Renderer::new(res, camera.geometry.intrinsics);
         let events = EventSim::new(
@@ -636,6 +639,56 @@ mod tests {
                 .as_str()
                 .is_some_and(|r| r.contains("workspace")),
             "{record:?}"
+        );
+    }
+
+    /// Events per metre of camera travel over the same scene, noiseless.
+    fn events_per_metre(speed: f64, seconds: f64, lambda_intensity: f64) -> (f64, u64, f64) {
+        let mut config = WorldConfig::new(
+            SceneSpec::preset("three_boxes").expect("preset"),
+            3,
+            Lighting::Normal,
+        );
+        config.events = config.events.noiseless();
+        config.trajectory = Trajectory::Linear { speed };
+        config.lambda_intensity = lambda_intensity;
+        // A 4x binned camera (86 x 65): same optics, 16 times fewer pixels to render.
+        config.binning = 4;
+        let mut w = World::new(config).expect("world");
+        let y0 = w.arm.tcp().translation.y;
+        let mut events = 0;
+        while w.now_us() < (seconds * 1e6) as u64 {
+            events += w.step(10_000).events.len();
+        }
+        let travelled = w.arm.tcp().translation.y - y0;
+        (events as f64 / travelled, w.renders, travelled)
+    }
+
+    #[test]
+    fn adaptive_sampling_keeps_events_per_distance_at_three_times_the_speed() {
+        let (slow, _, _) = events_per_metre(0.1, 0.25, 0.0);
+        let (fast, fast_renders, travelled) = events_per_metre(0.3, 0.1, 0.0);
+        assert!(slow > 1e4, "{slow} events per metre");
+        assert!(
+            (fast / slow - 1.0).abs() < 0.15,
+            "{fast:.0} vs {slow:.0} events per metre"
+        );
+        // At most 0.5 px of image motion per render: f = 80 px (binned), nearest surface (box
+        // top) about 0.53 m from the camera.
+        let needed = travelled * 80.0 / 0.53 / 0.5;
+        assert!(
+            fast_renders as f64 >= needed,
+            "{fast_renders} renders for {needed:.1} needed"
+        );
+    }
+
+    #[test]
+    fn intensity_bound_adds_renders() {
+        let (_, flow_only, _) = events_per_metre(0.1, 0.05, 0.0);
+        let (_, both, _) = events_per_metre(0.1, 0.05, 0.5);
+        assert!(
+            both > flow_only,
+            "{both} renders with the intensity bound, {flow_only} without"
         );
     }
 }

@@ -90,7 +90,7 @@ name: loop
 nodes:
   - id: cell
     op: sim.cell
-    params: { scene: single, duration_s: 0.3, stop_when_done: false }
+    params: { scene: single, duration_s: 0.3, stop_when_done: false, binning: 4 }
   - id: ctl
     op: test.lift
     inputs: { state: cell.robot_state }

@@ -139,7 +139,7 @@ mod tests {
     #[test]
     fn commands_through_the_sink_reach_the_world_in_lock_step() {
         let (mut cell, mut robot) =
-            build_pair(serde_json::json!({"scene": "single", "duration_s": 0.1}));
+            build_pair(serde_json::json!({"scene": "single", "duration_s": 0.1, "binning": 4}));
         let mut out = SourceOutput::new(0);
         assert_eq!(
             cell.poll(&mut out).expect("poll"),
@@ -239,7 +239,7 @@ mod tests {
     #[test]
     fn outputs_are_deterministic_for_a_seed() {
         let run = |seed: u64| -> Vec<u8> {
-            let params = serde_json::json!({"scene": "shapes", "seed": seed, "duration_s": 0.03, "trajectory": "slosh", "lighting": "low"});
+            let params = serde_json::json!({"scene": "shapes", "seed": seed, "duration_s": 0.03, "trajectory": "slosh", "lighting": "low", "binning": 2});
             let (mut cell, _) = build_pair(params);
             let mut out = SourceOutput::new(0);
             let mut bytes = Vec::new();

@@ -141,6 +141,12 @@ pub fn cell_params() -> Vec<ParamSpec> {
             "emit camera poses of the true mounting instead of the nominal one",
         ),
         ParamSpec::bool("labels", true, "emit per-event object labels"),
+        ParamSpec::int(
+            "binning",
+            1,
+            "camera pixel binning (1 = DAVIS346 346 x 260; 2, 4: coarser, faster)",
+        )
+        .range(1.0, 8.0),
     ]
 }
 
@@ -175,6 +181,7 @@ pub struct CellParams {
     pub closing_time_s: f64,
     pub true_poses: bool,
     pub labels: bool,
+    pub binning: u16,
 }
 
 impl CellParams {
@@ -236,6 +243,7 @@ impl CellParams {
         config.max_aperture = self.max_aperture;
         config.closing_time_s = self.closing_time_s;
         config.true_poses = self.true_poses;
+        config.binning = self.binning;
         Ok(config)
     }
 }

@@ -48,6 +48,22 @@ impl SimCamera {
         }
     }
 
+    /// The same camera binned down by `factor` (1 = DAVIS346): the field of view is kept and
+    /// the pixels are `factor` times larger. For fast tests and previews.
+    pub fn binned(errors: MountingErrors, factor: u16) -> Self {
+        let mut camera = SimCamera::davis346(errors);
+        let factor = factor.max(1);
+        let g = &mut camera.geometry;
+        let k = 1.0 / factor as f64;
+        g.resolution = flowgrasp_engine::Resolution {
+            width: g.resolution.width / factor,
+            height: g.resolution.height / factor,
+        };
+        let i = &mut g.intrinsics;
+        (i.fx, i.fy, i.cx, i.cy) = (i.fx * k, i.fy * k, i.cx * k, i.cy * k);
+        camera
+    }
+
     /// Camera-to-world pose that the software computes from the TCP pose (nominal mounting).
     pub fn nominal_pose(&self, tcp: &Isometry3<f64>) -> Isometry3<f64> {
         tcp * self.geometry.hand_eye.unwrap_or_else(Isometry3::identity)
