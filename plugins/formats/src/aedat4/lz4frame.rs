@@ -44,6 +44,7 @@ pub fn decompress(data: &[u8], out: &mut Vec<u8>, limit: usize) -> Result<usize,
         };
         let block_checksum = flg & 0x10 != 0;
         let content_checksum = flg & 0x04 != 0;
+        let independent = flg & 0x20 != 0;
         at += 6 + if flg & 0x08 != 0 { 8 } else { 0 } + if flg & 0x01 != 0 { 4 } else { 0 } + 1;
         loop {
             let word = u32_at(data, at)?;
@@ -71,13 +72,15 @@ pub fn decompress(data: &[u8], out: &mut Vec<u8>, limit: usize) -> Result<usize,
                 len += size;
             } else {
                 let (before, after) = out.split_at_mut(len);
-                let dict = &before[len.saturating_sub(WINDOW)..];
-                len += lz4_flex::block::decompress_into_with_dict(
-                    block,
-                    &mut after[..block_max],
-                    dict,
-                )
-                .map_err(|e| format!("corrupt LZ4 block at byte {at}: {e}"))?;
+                let target = &mut after[..block_max];
+                // Independent blocks take the faster path without a dictionary.
+                let decoded = if independent || len == 0 {
+                    lz4_flex::block::decompress_into(block, target)
+                } else {
+                    let dict = &before[len.saturating_sub(WINDOW)..];
+                    lz4_flex::block::decompress_into_with_dict(block, target, dict)
+                };
+                len += decoded.map_err(|e| format!("corrupt LZ4 block at byte {at}: {e}"))?;
             }
             at += size + if block_checksum { 4 } else { 0 };
         }

@@ -172,7 +172,12 @@ pub fn compress(compression: Compression, data: &[u8], out: &mut Vec<u8>) -> Res
     match compression {
         Compression::None => out.extend_from_slice(data),
         Compression::Lz4 => {
-            let mut encoder = lz4_flex::frame::FrameEncoder::new(std::mem::take(out));
+            // One independent 256 KiB block holds a whole 128 KiB packet: the fast decode path.
+            let info = lz4_flex::frame::FrameInfo::new()
+                .block_mode(lz4_flex::frame::BlockMode::Independent)
+                .block_size(lz4_flex::frame::BlockSize::Max256KB);
+            let mut encoder =
+                lz4_flex::frame::FrameEncoder::with_frame_info(info, std::mem::take(out));
             std::io::Write::write_all(&mut encoder, data).map_err(|e| e.to_string())?;
             *out = encoder.finish().map_err(|e| e.to_string())?;
         }
