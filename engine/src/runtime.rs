@@ -84,6 +84,13 @@ pub fn run(graph: &ValidatedGraph, registry: Arc<Registry>, options: &RunOptions
         worker: timely::WorkerConfig::default(),
     };
     let started = Instant::now();
+    tracing::info!(
+        "running graph '{}' ({} nodes) on {} worker(s) per process{}",
+        graph.name,
+        graph.nodes.len(),
+        options.workers.max(1),
+        options.cluster.as_ref().map_or(String::new(), |c| format!(", process {} of {}", c.process, c.hosts.len()))
+    );
     let shared_graph = Arc::new(graph.clone());
     let monitor = options.monitor.clone();
     let guards = timely::execute(config, move |worker| {
@@ -109,6 +116,7 @@ pub fn run(graph: &ValidatedGraph, registry: Arc<Registry>, options: &RunOptions
             Err(e) => errors.push(format!("a worker stopped: {e}")),
         }
     }
+    tracing::info!("graph '{}' finished in {:.3} s with {} error(s)", graph.name, started.elapsed().as_secs_f64(), errors.len());
     Ok(RunSummary {
         nodes: graph
             .nodes

@@ -105,7 +105,10 @@ pub(crate) fn source_node<'s>(
             });
             let frontier = out.frontier();
             match status {
-                Ok(SourceStatus::Done) => cap = None,
+                Ok(SourceStatus::Done) => {
+                    tracing::debug!("source '{}' finished at event time {frontier} µs", info.id);
+                    cap = None;
+                }
                 Err(e) => {
                     run.fail(&info.id, e, &monitor);
                     cap = None;
