@@ -3,6 +3,8 @@
 //! the target is RTF >= 1. Run: `cargo bench -p flowgrasp-sim --bench realtime`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use flowgrasp_sim::events::{EventConfig, EventSim};
+use flowgrasp_sim::render::{Frame, Renderer};
 use flowgrasp_sim::scene::{Lighting, SceneSpec};
 use flowgrasp_sim::trajectory::Trajectory;
 use flowgrasp_sim::world::{World, WorldConfig};
@@ -55,6 +57,36 @@ fn bench(c: &mut Criterion) {
         b.iter(|| one_second(Lighting::Normal))
     });
     group.finish();
+
+    // The two halves of the per-render cost: the ray-cast render and the pixel event model.
+    let spec = SceneSpec::preset("three_boxes").expect("preset");
+    let world = World::new(WorldConfig::new(spec, 7, Lighting::Normal)).expect("world");
+    let geometry = world.geometry();
+    let renderer = Renderer::new(geometry.resolution, geometry.intrinsics);
+    let camera = world.camera.true_pose(&world.arm.tcp());
+    let mut frame = Frame::default();
+    let mut parts = c.benchmark_group("sim_parts");
+    parts.bench_function("render_346x260_three_boxes", |b| {
+        b.iter(|| renderer.render(&world.scene, &camera, &mut frame))
+    });
+    let config = EventConfig::for_lighting(Lighting::Normal);
+    let mut sim = EventSim::new(config, 346, 260, 7).expect("event model");
+    let mut moved = Frame::default();
+    let shifted = camera * nalgebra::Isometry3::translation(0.0003, 0.0, 0.0);
+    renderer.render(&world.scene, &camera, &mut frame);
+    renderer.render(&world.scene, &shifted, &mut moved);
+    let (mut events, mut labels) = (Vec::new(), Vec::new());
+    let mut t = 0u64;
+    parts.bench_function("event_step_346x260", |b| {
+        b.iter(|| {
+            t += 5000;
+            let f = if (t / 5000) % 2 == 0 { &frame } else { &moved };
+            events.clear();
+            labels.clear();
+            sim.step(&f.log, &f.object, t, &mut events, &mut labels);
+        })
+    });
+    parts.finish();
 }
 
 criterion_group!(benches, bench);

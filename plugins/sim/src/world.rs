@@ -15,6 +15,8 @@ use flowgrasp_engine::payload::{
 };
 use flowgrasp_engine::{CameraGeometry, Event};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+#[cfg(test)]
+use std::f64::consts::FRAC_PI_2;
 
 /// Everything that defines a world; the plugin params map onto it.
 #[derive(Clone, Debug)]
@@ -690,5 +692,57 @@ mod tests {
             both > flow_only,
             "{both} renders with the intensity bound, {flow_only} without"
         );
+    }
+
+    #[test]
+    fn off_centre_grasp_in_the_world_reports_the_paper_metrics() {
+        let mut w = world_with("single", Trajectory::None, false);
+        let o = w.scene.objects[0].clone();
+        let (_, _, yaw) = o.pose.rotation.euler_angles();
+        // Close 1 cm off-centre along the closing axis (the box's short axis), 5 deg turned.
+        let closing = Vector3::new((yaw + FRAC_PI_2).cos(), (yaw + FRAC_PI_2).sin(), 0.0);
+        let at = o.pose.translation.vector + closing * 0.01;
+        let grasp_yaw = yaw + FRAC_PI_2 + 5f64.to_radians();
+        let pose = tcp_down(at.x, at.y, o.size[2] * 0.5, grasp_yaw);
+        let mv = Command::Arm {
+            t: 0,
+            command: ArmCommand::MoveL {
+                pose,
+                speed: 0.5,
+                acceleration: 2.0,
+            },
+        };
+        assert!(w.apply(&mv).is_none());
+        for _ in 0..200 {
+            w.step(10_000);
+        }
+        assert!(
+            w.apply(&Command::Gripper {
+                t: 0,
+                command: GripperCommand::Close
+            })
+            .is_none()
+        );
+        let mut records = Vec::new();
+        for _ in 0..120 {
+            records.extend(w.step(10_000).records);
+        }
+        let g = records
+            .iter()
+            .find(|r| r.0["type"] == "grasp")
+            .expect("grasp record");
+        let num = |k: &str| g.0[k].as_f64().unwrap_or(f64::NAN);
+        assert_eq!(g.0["held"], true, "{g:?}");
+        assert!((num("e_gp_cm") - 1.0).abs() < 0.05, "{g:?}");
+        assert!((num("e_gr_deg") - 5.0).abs() < 0.05, "{g:?}");
+        assert_eq!(g.0["success"], true);
+        // The fingers centre the box (1 cm towards the hand) and square it (5 deg).
+        assert!((num("d_p_cm") - 1.0).abs() < 0.1, "{g:?}");
+        assert!((num("d_r_deg") - 5.0).abs() < 0.1, "{g:?}");
+        let q = 1.0 - 0.01 / 0.04 - 5.0 / 30.0;
+        assert!((num("q_g") - q).abs() < 0.01, "{g:?}");
+        // The object now sits centred under the TCP.
+        let held = w.scene.objects[0].pose.translation.vector - w.arm.tcp().translation.vector;
+        assert!(held.xy().norm() < 1e-3, "{held}");
     }
 }

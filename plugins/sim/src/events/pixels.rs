@@ -320,4 +320,56 @@ mod tests {
         config.shot_noise_hz = -1.0;
         assert!(EventSim::new(config, W, H, 1).is_err());
     }
+
+    #[test]
+    fn photoreceptor_cutoff_spreads_a_step_over_time() {
+        let dark = edge_frame(-10.0, 0.8, 0.2);
+        let bright = edge_frame(100.0, 0.8, 0.2);
+        let frames = |cutoff: f64| {
+            let mut config = EventConfig::for_lighting(Lighting::Normal).noiseless();
+            config.cutoff_hz = cutoff;
+            // No refractory period: it would drop most of the unfiltered burst.
+            config.refractory_us = 0;
+            let (dark, bright) = (&dark, &bright);
+            let steps = (0..=40u64)
+                .map(move |k| (k * 2000, if k == 0 { dark.clone() } else { bright.clone() }));
+            run(config, steps)
+        };
+        let sharp = frames(0.0);
+        let filtered = frames(30.0);
+        // Without the filter every event falls in the first 2 ms step; with a 30 Hz cutoff
+        // (time constant 5.3 ms) they trail over tens of milliseconds, still all ON.
+        assert!(sharp.iter().all(|e| e.t < 2000));
+        let late = filtered.iter().filter(|e| e.t >= 10_000).count();
+        assert!(
+            late > filtered.len() / 10,
+            "{late} of {} events after 10 ms",
+            filtered.len()
+        );
+        assert!(filtered.iter().all(|e| e.polarity));
+        // Same total change, about the same number of events.
+        let ratio = filtered.len() as f64 / sharp.len() as f64;
+        assert!((0.85..=1.05).contains(&ratio), "{ratio}");
+    }
+
+    #[test]
+    fn refractory_period_separates_events_of_a_pixel() {
+        let config = EventConfig::for_lighting(Lighting::Normal).noiseless();
+        let dark = edge_frame(-10.0, 0.8, 0.2);
+        let bright = edge_frame(100.0, 0.8, 0.2);
+        // A step of about 7 thresholds within 4 ms: crossings about 0.6 ms apart, so some
+        // fall inside the refractory period of the one before.
+        let events = run(config, [(0, dark), (4000, bright)].into_iter());
+        assert!(!events.is_empty());
+        let mut last = vec![None::<u64>; W * H];
+        for e in &events {
+            let i = e.y as usize * W + e.x as usize;
+            if let Some(prev) = last[i] {
+                assert!(e.t - prev >= 500, "pixel {i}: events at {prev} and {}", e.t);
+            }
+            last[i] = Some(e.t);
+        }
+        // 4 ms / 0.5 ms allows at most 8 per pixel; the crossings need ~6.9.
+        assert!(events.len() <= 8 * W * H);
+    }
 }
