@@ -159,3 +159,27 @@ fn poses_and_camera_sources_from_a_ros1_bag() {
     assert_eq!(camera.resolution, Resolution::DAVIS240);
     assert_eq!(camera.intrinsics.fx, 199.0);
 }
+
+#[test]
+fn the_replay_sources_are_registered_with_their_parameters() {
+    let mut registry = flowgrasp_engine::Registry::new();
+    flowgrasp_formats::register(&mut registry);
+    for (name, params) in [
+        ("replay.evt3", &["path", "on_error", "speed"][..]),
+        ("replay.evt2", &["path", "on_error"][..]),
+        ("replay.rosbag1", &["path", "topic", "on_error"][..]),
+        ("replay.rosbag2", &["path", "topic", "on_error"][..]),
+        ("replay.bag_poses", &["path", "topic", "batch_poses"][..]),
+        ("replay.bag_camera", &["path", "topic", "t_us"][..]),
+    ] {
+        let spec = registry
+            .get(name)
+            .unwrap_or_else(|| panic!("{name} is not registered"));
+        for p in params {
+            assert!(
+                spec.params.iter().any(|s| s.name == *p),
+                "{name} has no parameter {p}"
+            );
+        }
+    }
+}
