@@ -288,7 +288,20 @@ impl World {
             grasp.outcome.held,
             grasp.outcome.reason.clone(),
         );
-        out.records.push(Record::new(metrics.to_json()));
+        // What the paper's tables group by: object shape and size, lighting.
+        let mut json = metrics.to_json();
+        if let Some(map) = json.as_object_mut() {
+            let shape = serde_json::to_value(object.kind).unwrap_or(serde_json::Value::Null);
+            map.insert("shape".into(), shape);
+            map.insert(
+                "size_cm".into(),
+                serde_json::json!(object.size.map(|s| s * 100.0)),
+            );
+            let lighting =
+                serde_json::to_value(self.scene.lighting).unwrap_or(serde_json::Value::Null);
+            map.insert("lighting".into(), lighting);
+        }
+        out.records.push(Record::new(json));
         self.grasps.push(metrics);
     }
 
@@ -530,7 +543,15 @@ mod tests {
 
     #[test]
     fn moving_camera_gives_events_labelled_with_objects() {
-        let mut w = world("three_boxes", Trajectory::Linear { speed: 0.1 });
+        let mut config = WorldConfig::new(
+            SceneSpec::preset("three_boxes").expect("preset"),
+            3,
+            Lighting::Normal,
+        );
+        config.trajectory = Trajectory::Linear { speed: 0.1 };
+        // 2x binned (173 x 130): the same view at a quarter of the debug-build render cost.
+        config.binning = 2;
+        let mut w = World::new(config).expect("world");
         let mut events = 0;
         let mut object_events = 0;
         for _ in 0..20 {
@@ -544,8 +565,8 @@ mod tests {
             events += out.events.len();
             object_events += out.labels.iter().filter(|l| l.label > 0).count();
         }
-        assert!(events > 1000, "{events} events");
-        assert!(object_events > 100, "{object_events} object events");
+        assert!(events > 300, "{events} events");
+        assert!(object_events > 50, "{object_events} object events");
         // The TCP moved along +y.
         assert!(w.arm.tcp().translation.y > 0.01);
     }
@@ -606,6 +627,9 @@ mod tests {
             "{grasp:?}"
         );
         assert_eq!(grasp.0["success"], true);
+        assert_eq!(grasp.0["shape"], "box");
+        assert_eq!(grasp.0["lighting"], "normal");
+        assert_eq!(grasp.0["size_cm"][0], 15.0);
         run(&mut w, Some(mv(tcp_down(x, y, 0.35, grasp_yaw))), 100);
         // Carried with the hand.
         assert!(w.scene.objects[0].pose.translation.z > 0.25);
