@@ -565,8 +565,8 @@ mod tests {
             events += out.events.len();
             object_events += out.labels.iter().filter(|l| l.label > 0).count();
         }
-        assert!(events > 300, "{events} events");
-        assert!(object_events > 50, "{object_events} object events");
+        assert!(events > 4000, "{events} events");
+        assert!(object_events > 1500, "{object_events} object events");
         // The TCP moved along +y.
         assert!(w.arm.tcp().translation.y > 0.01);
     }
