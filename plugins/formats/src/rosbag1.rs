@@ -5,7 +5,8 @@
 //! connection header with `type`), 0x02 message (`conn`, `time`), 0x04 index and 0x06 chunk
 //! info (skipped).
 //!
-//! Messages stream in file order, one chunk in memory at a time; the connection records of the
+//! Chunks may be uncompressed, lz4 (LZ4 frame format) or bz2. Messages stream in file order,
+//! one chunk in memory at a time; the connection records of the
 //! index (at `index_pos`) give the topics before streaming.
 
 use crate::bag::{Message, MessageSource, Topic, normalise_type};
@@ -376,11 +377,28 @@ impl<R: Read + Seek> Bag1<R> {
                     ));
                 }
             }
+            b"bz2" => {
+                self.chunk.clear();
+                let decoder = bzip2::read::BzDecoder::new(raw.as_slice());
+                decoder
+                    .take(size + 1)
+                    .read_to_end(&mut self.chunk)
+                    .map_err(|e| self.error(at, format!("corrupt bz2 chunk: {e}")))?;
+                if self.chunk.len() as u64 != size {
+                    return Err(self.error(
+                        at,
+                        format!(
+                            "bz2 chunk holds {} bytes, its header says {size}",
+                            self.chunk.len()
+                        ),
+                    ));
+                }
+            }
             other => {
                 return Err(self.error(
                     at,
                     format!(
-                        "chunk compression '{}' is not supported (none, lz4)",
+                        "chunk compression '{}' is not supported (none, lz4, bz2)",
                         String::from_utf8_lossy(other)
                     ),
                 ));

@@ -5,7 +5,7 @@
 //!   EVT 3.0 decoder, which it first checks against the reference decode of the whole bag;
 //! - mono_pose_camera_ros2/: a ROS 2 MCAP bag written by rosbags with `mono` EventPacket
 //!   messages, PoseStamped and CameraInfo;
-//! - dvs_pose_camera_ros1.bag: a ROS 1 bag (lz4 chunks) written by rosbags with
+//! - dvs_pose_camera_ros1{,_bz2}.bag: ROS 1 bags (lz4, bz2 chunks) written by rosbags with
 //!   dvs_msgs/EventArray, PoseStamped and CameraInfo.
 
 #[path = "common_digest.rs"]
@@ -59,8 +59,14 @@ fn mono_encoding_in_a_ros2_mcap_bag() {
 }
 
 #[test]
-fn dvs_event_array_in_a_ros1_bag_with_lz4_chunks() {
-    let events = read_all(&data("dvs_pose_camera_ros1.bag"), "auto", &Options::new());
+fn dvs_event_array_in_ros1_bags_with_lz4_and_bz2_chunks() {
+    for name in ["dvs_pose_camera_ros1.bag", "dvs_pose_camera_ros1_bz2.bag"] {
+        dvs_bag(name);
+    }
+}
+
+fn dvs_bag(name: &str) {
+    let events = read_all(&data(name), "auto", &Options::new());
     let expected = Summary {
         events: 3000,
         on: 1475,
