@@ -34,17 +34,47 @@ pub fn decompress(
             raw.len()
         }
         Compression::Lz4 => super::lz4frame::decompress(raw, out, MAX_PACKET)?,
-        Compression::Zstd => {
-            out.clear();
-            zstd::stream::read::Decoder::with_buffer(raw)
-                .and_then(|decoder| decoder.take(MAX_PACKET as u64 + 1).read_to_end(out))
-                .map_err(|e| format!("corrupt ZSTD data: {e}"))?
-        }
+        Compression::Zstd => zstd_decompress(raw, out)?,
     };
     if n > MAX_PACKET {
         return Err(format!("decompresses to more than {MAX_PACKET} bytes"));
     }
     Ok(n)
+}
+
+thread_local! {
+    /// One Zstd context per thread, reused: creating one per packet costs as much as the
+    /// packet's decompression.
+    static ZSTD: std::cell::RefCell<Option<zstd::bulk::Decompressor<'static>>> = const { std::cell::RefCell::new(None) };
+}
+
+/// Zstd into `out[..n]`: in one call when the frame header gives its size (dv-processing
+/// and flowgrasp write it), else streaming.
+fn zstd_decompress(raw: &[u8], out: &mut Vec<u8>) -> Result<usize, String> {
+    if let Ok(Some(size)) = zstd::zstd_safe::get_frame_content_size(raw)
+        && size as usize <= MAX_PACKET
+    {
+        let size = size as usize;
+        if out.len() < size {
+            out.resize(size, 0);
+        }
+        let fast = ZSTD.with(|cell| {
+            let mut context = cell.borrow_mut();
+            if context.is_none() {
+                *context = zstd::bulk::Decompressor::new().ok();
+            }
+            context
+                .as_mut()
+                .map(|c| c.decompress_to_buffer(raw, &mut out[..size]))
+        });
+        if let Some(Ok(n)) = fast {
+            return Ok(n);
+        }
+    }
+    out.clear();
+    zstd::stream::read::Decoder::with_buffer(raw)
+        .and_then(|decoder| decoder.take(MAX_PACKET as u64 + 1).read_to_end(out))
+        .map_err(|e| format!("corrupt ZSTD data: {e}"))
 }
 
 /// The flatbuffer inside a decompressed packet (without its size prefix), checking the
