@@ -80,7 +80,11 @@ fn bench(c: &mut Criterion) {
     parts.bench_function("event_step_346x260", |b| {
         b.iter(|| {
             t += 5000;
-            let f = if (t / 5000) % 2 == 0 { &frame } else { &moved };
+            let f = if (t / 5000).is_multiple_of(2) {
+                &frame
+            } else {
+                &moved
+            };
             events.clear();
             labels.clear();
             sim.step(&f.log, &f.object, t, &mut events, &mut labels);

@@ -284,7 +284,7 @@ pub fn record(args: &RecordArgs) -> Result<RecordReport, String> {
             args.duration_s
         ));
     }
-    if args.slice_us == 0 || args.slice_us % crate::arm::TICK_US != 0 {
+    if args.slice_us == 0 || !args.slice_us.is_multiple_of(crate::arm::TICK_US) {
         return Err(format!(
             "record: slice_us = {} must be a positive multiple of 2000",
             args.slice_us

@@ -84,6 +84,7 @@ pub fn quality(d_p_m: f64, d_r_deg: f64) -> f64 {
 
 impl GraspMetrics {
     /// Metrics of a grasp at `tcp`, of an object that moved from `before` to `after`.
+    #[allow(clippy::too_many_arguments)] // one value per quantity of the paper's tables
     pub fn new(
         t: u64,
         object: u32,

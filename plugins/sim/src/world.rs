@@ -393,10 +393,8 @@ impl World {
                     serde_json::json!({"type": "notice", "t": when, "message": notice}),
                 ));
             }
-            if self.pending.as_ref().is_some_and(|g| g.done_us <= tb) {
-                if let Some(grasp) = self.pending.take() {
-                    self.finish_grasp(grasp, &mut out);
-                }
+            if let Some(grasp) = self.pending.take_if(|g| g.done_us <= tb) {
+                self.finish_grasp(grasp, &mut out);
             }
             let tcp_b = self.arm.tcp();
             self.carry_held(&tcp_b);

@@ -135,7 +135,7 @@ impl ArmSim {
             Ok(())
         };
         let check_duration = |d: f64| {
-            if !(d.is_finite() && d >= 0.0 && d <= 3600.0) {
+            if !(0.0..=3600.0).contains(&d) {
                 return Err(format!("duration {d} s outside 0..3600 s"));
             }
             Ok((d * 1e6) as u64)

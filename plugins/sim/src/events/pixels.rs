@@ -84,6 +84,7 @@ impl EventSim {
     /// a random phase strictly between its OFF and ON thresholds, as a pixel that has been
     /// watching for a while would be: no event fires without a change, leak events do not
     /// fire in sync, and the first ON and OFF events are equally likely.
+    #[allow(clippy::needless_range_loop)] // one index into five per-pixel arrays
     pub fn start(&mut self, log: &[f32], t: u64) {
         let mut phase = stream(self.seed, "reference-phase");
         for i in 0..self.level.len() {
@@ -99,6 +100,7 @@ impl EventSim {
 
     /// Advances to the render `log` at time `t` and appends the events of [last_t, t), sorted
     /// by time (then row, column, polarity), with their labels from `object`.
+    #[allow(clippy::needless_range_loop)] // one index into several per-pixel arrays
     pub fn step(
         &mut self,
         log: &[f32],

@@ -13,6 +13,7 @@
 //!    other side touches: the object ends centred between the fingers.
 //! 3. The grasp holds if both sides touch and every contact normal lies within the friction
 //!    cone of the closing direction.
+//!
 //! An off-centre grasp therefore moves the object towards the hand's centre, a rotated one
 //! turns it square to the fingers: the object deviation D_P, D_R of the paper.
 

@@ -212,7 +212,7 @@ impl CellParams {
             load_scene_file(&base.join(&self.scene))?
         };
         let lighting = Lighting::parse(&self.lighting)?;
-        if self.slice_us % crate::arm::TICK_US != 0 || self.slice_us == 0 {
+        if self.slice_us == 0 || !self.slice_us.is_multiple_of(crate::arm::TICK_US) {
             return Err(format!(
                 "slice_us = {} must be a positive multiple of 2000 (the 500 Hz state period)",
                 self.slice_us

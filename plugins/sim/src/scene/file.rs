@@ -35,9 +35,7 @@ fn to_json(yaml: &Yaml) -> Result<serde_json::Value, String> {
     use serde_json::Value;
     Ok(match yaml {
         Yaml::Value(scalar) => scalar_to_json(scalar),
-        Yaml::Representation(text, _, _) => match Scalar::parse_from_cow(text.clone()) {
-            s => scalar_to_json(&s),
-        },
+        Yaml::Representation(text, _, _) => scalar_to_json(&Scalar::parse_from_cow(text.clone())),
         Yaml::Sequence(items) => Value::Array(items.iter().map(to_json).collect::<Result<_, _>>()?),
         Yaml::Mapping(map) => {
             let mut out = serde_json::Map::new();
