@@ -336,7 +336,12 @@ impl<R: Read + Seek> Mcap<R> {
                     .map_err(|e| self.error(at, format!("corrupt lz4 chunk: {e}")))?;
             }
             "zstd" => {
-                self.chunk = zstd::bulk::decompress(records, size as usize)
+                // Streamed, so memory follows the real output, not the declared size.
+                let decoder = zstd::stream::read::Decoder::new(records)
+                    .map_err(|e| self.error(at, format!("zstd: {e}")))?;
+                decoder
+                    .take(size + 1)
+                    .read_to_end(&mut self.chunk)
                     .map_err(|e| self.error(at, format!("corrupt zstd chunk: {e}")))?;
             }
             other => {
