@@ -99,8 +99,8 @@ fn reorder_buffer_sorts_within_its_bound_and_refuses_beyond() {
         "{}",
         stderr(&out)
     );
-    // The events released before the fault (t = 10, 100) were delivered.
-    assert_eq!(stdout(&out), "n: 2 events (2 on) in 1 records, times 10..10 µs\n");
+    // Every event read before the fault was delivered, the held one (t = 120) included.
+    assert_eq!(stdout(&out), "n: 3 events (3 on) in 1 records, times 10..10 µs\n");
 }
 
 #[test]
@@ -160,9 +160,11 @@ fn speed_paces_against_the_wall_clock() {
 fn the_demo_graph_counts_the_sample() {
     let out = flowgrasp(&["run", "graphs/demo_replay.yaml"]);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    // Two sinks share standard output: the JSON lines come in order, the count line
+    // whenever its sink finishes.
     let text = stdout(&out);
-    let lines: Vec<&str> = text.lines().collect();
-    assert_eq!(lines.len(), 11);
+    let lines: Vec<&str> = text.lines().filter(|l| l.starts_with('{')).collect();
+    assert_eq!(lines.len(), 10);
     assert_eq!(
         lines[0],
         r#"{"t":100000,"kind":"records","data":{"start_us":0,"end_us":100000,"events":1076,"on":1076,"off":0}}"#
@@ -173,5 +175,6 @@ fn the_demo_graph_counts_the_sample() {
         .sum();
     assert_eq!(windowed, 27477);
     assert!(text.contains("total: 27477 events (27477 on) in 4 records, times 47..780195 µs\n"), "{text}");
+    assert_eq!(text.lines().count(), 11);
     assert!(stderr(&out).contains("flowgrasp: 63000 events in "), "{}", stderr(&out));
 }
