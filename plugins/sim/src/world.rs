@@ -25,6 +25,8 @@ pub struct WorldConfig {
     pub seed: u64,
     pub lighting: Lighting,
     pub events: EventConfig,
+    /// Nominal camera position in the TCP frame, metres.
+    pub hand_eye: [f64; 3],
     pub mounting: MountingErrors,
     /// Initial TCP pose: x, y, z (m) and yaw (deg), pointing down.
     pub start_pose: [f64; 4],
@@ -56,6 +58,7 @@ impl WorldConfig {
             seed,
             lighting,
             events: EventConfig::for_lighting(lighting),
+            hand_eye: crate::render::NOMINAL_HAND_EYE,
             mounting: MountingErrors::default(),
             start_pose: [0.7, 0.08, 0.5, 0.0],
             tcp_length: 0.25,
@@ -151,7 +154,7 @@ impl World {
         arm.q = arm
             .solve(&start)
             .map_err(|e| format!("start pose ({x}, {y}, {z}, {yaw} deg): {e}"))?;
-        let camera = SimCamera::binned(config.mounting, config.binning);
+        let camera = SimCamera::binned(config.hand_eye, config.mounting, config.binning);
         let res = camera.geometry.resolution;
         let renderer = Renderer::new(res, camera.geometry.intrinsics);
         let events = EventSim::new(

@@ -63,6 +63,11 @@ pub fn cell_params() -> Vec<ParamSpec> {
             "initial TCP pose pointing down: x, y, z (m), yaw (deg); the default centres the camera over the objects",
         ),
         list(
+            "hand_eye_m",
+            &crate::render::NOMINAL_HAND_EYE,
+            "nominal camera position in the TCP frame (m), looking along the tool axis",
+        ),
+        list(
             "tilt_deg",
             &[0.0, 0.0],
             "camera mounting tilt about its x and y axes, degrees",
@@ -161,6 +166,7 @@ pub struct CellParams {
     pub trajectory: String,
     pub speed: f64,
     pub start_pose: Vec<f64>,
+    pub hand_eye_m: Vec<f64>,
     pub tilt_deg: Vec<f64>,
     pub offset_m: Vec<f64>,
     pub workspace: Vec<f64>,
@@ -235,6 +241,7 @@ impl CellParams {
             offset_m: Self::fixed("offset_m", &self.offset_m)?,
         };
         config.start_pose = Self::fixed("start_pose", &self.start_pose)?;
+        config.hand_eye = Self::fixed("hand_eye_m", &self.hand_eye_m)?;
         config.workspace = Workspace::from_list(&self.workspace)?;
         config.trajectory = Trajectory::parse(&self.trajectory, self.speed)?;
         config.lambda_flow_px = self.lambda_flow_px;

@@ -30,8 +30,15 @@ pub struct SimCamera {
 }
 
 impl SimCamera {
+    /// The DAVIS346 at its nominal place (`NOMINAL_HAND_EYE`).
     pub fn davis346(errors: MountingErrors) -> Self {
-        let [x, y, z] = NOMINAL_HAND_EYE;
+        SimCamera::mounted(NOMINAL_HAND_EYE, errors)
+    }
+
+    /// The DAVIS346 with its nominal position `hand_eye` (TCP frame, metres, looking along the
+    /// tool axis) and mounting errors on top.
+    pub fn mounted(hand_eye: [f64; 3], errors: MountingErrors) -> Self {
+        let [x, y, z] = hand_eye;
         let nominal = Isometry3::translation(x, y, z);
         let tilt = UnitQuaternion::from_euler_angles(
             errors.tilt_deg[0].to_radians(),
@@ -50,8 +57,8 @@ impl SimCamera {
 
     /// The same camera binned down by `factor` (1 = DAVIS346): the field of view is kept and
     /// the pixels are `factor` times larger. For fast tests and previews.
-    pub fn binned(errors: MountingErrors, factor: u16) -> Self {
-        let mut camera = SimCamera::davis346(errors);
+    pub fn binned(hand_eye: [f64; 3], errors: MountingErrors, factor: u16) -> Self {
+        let mut camera = SimCamera::mounted(hand_eye, errors);
         let factor = factor.max(1);
         let g = &mut camera.geometry;
         let k = 1.0 / factor as f64;
@@ -95,5 +102,24 @@ mod tests {
                 < 1e-12
         );
         assert!((truth.rotation.angle_to(&nominal.rotation).to_degrees() - 2.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn hand_eye_position_and_binning_are_configurable() {
+        let cam = SimCamera::binned([0.05, 0.0, -0.2], MountingErrors::default(), 2);
+        let tcp = Isometry3::translation(0.7, 0.0, 0.4);
+        assert!(
+            (cam.nominal_pose(&tcp).translation.vector - Vector3::new(0.75, 0.0, 0.2)).norm()
+                < 1e-12
+        );
+        assert_eq!(
+            cam.geometry.resolution,
+            flowgrasp_engine::Resolution {
+                width: 173,
+                height: 130
+            }
+        );
+        assert_eq!(cam.geometry.intrinsics.fx, 160.0);
+        assert_eq!(cam.geometry.intrinsics.cx, 86.5);
     }
 }
