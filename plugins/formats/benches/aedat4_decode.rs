@@ -1,9 +1,11 @@
 //! AEDAT4 decoding speed: LZ4 (and Zstd, uncompressed) packets to event batches, one core.
 //!
 //! The input is 2 M synthetic DAVIS346 events (a moving edge plus noise, 1-3 µs apart) written
-//! by flowgrasp's writer in 8192-event packets, decoded from memory.
+//! by flowgrasp's writer in 8192-event packets, decoded from memory. Measures the thread's
+//! CPU time (see `support/thread_cpu.rs`), since the machine is shared.
 
-use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use criterion::measurement::Measurement;
+use criterion::{Criterion, Throughput};
 use flowgrasp_engine::replay::{EventReader, EventWriter};
 use flowgrasp_engine::{Event, Resolution};
 use flowgrasp_formats::aedat4::{Aedat4Reader, Aedat4Writer, Compression, OnError};
@@ -57,7 +59,7 @@ fn decode(bytes: &[u8], out: &mut Vec<Event>) -> usize {
     }
 }
 
-fn bench(c: &mut Criterion) {
+fn bench<M: Measurement>(c: &mut Criterion<M>) {
     let mut group = c.benchmark_group("aedat4_decode");
     group.throughput(Throughput::Elements(EVENTS as u64));
     group.sample_size(20);
@@ -72,7 +74,36 @@ fn bench(c: &mut Criterion) {
         group.bench_function(name, |b| b.iter(|| decode(&bytes, &mut out)));
     }
     group.finish();
+    // A file written by dv-processing 2.0.4 (linked 64 KiB LZ4 blocks, 1000-event packets,
+    // IMU and trigger packets in between): the dictionary path of the decoder.
+    let fixture = std::fs::read(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/aedat4_lz4_346x260.aedat4"
+    ))
+    .unwrap();
+    let mut group = c.benchmark_group("aedat4_decode_dv_fixture");
+    group.throughput(Throughput::Elements(20_000));
+    let mut out = Vec::with_capacity(1 << 16);
+    assert_eq!(decode(&fixture, &mut out), 20_000);
+    group.bench_function("lz4_linked", |b| b.iter(|| decode(&fixture, &mut out)));
+    group.finish();
 }
 
-criterion_group!(benches, bench);
-criterion_main!(benches);
+#[path = "support/thread_cpu.rs"]
+mod thread_cpu;
+
+/// CPU time of the benchmark thread (the machine is shared by several builds); wall-clock
+/// time with `FLOWGRASP_BENCH_WALL=1`.
+fn main() {
+    if std::env::var_os("FLOWGRASP_BENCH_WALL").is_some() {
+        let mut c = Criterion::default().configure_from_args();
+        bench(&mut c);
+        c.final_summary();
+    } else {
+        let mut c = Criterion::default()
+            .with_measurement(thread_cpu::ThreadCpu)
+            .configure_from_args();
+        bench(&mut c);
+        c.final_summary();
+    }
+}
