@@ -31,7 +31,7 @@ fn events() -> Vec<Event> {
             ((state >> 24) % 480) as u16,
             state & 1 == 1,
         );
-        if state % 3 == 0 {
+        if state.is_multiple_of(3) {
             for i in 0..(state >> 40) % 12 + 1 {
                 out.push(Event::new(t, x + i as u16, y, p));
             }

@@ -177,7 +177,7 @@ impl BagEventReader {
             self.evt3 = Some(Evt3Decoder::new(self.resolution));
         }
         let word = if kind == Payload::Evt3 { 2 } else { 8 };
-        if self.payload.len() % word != 0 {
+        if !self.payload.len().is_multiple_of(word) {
             let what = format!(
                 "{} bytes of {} events are not whole {word}-byte words",
                 self.payload.len(),

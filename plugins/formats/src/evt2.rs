@@ -47,7 +47,7 @@ pub fn open_reader<R: std::io::Read + 'static>(
     name: &str,
     options: &Options,
 ) -> Result<Box<dyn EventReader>, OpError> {
-    let (header, rest) = prophesee_header::read(&mut file, &name)?;
+    let (header, rest) = prophesee_header::read(&mut file, name)?;
     match header.encoding {
         Some(Encoding::Evt2) => {}
         Some(Encoding::Evt3) => {
@@ -66,7 +66,7 @@ pub fn open_reader<R: std::io::Read + 'static>(
     let decoder = Evt2Decoder::new(header.resolution);
     Ok(Box::new(WordStreamReader::new(
         file,
-        &name,
+        name,
         decoder,
         header.resolution,
         rest,

@@ -58,7 +58,7 @@ pub fn open_reader<R: std::io::Read + 'static>(
     name: &str,
     options: &Options,
 ) -> Result<Box<dyn EventReader>, OpError> {
-    let (header, rest) = prophesee_header::read(&mut file, &name)?;
+    let (header, rest) = prophesee_header::read(&mut file, name)?;
     match header.encoding {
         Some(Encoding::Evt3) => {}
         Some(Encoding::Evt2) => {
@@ -77,7 +77,7 @@ pub fn open_reader<R: std::io::Read + 'static>(
     let decoder = Evt3Decoder::new(header.resolution);
     Ok(Box::new(WordStreamReader::new(
         file,
-        &name,
+        name,
         decoder,
         header.resolution,
         rest,

@@ -55,7 +55,7 @@ pub struct Bag1<R = BufReader<File>> {
 
 /// One record's header fields and where its data is.
 struct Record {
-    fields: Vec<(Vec<u8>, Vec<u8>)>,
+    fields: Fields,
     data_len: u32,
 }
 
@@ -81,7 +81,10 @@ impl Record {
     }
 }
 
-fn parse_fields(header: &[u8]) -> Result<Vec<(Vec<u8>, Vec<u8>)>, String> {
+/// Header fields as (name, value) pairs.
+type Fields = Vec<(Vec<u8>, Vec<u8>)>;
+
+fn parse_fields(header: &[u8]) -> Result<Fields, String> {
     let mut fields = Vec::new();
     let mut at = 0;
     while at < header.len() {

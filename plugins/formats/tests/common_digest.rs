@@ -1,4 +1,5 @@
 //! Shared by the conformance tests: decode a whole file and summarise it.
+#![allow(dead_code)] // each test uses a part
 
 use flowgrasp_engine::Event;
 use flowgrasp_formats::format::{self, Options};

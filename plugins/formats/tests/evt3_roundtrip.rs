@@ -28,7 +28,7 @@ fn step() -> impl Strategy<Value = u64> {
 }
 
 /// A group of events at one time: one event, or a run on one row (a vector candidate).
-fn group() -> impl Strategy<Value = (u64, Vec<(u16, u16, bool)>)> {
+fn group() -> impl Strategy<Value = Group> {
     let single = (0u16..640, 0u16..480, any::<bool>()).prop_map(|e| vec![e]);
     let run = (
         0u16..600,
@@ -46,7 +46,10 @@ fn group() -> impl Strategy<Value = (u64, Vec<(u16, u16, bool)>)> {
     (step(), prop_oneof![3 => single, 1 => run])
 }
 
-fn events_of(groups: &[(u64, Vec<(u16, u16, bool)>)], start: u64) -> Vec<Event> {
+/// (time step, events at that time as (x, y, polarity)).
+type Group = (u64, Vec<(u16, u16, bool)>);
+
+fn events_of(groups: &[Group], start: u64) -> Vec<Event> {
     let mut t = start;
     let mut out = Vec::new();
     for (dt, group) in groups {
