@@ -40,9 +40,9 @@ pub fn all() -> Vec<Format> {
         crate::es::format(),
         crate::aedat4::format(),
         crate::evt3::format(),
-        crate::rosbag2::format(),
         crate::evt2::format(),
         crate::rosbag1::format(),
+        crate::rosbag2::format(),
         crate::text::csv_format(),
         crate::text::text_format(),
     ]

@@ -46,10 +46,10 @@ pub fn register(registry: &mut Registry) {
     registry.register(native::replay_spec());
     registry.register(native::record_spec());
     registry.register(jsonl::spec());
-    registry.register(bag_poses::replay_poses_spec());
-    registry.register(bag_poses::replay_camera_spec());
     registry.register(rpg_groundtruth::replay_poses_spec());
     registry.register(rpg_calib::replay_camera_spec());
+    registry.register(bag_poses::replay_poses_spec());
+    registry.register(bag_poses::replay_camera_spec());
 }
 
 /// The replay source of one format (or of any, when `format` is `None`).
