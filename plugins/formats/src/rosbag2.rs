@@ -201,23 +201,17 @@ impl Db3 {
                 .map_err(err)?;
             for row in rows {
                 let (id, topic, msg_type, serialization) = row.map_err(err)?;
+                // Only CDR topics can be decoded; others are listed under their format.
+                let mut msg_type = normalise_type(&msg_type);
                 if serialization != "cdr" {
-                    return Err(OpError::new(format!(
-                        "{name}: topic {topic} is serialised as '{serialization}', not cdr"
-                    )));
+                    msg_type = format!("{msg_type} ({serialization})");
                 }
-                let count: Option<i64> = db
-                    .query_row(
-                        "SELECT count(*) FROM messages WHERE topic_id = ?1",
-                        [id],
-                        |r| r.get(0),
-                    )
-                    .ok();
                 ids.push(id);
                 topics.push(Topic {
                     name: topic,
-                    msg_type: normalise_type(&msg_type),
-                    messages: count.map(|c| c as u64),
+                    msg_type,
+                    // Not counted: a count would read the whole table at open.
+                    messages: None,
                 });
             }
         }
