@@ -254,3 +254,39 @@ impl CellParams {
         Ok(config)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scene_files_resolve_against_the_graph_directory() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let text = "name: mine\nobjects:\n  - { shape: heptahedron, size: [0.12, 0.08, 0.09], pose: [0.7, 0.0, 20] }\n";
+        std::fs::write(dir.path().join("scene.yaml"), text).expect("write");
+        let mut params = CellParams::defaults();
+        params.scene = "scene.yaml".into();
+        let config = params.world_config(dir.path()).expect("config");
+        assert_eq!(config.scene.name, "mine");
+        assert_eq!(config.scene.objects.len(), 1);
+        params.scene = "missing.yaml".into();
+        let err = params.world_config(dir.path()).unwrap_err();
+        assert!(err.contains("missing.yaml"), "{err}");
+    }
+
+    #[test]
+    fn list_params_of_the_wrong_length_are_errors() {
+        let mut params = CellParams::defaults();
+        params.tilt_deg = vec![1.0];
+        let err = params.world_config(Path::new(".")).unwrap_err();
+        assert!(err.contains("tilt_deg: expected 2 numbers, got 1"), "{err}");
+        let mut params = CellParams::defaults();
+        params.lighting = "dim".into();
+        assert!(
+            params
+                .world_config(Path::new("."))
+                .unwrap_err()
+                .contains("unknown lighting")
+        );
+    }
+}
