@@ -2,7 +2,7 @@
 //! sink.count on 20 M in-memory events with 1 and 2 workers; native recording write and
 //! read; text parsing. Run: `cargo bench --bench engine`.
 
-use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
+use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use flowgrasp::engine::graph;
 use flowgrasp::engine::operator::{Source, SourceOutput, SourceStatus};
 use flowgrasp::engine::recording::{Header, RecordingReader, RecordingWriter};
@@ -24,7 +24,12 @@ fn events(n: usize) -> Vec<Event> {
             state ^= state << 13;
             state ^= state >> 7;
             state ^= state << 17;
-            Event::new(i as u64, (state % 346) as u16, ((state >> 16) % 260) as u16, state >> 40 & 1 == 1)
+            Event::new(
+                i as u64,
+                (state % 346) as u16,
+                ((state >> 16) % 260) as u16,
+                state >> 40 & 1 == 1,
+            )
         })
         .collect()
 }
@@ -55,7 +60,9 @@ fn registry() -> flowgrasp::engine::Registry {
     registry.register(
         OperatorSpec::source("bench.memory", "pre-built batches", |_| {
             let batches = std::mem::take(&mut *NEXT_BATCHES.lock().map_err(|_| "lock")?);
-            Ok(Box::new(MemorySource { batches: batches.into_iter() }) as Box<dyn Source>)
+            Ok(Box::new(MemorySource {
+                batches: batches.into_iter(),
+            }) as Box<dyn Source>)
         })
         .output(PortSpec::new("events", PortKind::Events, "events")),
     );
@@ -83,15 +90,31 @@ nodes:
 fn pipeline(c: &mut Criterion) {
     let all = events(EVENTS);
     let registry = Arc::new(registry());
-    let graph = graph::load_str(PIPELINE, "bench.yaml", std::path::Path::new(""), &registry, &[]).expect("bench graph");
+    let graph = graph::load_str(
+        PIPELINE,
+        "bench.yaml",
+        std::path::Path::new(""),
+        &registry,
+        &[],
+    )
+    .expect("bench graph");
     let mut group = c.benchmark_group("pipeline_20M");
     group.throughput(Throughput::Elements(EVENTS as u64));
-    group.sample_size(10).measurement_time(Duration::from_secs(20)).warm_up_time(Duration::from_secs(2));
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(20))
+        .warm_up_time(Duration::from_secs(2));
     for workers in [1usize, 2] {
         group.bench_function(format!("workers_{workers}"), |b| {
             b.iter_batched(
-                || *NEXT_BATCHES.lock().expect("lock") = all.chunks(BATCH).map(<[Event]>::to_vec).collect(),
-                |_| runtime::run(&graph, registry.clone(), &RunOptions::workers(workers)).expect("run"),
+                || {
+                    *NEXT_BATCHES.lock().expect("lock") =
+                        all.chunks(BATCH).map(<[Event]>::to_vec).collect()
+                },
+                |_| {
+                    runtime::run(&graph, registry.clone(), &RunOptions::workers(workers))
+                        .expect("run")
+                },
                 BatchSize::PerIteration,
             )
         });
@@ -108,7 +131,8 @@ fn native(c: &mut Criterion) {
     let header = Header::new("events", None, 0);
     group.bench_function("write", |b| {
         b.iter(|| {
-            let mut writer = RecordingWriter::new(Vec::with_capacity(n * 9), "bench", &header).expect("writer");
+            let mut writer =
+                RecordingWriter::new(Vec::with_capacity(n * 9), "bench", &header).expect("writer");
             for chunk in all.chunks(BATCH) {
                 writer.write_events(chunk).expect("write");
             }
@@ -142,7 +166,14 @@ fn text(c: &mut Criterion) {
     let n = 2_000_000;
     let mut text = String::new();
     for e in events(n) {
-        text.push_str(&format!("{}.{:06}000 {} {} {}\n", e.t / 1_000_000, e.t % 1_000_000, e.x, e.y, e.polarity as u8));
+        text.push_str(&format!(
+            "{}.{:06}000 {} {} {}\n",
+            e.t / 1_000_000,
+            e.t % 1_000_000,
+            e.x,
+            e.y,
+            e.polarity as u8
+        ));
     }
     let mut group = c.benchmark_group("text_2M");
     group.throughput(Throughput::Elements(n as u64));
@@ -150,7 +181,8 @@ fn text(c: &mut Criterion) {
     group.bench_function("parse", |b| {
         let mut out = Vec::with_capacity(BATCH * 2);
         b.iter(|| {
-            let mut reader = flowgrasp::formats::text::TextReader::new(text.as_bytes(), "bench.txt");
+            let mut reader =
+                flowgrasp::formats::text::TextReader::new(text.as_bytes(), "bench.txt");
             let mut total = 0;
             loop {
                 out.clear();

@@ -45,8 +45,16 @@ impl HotPixelFilter {
 }
 
 impl Operator for HotPixelFilter {
-    fn on_data(&mut self, _input: usize, time: u64, data: Payload, out: &mut Output) -> Result<(), OpError> {
-        let Payload::Events(mut events) = data else { return Ok(()) };
+    fn on_data(
+        &mut self,
+        _input: usize,
+        time: u64,
+        data: Payload,
+        out: &mut Output,
+    ) -> Result<(), OpError> {
+        let Payload::Events(mut events) = data else {
+            return Ok(());
+        };
         let before = events.len();
         events.retain(|e| self.keep(e));
         self.dropped += (before - events.len()) as u64;
@@ -65,12 +73,25 @@ impl Operator for HotPixelFilter {
 /// 3. The descriptor: name, doc, ports, parameters; `flowgrasp describe` and the graph
 ///    checker read it.
 fn hot_pixel_spec() -> OperatorSpec {
-    OperatorSpec::operator("filter.hot_pixel", "drop events of pixels firing more than max_events per window", |ctx| {
-        let params: HotPixelParams = ctx.params()?;
-        Ok(Box::new(HotPixelFilter { params, window: 0, counts: HashMap::new(), dropped: 0 }) as Box<dyn Operator>)
-    })
+    OperatorSpec::operator(
+        "filter.hot_pixel",
+        "drop events of pixels firing more than max_events per window",
+        |ctx| {
+            let params: HotPixelParams = ctx.params()?;
+            Ok(Box::new(HotPixelFilter {
+                params,
+                window: 0,
+                counts: HashMap::new(),
+                dropped: 0,
+            }) as Box<dyn Operator>)
+        },
+    )
     .input(PortSpec::new("events", PortKind::Events, "events"))
-    .output(PortSpec::new("events", PortKind::Events, "events of pixels that are not hot"))
+    .output(PortSpec::new(
+        "events",
+        PortKind::Events,
+        "events of pixels that are not hot",
+    ))
     .param(ParamSpec::int("window_us", 100_000, "counting window, µs").range(1.0, 1e12))
     .param(ParamSpec::int("max_events", 20, "events a pixel may fire per window").range(1.0, 1e9))
     .exchange(Exchange::Single)
@@ -99,9 +120,19 @@ fn write_demo_events(path: &std::path::Path) -> std::io::Result<()> {
     let mut text = String::new();
     for i in 0..10_000u64 {
         let t = i * 100;
-        text.push_str(&format!("{}.{:06} 100 100 1\n", t / 1_000_000, t % 1_000_000));
+        text.push_str(&format!(
+            "{}.{:06} 100 100 1\n",
+            t / 1_000_000,
+            t % 1_000_000
+        ));
         if i % 10 == 0 {
-            text.push_str(&format!("{}.{:06} {} {} 0\n", t / 1_000_000, t % 1_000_000, (i / 10) % 346, 150 + (i / 10) % 50));
+            text.push_str(&format!(
+                "{}.{:06} {} {} 0\n",
+                t / 1_000_000,
+                t % 1_000_000,
+                (i / 10) % 346,
+                150 + (i / 10) % 50
+            ));
         }
     }
     std::fs::write(path, text)
@@ -112,7 +143,8 @@ fn run(events: &std::path::Path) -> Result<flowgrasp::engine::runtime::RunSummar
     let mut registry = flowgrasp::registry();
     registry.register(hot_pixel_spec());
     let yaml = GRAPH.replace("EVENTS", &events.display().to_string());
-    flowgrasp::run_graph_str(&yaml, registry, &[], &RunOptions::default()).map_err(|e| e.to_string())
+    flowgrasp::run_graph_str(&yaml, registry, &[], &RunOptions::default())
+        .map_err(|e| e.to_string())
 }
 
 fn main() {
@@ -159,8 +191,20 @@ mod tests {
     fn the_graph_checker_knows_the_new_operator() {
         let mut registry = flowgrasp::registry();
         registry.register(hot_pixel_spec());
-        let yaml = GRAPH.replace("EVENTS", "x.txt").replace("max_events: 20", "max_events: 0");
-        let err = flowgrasp::engine::graph::load_str(&yaml, "demo.yaml", std::path::Path::new(""), &registry, &[]).unwrap_err();
-        assert_eq!(err.to_string(), "demo.yaml:11:46: error: node 'cool': parameter 'max_events' = 0 is out of range [1, 1000000000]\n");
+        let yaml = GRAPH
+            .replace("EVENTS", "x.txt")
+            .replace("max_events: 20", "max_events: 0");
+        let err = flowgrasp::engine::graph::load_str(
+            &yaml,
+            "demo.yaml",
+            std::path::Path::new(""),
+            &registry,
+            &[],
+        )
+        .unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "demo.yaml:11:46: error: node 'cool': parameter 'max_events' = 0 is out of range [1, 1000000000]\n"
+        );
     }
 }

@@ -6,9 +6,9 @@ pub use flowgrasp_formats as formats;
 pub use flowgrasp_operators as operators;
 pub use flowgrasp_sim as sim;
 
+use flowgrasp_engine::Registry;
 use flowgrasp_engine::graph::{self, Diagnostics, ValidatedGraph};
 use flowgrasp_engine::runtime::{self, RunOptions, RunSummary};
-use flowgrasp_engine::Registry;
 use std::sync::Arc;
 
 /// A registry holding every operator, source and sink that ships with flowgrasp.
@@ -28,15 +28,29 @@ pub fn run_graph_str(
     overrides: &[String],
     options: &RunOptions,
 ) -> Result<RunSummary, RunGraphError> {
-    let graph = graph::load_str(yaml, "<graph>", std::path::Path::new(""), &registry, overrides)
-        .map_err(RunGraphError::Graph)?;
+    let graph = graph::load_str(
+        yaml,
+        "<graph>",
+        std::path::Path::new(""),
+        &registry,
+        overrides,
+    )
+    .map_err(RunGraphError::Graph)?;
     run_checked(&graph, registry, options)
 }
 
 /// Runs a checked graph.
-pub fn run_checked(graph: &ValidatedGraph, registry: Registry, options: &RunOptions) -> Result<RunSummary, RunGraphError> {
+pub fn run_checked(
+    graph: &ValidatedGraph,
+    registry: Registry,
+    options: &RunOptions,
+) -> Result<RunSummary, RunGraphError> {
     let summary = runtime::run(graph, Arc::new(registry), options).map_err(RunGraphError::Start)?;
-    if summary.ok() { Ok(summary) } else { Err(RunGraphError::Failed(summary)) }
+    if summary.ok() {
+        Ok(summary)
+    } else {
+        Err(RunGraphError::Failed(summary))
+    }
 }
 
 /// Why a graph did not run to success.

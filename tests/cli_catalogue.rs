@@ -33,7 +33,10 @@ exchange: pipeline (each worker processes its own batches); input delivered as b
 fn describe_of_an_unknown_operator_suggests_the_nearest() {
     let out = flowgrasp(&["describe", "filter.rio"]);
     assert_eq!(out.status.code(), Some(2));
-    assert_eq!(stderr(&out), "error: unknown operator 'filter.rio' (did you mean 'filter.roi'?)\n");
+    assert_eq!(
+        stderr(&out),
+        "error: unknown operator 'filter.rio' (did you mean 'filter.roi'?)\n"
+    );
 }
 
 #[test]
@@ -61,7 +64,10 @@ fn operators_lists_sources_operators_and_sinks_sorted() {
         ("sink.jsonl", "sink"),
         ("sink.count", "sink"),
     ] {
-        assert!(rows.contains(&expected), "{expected:?} missing from\n{text}");
+        assert!(
+            rows.contains(&expected),
+            "{expected:?} missing from\n{text}"
+        );
     }
     let names: Vec<&str> = rows.iter().map(|r| r.0).collect();
     let mut sorted = names.clone();
@@ -75,9 +81,19 @@ fn bad_usage_exits_with_2() {
     assert_eq!(out.status.code(), Some(2));
     let out = flowgrasp(&["run", "graphs/demo_replay.yaml", "-w", "0"]);
     assert_eq!(out.status.code(), Some(2));
-    let out = flowgrasp(&["run", "graphs/demo_replay.yaml", "--processes", "2", "--hosts", "/nonexistent/hosts"]);
+    let out = flowgrasp(&[
+        "run",
+        "graphs/demo_replay.yaml",
+        "--processes",
+        "2",
+        "--hosts",
+        "/nonexistent/hosts",
+    ]);
     assert_eq!(out.status.code(), Some(2));
-    assert_eq!(stderr(&out), "error: /nonexistent/hosts: cannot read: No such file or directory (os error 2)\n");
+    assert_eq!(
+        stderr(&out),
+        "error: /nonexistent/hosts: cannot read: No such file or directory (os error 2)\n"
+    );
 }
 
 #[test]
@@ -86,13 +102,26 @@ fn the_report_holds_per_node_figures() {
     let report = dir.path().join("r.json");
     let out = flowgrasp(&["run", "graphs/demo_replay.yaml", "--report", arg(&report)]);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
     assert_eq!(r["ok"], true);
     assert_eq!(r["events"], 63000);
     assert_eq!(r["event_time_us"], 999985);
     let nodes = r["nodes"].as_array().unwrap();
     let ids: Vec<&str> = nodes.iter().map(|n| n["id"].as_str().unwrap()).collect();
     assert_eq!(ids, ["replay", "on", "crop", "windows", "rates", "total"]);
-    assert_eq!((nodes[1]["items_in"].as_u64(), nodes[1]["items_out"].as_u64()), (Some(63000), Some(31485)));
-    assert_eq!((nodes[2]["items_in"].as_u64(), nodes[2]["items_out"].as_u64()), (Some(31485), Some(27477)));
+    assert_eq!(
+        (
+            nodes[1]["items_in"].as_u64(),
+            nodes[1]["items_out"].as_u64()
+        ),
+        (Some(63000), Some(31485))
+    );
+    assert_eq!(
+        (
+            nodes[2]["items_in"].as_u64(),
+            nodes[2]["items_out"].as_u64()
+        ),
+        (Some(31485), Some(27477))
+    );
 }

@@ -25,7 +25,10 @@ fn every_problem_of_a_bad_graph_is_reported_with_its_position() {
         "26:21: error: node 'dangling': parameter 'keep' must be one of on, off, got \"both\"",
         "27:9: error: node 'a': cycle a -> b -> a (feedback edges are not supported)",
     ];
-    let expected: String = expected.iter().map(|line| format!("{f}:{line}\n")).collect();
+    let expected: String = expected
+        .iter()
+        .map(|line| format!("{f}:{line}\n"))
+        .collect();
     assert_eq!(stderr(&out), expected);
 }
 
@@ -82,7 +85,16 @@ fn missing_required_parameter_and_bad_reference() {
 
 #[test]
 fn unknown_set_keys_are_usage_errors() {
-    let out = flowgrasp(&["run", "graphs/demo_replay.yaml", "--set", "crop.widht=3", "--set", "crap.x=1", "--set", "oops"]);
+    let out = flowgrasp(&[
+        "run",
+        "graphs/demo_replay.yaml",
+        "--set",
+        "crop.widht=3",
+        "--set",
+        "crap.x=1",
+        "--set",
+        "oops",
+    ]);
     assert_eq!(out.status.code(), Some(2));
     assert_eq!(
         stderr(&out),
@@ -96,7 +108,10 @@ fn unknown_set_keys_are_usage_errors() {
 fn set_values_are_type_checked() {
     let out = flowgrasp(&["check", "graphs/demo_replay.yaml", "--set", "crop.x=left"]);
     assert_eq!(out.status.code(), Some(2));
-    assert_eq!(stderr(&out), "--set crop.x=left: error: node 'crop': parameter 'x' must be an int, got string \"left\"\n");
+    assert_eq!(
+        stderr(&out),
+        "--set crop.x=left: error: node 'crop': parameter 'x' must be an int, got string \"left\"\n"
+    );
 }
 
 #[test]

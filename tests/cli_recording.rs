@@ -27,18 +27,36 @@ fn run(dir: &Path, name: &str, graph: &str) -> std::process::Output {
 #[test]
 fn a_recording_replays_byte_identically_in_place_of_its_producer() {
     let dir = tempfile::tempdir().unwrap();
-    let out = run(dir.path(), "rec.yaml", &record_graph("crop.fgr", "direct.jsonl"));
+    let out = run(
+        dir.path(),
+        "rec.yaml",
+        &record_graph("crop.fgr", "direct.jsonl"),
+    );
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-    let out = run(dir.path(), "rep.yaml", &replay_graph_native("crop.fgr", "replayed.jsonl"));
+    let out = run(
+        dir.path(),
+        "rep.yaml",
+        &replay_graph_native("crop.fgr", "replayed.jsonl"),
+    );
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let direct = std::fs::read(dir.path().join("direct.jsonl")).unwrap();
     let replayed = std::fs::read(dir.path().join("replayed.jsonl")).unwrap();
     assert!(direct.len() > 100_000);
-    assert!(direct == replayed, "replayed events differ from the recorded stream");
-    assert_eq!(stdout(&out), "n: 41707 events (20851 on) in 63 records, times 47..984212 µs\n");
+    assert!(
+        direct == replayed,
+        "replayed events differ from the recorded stream"
+    );
+    assert_eq!(
+        stdout(&out),
+        "n: 41707 events (20851 on) in 63 records, times 47..984212 µs\n"
+    );
 
     // A non-event stream (window counts) replays too, with its timestamps.
-    let out = run(dir.path(), "rep2.yaml", &replay_graph_native("counts.fgr", "counts_replayed.jsonl"));
+    let out = run(
+        dir.path(),
+        "rep2.yaml",
+        &replay_graph_native("counts.fgr", "counts_replayed.jsonl"),
+    );
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let direct = std::fs::read_to_string(dir.path().join("counts_direct.jsonl")).unwrap();
     let replayed = std::fs::read_to_string(dir.path().join("counts_replayed.jsonl")).unwrap();
@@ -49,9 +67,15 @@ fn a_recording_replays_byte_identically_in_place_of_its_producer() {
     let info: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
     assert_eq!(info["format"], "native");
     assert_eq!(info["kind"], "events");
-    assert_eq!((info["width"].as_u64(), info["height"].as_u64()), (Some(346), Some(260)));
+    assert_eq!(
+        (info["width"].as_u64(), info["height"].as_u64()),
+        (Some(346), Some(260))
+    );
     assert_eq!(info["events"], 41707);
-    assert_eq!((info["t_first_us"].as_u64(), info["t_last_us"].as_u64()), (Some(733), Some(999810)));
+    assert_eq!(
+        (info["t_first_us"].as_u64(), info["t_last_us"].as_u64()),
+        (Some(733), Some(999810))
+    );
 }
 
 /// Byte offsets of the blocks of a recording (after the header).
@@ -69,7 +93,11 @@ fn block_offsets(bytes: &[u8]) -> Vec<usize> {
 #[test]
 fn a_cut_recording_replays_every_complete_block_and_says_where_it_stopped() {
     let dir = tempfile::tempdir().unwrap();
-    let out = run(dir.path(), "rec.yaml", &record_graph("crop.fgr", "direct.jsonl"));
+    let out = run(
+        dir.path(),
+        "rec.yaml",
+        &record_graph("crop.fgr", "direct.jsonl"),
+    );
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let bytes = std::fs::read(dir.path().join("crop.fgr")).unwrap();
     let blocks = block_offsets(&bytes);
@@ -77,12 +105,20 @@ fn a_cut_recording_replays_every_complete_block_and_says_where_it_stopped() {
     // Cut in the middle of block 10.
     let cut = blocks[10] + 100;
     std::fs::write(dir.path().join("cut.fgr"), &bytes[..cut]).unwrap();
-    let out = run(dir.path(), "rep.yaml", &replay_graph_native("cut.fgr", "replayed.jsonl"));
+    let out = run(
+        dir.path(),
+        "rep.yaml",
+        &replay_graph_native("cut.fgr", "replayed.jsonl"),
+    );
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let direct = std::fs::read_to_string(dir.path().join("direct.jsonl")).unwrap();
     let replayed = std::fs::read_to_string(dir.path().join("replayed.jsonl")).unwrap();
     let first_ten: String = direct.lines().take(10).map(|l| format!("{l}\n")).collect();
-    assert!(replayed == first_ten, "replayed {} lines, not the 10 complete blocks", replayed.lines().count());
+    assert!(
+        replayed == first_ten,
+        "replayed {} lines, not the 10 complete blocks",
+        replayed.lines().count()
+    );
     let cut_path = dir.path().join("cut.fgr");
     assert!(
         stderr(&out).contains(&format!(
@@ -93,7 +129,8 @@ fn a_cut_recording_replays_every_complete_block_and_says_where_it_stopped() {
         "{}",
         stderr(&out)
     );
-    let info: serde_json::Value = serde_json::from_slice(&flowgrasp(&["info", arg(&cut_path)]).stdout).unwrap();
+    let info: serde_json::Value =
+        serde_json::from_slice(&flowgrasp(&["info", arg(&cut_path)]).stdout).unwrap();
     assert_eq!(info["truncated_at"].as_u64(), Some(blocks[10] as u64));
     assert_eq!(info["blocks"], 10);
 }
@@ -101,14 +138,22 @@ fn a_cut_recording_replays_every_complete_block_and_says_where_it_stopped() {
 #[test]
 fn a_corrupt_block_is_an_error_with_its_byte_offset() {
     let dir = tempfile::tempdir().unwrap();
-    let out = run(dir.path(), "rec.yaml", &record_graph("crop.fgr", "direct.jsonl"));
+    let out = run(
+        dir.path(),
+        "rec.yaml",
+        &record_graph("crop.fgr", "direct.jsonl"),
+    );
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let mut bytes = std::fs::read(dir.path().join("crop.fgr")).unwrap();
     let blocks = block_offsets(&bytes);
     bytes[blocks[5] + 40] ^= 0x10;
     let bad = write(dir.path(), "bad.fgr", "");
     std::fs::write(&bad, &bytes).unwrap();
-    let out = run(dir.path(), "rep.yaml", &replay_graph_native("bad.fgr", "replayed.jsonl"));
+    let out = run(
+        dir.path(),
+        "rep.yaml",
+        &replay_graph_native("bad.fgr", "replayed.jsonl"),
+    );
     assert_eq!(out.status.code(), Some(1));
     assert!(
         stderr(&out).ends_with(&format!(
@@ -127,9 +172,20 @@ fn a_corrupt_block_is_an_error_with_its_byte_offset() {
     let mut huge = std::fs::read(dir.path().join("crop.fgr")).unwrap();
     huge[blocks[2]..blocks[2] + 4].copy_from_slice(&u32::MAX.to_le_bytes());
     std::fs::write(&bad, &huge).unwrap();
-    let out = run(dir.path(), "rep.yaml", &replay_graph_native("bad.fgr", "replayed.jsonl"));
+    let out = run(
+        dir.path(),
+        "rep.yaml",
+        &replay_graph_native("bad.fgr", "replayed.jsonl"),
+    );
     assert_eq!(out.status.code(), Some(1));
-    assert!(stderr(&out).contains(&format!("byte offset {}: block 2 declares 4294967295 bytes", blocks[2])), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains(&format!(
+            "byte offset {}: block 2 declares 4294967295 bytes",
+            blocks[2]
+        )),
+        "{}",
+        stderr(&out)
+    );
 }
 
 #[test]
@@ -153,27 +209,50 @@ fn convert_between_text_csv_and_native_is_lossless() {
     let csv = dir.path().join("s.csv");
     let fgr = dir.path().join("s.fgr");
     let txt = dir.path().join("back.txt");
-    for (from, to) in [(Path::new("data/sample.txt"), &csv), (&csv, &fgr), (&fgr, &txt)] {
+    for (from, to) in [
+        (Path::new("data/sample.txt"), &csv),
+        (&csv, &fgr),
+        (&fgr, &txt),
+    ] {
         let out = flowgrasp(&["convert", arg(from), arg(to)]);
         assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-        assert_eq!(stderr(&out), format!("converted 63000 events: {} -> {}\n", from.display(), to.display()));
+        assert_eq!(
+            stderr(&out),
+            format!(
+                "converted 63000 events: {} -> {}\n",
+                from.display(),
+                to.display()
+            )
+        );
     }
     let csv_text = std::fs::read_to_string(&csv).unwrap();
-    assert!(csv_text.starts_with("t,x,y,p\n47,20,158,1\n49,20,52,1\n"), "{}", &csv_text[..60]);
+    assert!(
+        csv_text.starts_with("t,x,y,p\n47,20,158,1\n49,20,52,1\n"),
+        "{}",
+        &csv_text[..60]
+    );
     // The text written back has 6 decimals; the events are the same.
     let original: Vec<String> = std::fs::read_to_string("data/sample.txt")
         .unwrap()
         .lines()
         .map(|l| l.replacen("000 ", " ", 1))
         .collect();
-    let back: Vec<String> = std::fs::read_to_string(&txt).unwrap().lines().map(String::from).collect();
+    let back: Vec<String> = std::fs::read_to_string(&txt)
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect();
     assert_eq!(back.len(), 63000);
     assert_eq!(back, original);
 
-    let info: serde_json::Value = serde_json::from_slice(&flowgrasp(&["info", "data/sample.txt"]).stdout).unwrap();
+    let info: serde_json::Value =
+        serde_json::from_slice(&flowgrasp(&["info", "data/sample.txt"]).stdout).unwrap();
     assert_eq!(info["format"], "text");
     assert_eq!(info["events"], 63000);
-    assert_eq!((info["t_first_us"].as_u64(), info["t_last_us"].as_u64()), (Some(47), Some(999985)));
+    assert_eq!(
+        (info["t_first_us"].as_u64(), info["t_last_us"].as_u64()),
+        (Some(47), Some(999985))
+    );
     assert!(info["width"].is_null() && info["height"].is_null());
 }
 
@@ -192,5 +271,8 @@ fn convert_of_a_malformed_file_writes_what_came_before() {
             csv.display()
         )
     );
-    assert_eq!(std::fs::read_to_string(&csv).unwrap(), "t,x,y,p\n100000,1,1,1\n200000,2,2,0\n");
+    assert_eq!(
+        std::fs::read_to_string(&csv).unwrap(),
+        "t,x,y,p\n100000,1,1,1\n200000,2,2,0\n"
+    );
 }

@@ -12,8 +12,15 @@ fn run_graph(dir: &std::path::Path, graph: &str) -> std::process::Output {
 #[test]
 fn events_keep_their_recorded_microseconds() {
     let dir = tempfile::tempdir().unwrap();
-    write(dir.path(), "e.txt", "0.000001000 5 6 1\n0.0000015 7 8 0\n0.25 9 10 1\n1.999999 1 2 0\n");
-    let out = run_graph(dir.path(), &replay_graph("replay.text", "e.txt", ", batch_events: 2", "out.jsonl"));
+    write(
+        dir.path(),
+        "e.txt",
+        "0.000001000 5 6 1\n0.0000015 7 8 0\n0.25 9 10 1\n1.999999 1 2 0\n",
+    );
+    let out = run_graph(
+        dir.path(),
+        &replay_graph("replay.text", "e.txt", ", batch_events: 2", "out.jsonl"),
+    );
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let lines = std::fs::read_to_string(dir.path().join("out.jsonl")).unwrap();
     assert_eq!(
@@ -25,22 +32,35 @@ fn events_keep_their_recorded_microseconds() {
             "\n"
         )
     );
-    assert_eq!(stdout(&out), "n: 4 events (2 on) in 2 records, times 1..250000 µs\n");
+    assert_eq!(
+        stdout(&out),
+        "n: 4 events (2 on) in 2 records, times 1..250000 µs\n"
+    );
 }
 
 #[test]
 fn a_batch_never_splits_equal_timestamps() {
     let dir = tempfile::tempdir().unwrap();
-    let events: Vec<_> = [10, 10, 10, 20, 20, 30].iter().enumerate().map(|(i, t)| (*t as u64, i as u16, 0, 1)).collect();
+    let events: Vec<_> = [10, 10, 10, 20, 20, 30]
+        .iter()
+        .enumerate()
+        .map(|(i, t)| (*t as u64, i as u16, 0, 1))
+        .collect();
     write(dir.path(), "e.txt", &rpg_text(&events));
-    let out = run_graph(dir.path(), &replay_graph("replay.text", "e.txt", ", batch_events: 2", "out.jsonl"));
+    let out = run_graph(
+        dir.path(),
+        &replay_graph("replay.text", "e.txt", ", batch_events: 2", "out.jsonl"),
+    );
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let text = std::fs::read_to_string(dir.path().join("out.jsonl")).unwrap();
     let stamps: Vec<(u64, usize)> = text
         .lines()
         .map(|l| {
             let v: serde_json::Value = serde_json::from_str(l).unwrap();
-            (v["t"].as_u64().unwrap(), v["data"].as_array().unwrap().len())
+            (
+                v["t"].as_u64().unwrap(),
+                v["data"].as_array().unwrap().len(),
+            )
         })
         .collect();
     assert_eq!(stamps, vec![(10, 3), (20, 2), (30, 1)]);
@@ -50,18 +70,34 @@ fn a_batch_never_splits_equal_timestamps() {
 fn csv_with_header_in_microseconds() {
     let dir = tempfile::tempdir().unwrap();
     write(dir.path(), "e.csv", "t,x,y,p\n100,1,2,1\n150,3,4,0\n");
-    let out = run_graph(dir.path(), &replay_graph("replay.csv", "e.csv", "", "out.jsonl"));
+    let out = run_graph(
+        dir.path(),
+        &replay_graph("replay.csv", "e.csv", "", "out.jsonl"),
+    );
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-    assert_eq!(stdout(&out), "n: 2 events (1 on) in 1 records, times 100..100 µs\n");
+    assert_eq!(
+        stdout(&out),
+        "n: 2 events (1 on) in 1 records, times 100..100 µs\n"
+    );
 }
 
 #[test]
 fn backwards_timestamp_is_an_error_naming_the_line_after_delivering_what_came_before() {
     let dir = tempfile::tempdir().unwrap();
-    let e = write(dir.path(), "e.txt", "0.000010 1 1 1\n0.000020 2 2 1\n0.000015 3 3 1\n0.000030 4 4 1\n");
-    let out = run_graph(dir.path(), &replay_graph("replay.text", "e.txt", "", "out.jsonl"));
+    let e = write(
+        dir.path(),
+        "e.txt",
+        "0.000010 1 1 1\n0.000020 2 2 1\n0.000015 3 3 1\n0.000030 4 4 1\n",
+    );
+    let out = run_graph(
+        dir.path(),
+        &replay_graph("replay.text", "e.txt", "", "out.jsonl"),
+    );
     assert_eq!(out.status.code(), Some(1));
-    assert_eq!(stdout(&out), "n: 2 events (2 on) in 1 records, times 10..10 µs\n");
+    assert_eq!(
+        stdout(&out),
+        "n: 2 events (2 on) in 1 records, times 10..10 µs\n"
+    );
     let err = stderr(&out);
     assert!(
         err.ends_with(&format!(
@@ -75,21 +111,40 @@ fn backwards_timestamp_is_an_error_naming_the_line_after_delivering_what_came_be
 #[test]
 fn reorder_buffer_sorts_within_its_bound_and_refuses_beyond() {
     let dir = tempfile::tempdir().unwrap();
-    write(dir.path(), "e.txt", "0.000010 1 1 1\n0.000020 2 2 1\n0.000015 3 3 1\n0.000030 4 4 1\n");
-    let out = run_graph(dir.path(), &replay_graph("replay.text", "e.txt", ", reorder_us: 10", "out.jsonl"));
+    write(
+        dir.path(),
+        "e.txt",
+        "0.000010 1 1 1\n0.000020 2 2 1\n0.000015 3 3 1\n0.000030 4 4 1\n",
+    );
+    let out = run_graph(
+        dir.path(),
+        &replay_graph("replay.text", "e.txt", ", reorder_us: 10", "out.jsonl"),
+    );
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let text = std::fs::read_to_string(dir.path().join("out.jsonl")).unwrap();
     let times: Vec<u64> = text
         .lines()
         .flat_map(|l| {
             let v: serde_json::Value = serde_json::from_str(l).unwrap();
-            v["data"].as_array().unwrap().iter().map(|e| e["t"].as_u64().unwrap()).collect::<Vec<_>>()
+            v["data"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|e| e["t"].as_u64().unwrap())
+                .collect::<Vec<_>>()
         })
         .collect();
     assert_eq!(times, vec![10, 15, 20, 30]);
 
-    let e = write(dir.path(), "far.txt", "0.000010 1 1 1\n0.000100 2 2 1\n0.000120 2 2 1\n0.000050 3 3 1\n");
-    let out = run_graph(dir.path(), &replay_graph("replay.text", "far.txt", ", reorder_us: 10", "out.jsonl"));
+    let e = write(
+        dir.path(),
+        "far.txt",
+        "0.000010 1 1 1\n0.000100 2 2 1\n0.000120 2 2 1\n0.000050 3 3 1\n",
+    );
+    let out = run_graph(
+        dir.path(),
+        &replay_graph("replay.text", "far.txt", ", reorder_us: 10", "out.jsonl"),
+    );
     assert_eq!(out.status.code(), Some(1));
     assert!(
         stderr(&out).ends_with(&format!(
@@ -100,16 +155,29 @@ fn reorder_buffer_sorts_within_its_bound_and_refuses_beyond() {
         stderr(&out)
     );
     // Every event read before the fault was delivered, the held one (t = 120) included.
-    assert_eq!(stdout(&out), "n: 3 events (3 on) in 1 records, times 10..10 µs\n");
+    assert_eq!(
+        stdout(&out),
+        "n: 3 events (3 on) in 1 records, times 10..10 µs\n"
+    );
 }
 
 #[test]
 fn malformed_line_reports_line_and_content_and_keeps_earlier_events() {
     let dir = tempfile::tempdir().unwrap();
-    let e = write(dir.path(), "e.txt", "0.000010 1 1 1\n0.000020 2 2 0\n0.000030 three 3 1\n");
-    let out = run_graph(dir.path(), &replay_graph("replay.text", "e.txt", "", "out.jsonl"));
+    let e = write(
+        dir.path(),
+        "e.txt",
+        "0.000010 1 1 1\n0.000020 2 2 0\n0.000030 three 3 1\n",
+    );
+    let out = run_graph(
+        dir.path(),
+        &replay_graph("replay.text", "e.txt", "", "out.jsonl"),
+    );
     assert_eq!(out.status.code(), Some(1));
-    assert_eq!(stdout(&out), "n: 2 events (1 on) in 1 records, times 10..10 µs\n");
+    assert_eq!(
+        stdout(&out),
+        "n: 2 events (1 on) in 1 records, times 10..10 µs\n"
+    );
     assert!(stderr(&out).ends_with(&format!(
         "error: node 'src': {}:3: malformed event line \"0.000030 three 3 1\": expected 't x y p' with t in seconds, x and y pixel numbers, p 0 or 1\n",
         arg(&e)
@@ -120,16 +188,25 @@ fn malformed_line_reports_line_and_content_and_keeps_earlier_events() {
 fn empty_file_gives_zero_events_and_success() {
     let dir = tempfile::tempdir().unwrap();
     write(dir.path(), "e.txt", "");
-    let out = run_graph(dir.path(), &replay_graph("replay.text", "e.txt", "", "out.jsonl"));
+    let out = run_graph(
+        dir.path(),
+        &replay_graph("replay.text", "e.txt", "", "out.jsonl"),
+    );
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     assert_eq!(stdout(&out), "n: 0 items in 0 records\n");
-    assert_eq!(std::fs::read_to_string(dir.path().join("out.jsonl")).unwrap(), "");
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("out.jsonl")).unwrap(),
+        ""
+    );
 }
 
 #[test]
 fn missing_event_file_is_a_runtime_failure() {
     let dir = tempfile::tempdir().unwrap();
-    let out = run_graph(dir.path(), &replay_graph("replay.text", "absent.txt", "", "out.jsonl"));
+    let out = run_graph(
+        dir.path(),
+        &replay_graph("replay.text", "absent.txt", "", "out.jsonl"),
+    );
     assert_eq!(out.status.code(), Some(1));
     let path = dir.path().join("absent.txt");
     assert!(
@@ -149,10 +226,21 @@ fn speed_paces_against_the_wall_clock() {
     let events: Vec<_> = (0..=40).map(|i| (i * 10_000u64, 1, 1, 1)).collect();
     write(dir.path(), "e.txt", &rpg_text(&events));
     let started = Instant::now();
-    let out = run_graph(dir.path(), &replay_graph("replay.text", "e.txt", ", speed: 2.0, batch_events: 1", "out.jsonl"));
+    let out = run_graph(
+        dir.path(),
+        &replay_graph(
+            "replay.text",
+            "e.txt",
+            ", speed: 2.0, batch_events: 1",
+            "out.jsonl",
+        ),
+    );
     let took = started.elapsed().as_secs_f64();
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-    assert_eq!(stdout(&out), "n: 41 events (41 on) in 41 records, times 0..400000 µs\n");
+    assert_eq!(
+        stdout(&out),
+        "n: 41 events (41 on) in 41 records, times 0..400000 µs\n"
+    );
     assert!(took >= 0.2, "paced replay took only {took} s");
 }
 
@@ -171,10 +259,21 @@ fn the_demo_graph_counts_the_sample() {
     );
     let windowed: u64 = lines[..10]
         .iter()
-        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["data"]["events"].as_u64().unwrap())
+        .map(|l| {
+            serde_json::from_str::<serde_json::Value>(l).unwrap()["data"]["events"]
+                .as_u64()
+                .unwrap()
+        })
         .sum();
     assert_eq!(windowed, 27477);
-    assert!(text.contains("total: 27477 events (27477 on) in 4 records, times 47..780195 µs\n"), "{text}");
+    assert!(
+        text.contains("total: 27477 events (27477 on) in 4 records, times 47..780195 µs\n"),
+        "{text}"
+    );
     assert_eq!(text.lines().count(), 11);
-    assert!(stderr(&out).contains("flowgrasp: 63000 events in "), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("flowgrasp: 63000 events in "),
+        "{}",
+        stderr(&out)
+    );
 }

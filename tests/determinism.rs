@@ -20,7 +20,10 @@ fn graph(dir: &Path) -> std::path::PathBuf {
 }
 
 fn outputs(dir: &Path) -> Vec<Vec<u8>> {
-    ["events.jsonl", "windows.jsonl", "counts.fgr"].iter().map(|f| std::fs::read(dir.join(f)).unwrap()).collect()
+    ["events.jsonl", "windows.jsonl", "counts.fgr"]
+        .iter()
+        .map(|f| std::fs::read(dir.join(f)).unwrap())
+        .collect()
 }
 
 fn clear(dir: &Path) {
@@ -52,12 +55,19 @@ fn outputs_are_byte_identical_for_any_worker_count() {
     // Checked against an independent count of the sample (ON events in the crop, each in
     // every 30 ms window that holds it).
     let (files, count) = reference.unwrap();
-    assert_eq!(count, "n: 77373 events (77373 on) in 100 records, times 30000..1020000 µs\n");
+    assert_eq!(
+        count,
+        "n: 77373 events (77373 on) in 100 records, times 30000..1020000 µs\n"
+    );
     assert_eq!(String::from_utf8_lossy(&files[1]).lines().count(), 100);
 }
 
 fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
 }
 
 #[test]
@@ -69,10 +79,25 @@ fn two_processes_on_loopback_give_the_same_bytes_as_one_worker() {
     let single = outputs(dir.path());
     clear(dir.path());
 
-    let hosts = write(dir.path(), "hosts.txt", &format!("127.0.0.1:{}\n127.0.0.1:{}\n", free_port(), free_port()));
+    let hosts = write(
+        dir.path(),
+        "hosts.txt",
+        &format!("127.0.0.1:{}\n127.0.0.1:{}\n", free_port(), free_port()),
+    );
     let spawn = |process: &str| {
         Command::new(env!("CARGO_BIN_EXE_flowgrasp"))
-            .args(["run", arg(&g), "-w", "2", "--processes", "2", "--process", process, "--hosts", arg(&hosts)])
+            .args([
+                "run",
+                arg(&g),
+                "-w",
+                "2",
+                "--processes",
+                "2",
+                "--process",
+                process,
+                "--hosts",
+                arg(&hosts),
+            ])
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
@@ -95,6 +120,9 @@ fn two_processes_on_loopback_give_the_same_bytes_as_one_worker() {
     }
     let cluster = outputs(dir.path());
     for (i, (a, b)) in single.iter().zip(&cluster).enumerate() {
-        assert!(a == b, "output {i} differs between one worker and two processes");
+        assert!(
+            a == b,
+            "output {i} differs between one worker and two processes"
+        );
     }
 }

@@ -20,7 +20,8 @@ impl Intrinsics {
 
     /// Projects a point in the camera frame (z forward) to pixel coordinates.
     pub fn project(&self, p: &Point3<f64>) -> Option<Point2<f64>> {
-        (p.z > 0.0).then(|| Point2::new(self.fx * p.x / p.z + self.cx, self.fy * p.y / p.z + self.cy))
+        (p.z > 0.0)
+            .then(|| Point2::new(self.fx * p.x / p.z + self.cx, self.fy * p.y / p.z + self.cy))
     }
 
     /// The bearing of a pixel at depth 1 in the camera frame.
@@ -71,7 +72,12 @@ impl CameraGeometry {
     pub fn davis346_ideal() -> Self {
         CameraGeometry {
             resolution: Resolution::DAVIS346,
-            intrinsics: Intrinsics { fx: 320.0, fy: 320.0, cx: 173.0, cy: 130.0 },
+            intrinsics: Intrinsics {
+                fx: 320.0,
+                fy: 320.0,
+                cx: 173.0,
+                cy: 130.0,
+            },
             distortion: Distortion::default(),
             hand_eye: None,
         }

@@ -8,7 +8,9 @@ pub struct OpError {
 
 impl OpError {
     pub fn new(message: impl Into<String>) -> Self {
-        OpError { message: message.into() }
+        OpError {
+            message: message.into(),
+        }
     }
 
     pub fn message(&self) -> &str {
@@ -32,6 +34,8 @@ impl From<String> for OpError {
 
 impl From<&str> for OpError {
     fn from(message: &str) -> Self {
-        OpError { message: message.to_owned() }
+        OpError {
+            message: message.to_owned(),
+        }
     }
 }

@@ -7,7 +7,9 @@ use serde::{Deserialize, Serialize};
 /// `t` is in microseconds (sensor or recording time). `polarity` is `true` for an ON event
 /// (brightness increased), `false` for OFF. Events travel in batches ([`EventBatch`]), never
 /// one timely record per event.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize,
+)]
 pub struct Event {
     pub t: u64,
     pub x: u16,
@@ -32,8 +34,14 @@ pub struct Resolution {
 }
 
 impl Resolution {
-    pub const DAVIS346: Resolution = Resolution { width: 346, height: 260 };
-    pub const DAVIS240: Resolution = Resolution { width: 240, height: 180 };
+    pub const DAVIS346: Resolution = Resolution {
+        width: 346,
+        height: 260,
+    };
+    pub const DAVIS240: Resolution = Resolution {
+        width: 240,
+        height: 180,
+    };
 
     pub fn contains(&self, x: u16, y: u16) -> bool {
         x < self.width && y < self.height

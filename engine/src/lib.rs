@@ -2,8 +2,8 @@
 //! runtime of flowgrasp. The engine knows no algorithm: operators and plugins register with it.
 
 pub mod camera;
-mod error;
 pub mod dataflow;
+mod error;
 pub mod event;
 pub mod graph;
 pub mod operator;

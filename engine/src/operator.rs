@@ -1,7 +1,7 @@
 //! The traits an operator author implements: pure logic, no timely capabilities.
 
-use crate::payload::Payload;
 use crate::OpError;
+use crate::payload::Payload;
 use std::time::Instant;
 
 /// Collects what a core emits; the engine's adapter sends it with the right capabilities.
@@ -32,7 +32,13 @@ impl Output {
 /// An operator's core. Sinks are operators without outputs.
 pub trait Operator {
     /// Data for `time` arrived on input port `input` (index into the declared inputs).
-    fn on_data(&mut self, input: usize, time: u64, data: Payload, out: &mut Output) -> Result<(), OpError>;
+    fn on_data(
+        &mut self,
+        input: usize,
+        time: u64,
+        data: Payload,
+        out: &mut Output,
+    ) -> Result<(), OpError>;
 
     /// The input frontier moved: no data with a time earlier than `frontier` will arrive.
     /// `None` means every input is exhausted (flush and finish).
@@ -69,7 +75,10 @@ pub struct SourceOutput {
 
 impl SourceOutput {
     pub fn new(frontier: u64) -> Self {
-        SourceOutput { records: Vec::new(), frontier }
+        SourceOutput {
+            records: Vec::new(),
+            frontier,
+        }
     }
 
     /// Emits `payload` on output port `port` at `time` (not earlier than the frontier).

@@ -17,17 +17,28 @@ pub struct SharedState {
 impl SharedState {
     /// The value stored under `key`, created by `init` on first use. Errors if the key holds
     /// a value of another type.
-    pub fn get_or_init<T: 'static>(&self, key: &str, init: impl FnOnce() -> T) -> Result<Rc<T>, OpError> {
+    pub fn get_or_init<T: 'static>(
+        &self,
+        key: &str,
+        init: impl FnOnce() -> T,
+    ) -> Result<Rc<T>, OpError> {
         let mut slots = self.slots.borrow_mut();
-        let slot = slots.entry(key.to_owned()).or_insert_with(|| Rc::new(init()) as Rc<dyn Any>);
-        slot.clone()
-            .downcast::<T>()
-            .map_err(|_| OpError::new(format!("shared state '{key}' holds a value of another type")))
+        let slot = slots
+            .entry(key.to_owned())
+            .or_insert_with(|| Rc::new(init()) as Rc<dyn Any>);
+        slot.clone().downcast::<T>().map_err(|_| {
+            OpError::new(format!(
+                "shared state '{key}' holds a value of another type"
+            ))
+        })
     }
 
     /// The value stored under `key`, if any.
     pub fn get<T: 'static>(&self, key: &str) -> Option<Rc<T>> {
-        self.slots.borrow().get(key).and_then(|slot| slot.clone().downcast::<T>().ok())
+        self.slots
+            .borrow()
+            .get(key)
+            .and_then(|slot| slot.clone().downcast::<T>().ok())
     }
 }
 

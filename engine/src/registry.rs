@@ -46,7 +46,10 @@ impl Registry {
 
 /// The candidate closest to `name` by edit distance, if within a third of its length (at
 /// least 2 edits), or the one containing `name` as a prefix.
-pub fn nearest_name<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+pub fn nearest_name<'a>(
+    name: &str,
+    candidates: impl IntoIterator<Item = &'a str>,
+) -> Option<&'a str> {
     let limit = (name.len() / 3).max(2);
     candidates
         .into_iter()

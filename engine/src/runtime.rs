@@ -29,13 +29,20 @@ pub struct Cluster {
 
 impl Default for RunOptions {
     fn default() -> Self {
-        RunOptions { workers: 1, cluster: None, monitor: Arc::new(Monitor::new()) }
+        RunOptions {
+            workers: 1,
+            cluster: None,
+            monitor: Arc::new(Monitor::new()),
+        }
     }
 }
 
 impl RunOptions {
     pub fn workers(workers: usize) -> Self {
-        RunOptions { workers, ..RunOptions::default() }
+        RunOptions {
+            workers,
+            ..RunOptions::default()
+        }
     }
 }
 
@@ -68,7 +75,11 @@ impl RunSummary {
 
 /// Runs `graph` to completion. Returns `Err` when the workers cannot be started (cluster
 /// connection, a worker thread that died); node failures are in `RunSummary::errors`.
-pub fn run(graph: &ValidatedGraph, registry: Arc<Registry>, options: &RunOptions) -> Result<RunSummary, String> {
+pub fn run(
+    graph: &ValidatedGraph,
+    registry: Arc<Registry>,
+    options: &RunOptions,
+) -> Result<RunSummary, String> {
     let config = timely::Config {
         communication: match &options.cluster {
             None if options.workers <= 1 => timely::CommunicationConfig::Thread,
@@ -89,7 +100,11 @@ pub fn run(graph: &ValidatedGraph, registry: Arc<Registry>, options: &RunOptions
         graph.name,
         graph.nodes.len(),
         options.workers.max(1),
-        options.cluster.as_ref().map_or(String::new(), |c| format!(", process {} of {}", c.process, c.hosts.len()))
+        options.cluster.as_ref().map_or(String::new(), |c| format!(
+            ", process {} of {}",
+            c.process,
+            c.hosts.len()
+        ))
     );
     let shared_graph = Arc::new(graph.clone());
     let monitor = options.monitor.clone();
@@ -116,13 +131,22 @@ pub fn run(graph: &ValidatedGraph, registry: Arc<Registry>, options: &RunOptions
             Err(e) => errors.push(format!("a worker stopped: {e}")),
         }
     }
-    tracing::info!("graph '{}' finished in {:.3} s with {} error(s)", graph.name, started.elapsed().as_secs_f64(), errors.len());
+    tracing::info!(
+        "graph '{}' finished in {:.3} s with {} error(s)",
+        graph.name,
+        started.elapsed().as_secs_f64(),
+        errors.len()
+    );
     Ok(RunSummary {
         nodes: graph
             .nodes
             .iter()
             .zip(stats)
-            .map(|(node, stats)| NodeSummary { id: node.id.clone(), op: node.op.to_owned(), stats })
+            .map(|(node, stats)| NodeSummary {
+                id: node.id.clone(),
+                op: node.op.to_owned(),
+                stats,
+            })
             .collect(),
         events: options.monitor.events(),
         event_time: options.monitor.event_time(),

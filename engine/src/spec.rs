@@ -1,10 +1,10 @@
 //! What an operator declares about itself: ports, parameters, exchange. The graph checker,
 //! `flowgrasp describe` and the dataflow builder all read these declarations.
 
+use crate::OpError;
 use crate::operator::{Operator, Source};
 use crate::payload::PortKind;
 use crate::plugin::BuildContext;
-use crate::OpError;
 use std::sync::Arc;
 
 /// An input or output port.
@@ -19,7 +19,12 @@ pub struct PortSpec {
 
 impl PortSpec {
     pub const fn new(name: &'static str, kind: PortKind, doc: &'static str) -> Self {
-        PortSpec { name, kind, doc, optional: false }
+        PortSpec {
+            name,
+            kind,
+            doc,
+            optional: false,
+        }
     }
 
     pub const fn optional(mut self) -> Self {
@@ -98,8 +103,20 @@ pub struct ParamSpec {
 }
 
 impl ParamSpec {
-    pub const fn new(name: &'static str, ty: ParamType, default: ParamDefault, doc: &'static str) -> Self {
-        ParamSpec { name, ty, default, doc, min: None, max: None }
+    pub const fn new(
+        name: &'static str,
+        ty: ParamType,
+        default: ParamDefault,
+        doc: &'static str,
+    ) -> Self {
+        ParamSpec {
+            name,
+            ty,
+            default,
+            doc,
+            min: None,
+            max: None,
+        }
     }
     pub const fn bool(name: &'static str, default: bool, doc: &'static str) -> Self {
         Self::new(name, ParamType::Bool, ParamDefault::Bool(default), doc)
@@ -119,7 +136,12 @@ impl ParamSpec {
         default: &'static str,
         doc: &'static str,
     ) -> Self {
-        Self::new(name, ParamType::Choice(options), ParamDefault::Str(default), doc)
+        Self::new(
+            name,
+            ParamType::Choice(options),
+            ParamDefault::Str(default),
+            doc,
+        )
     }
     pub const fn path(name: &'static str, doc: &'static str) -> Self {
         Self::new(name, ParamType::Path, ParamDefault::Required, doc)
@@ -166,9 +188,11 @@ pub enum Delivery {
 }
 
 /// Builds an operator core on a worker.
-pub type OperatorConstructor = Arc<dyn Fn(&mut BuildContext) -> Result<Box<dyn Operator>, OpError> + Send + Sync>;
+pub type OperatorConstructor =
+    Arc<dyn Fn(&mut BuildContext) -> Result<Box<dyn Operator>, OpError> + Send + Sync>;
 /// Builds a source core (on worker 0 only).
-pub type SourceConstructor = Arc<dyn Fn(&mut BuildContext) -> Result<Box<dyn Source>, OpError> + Send + Sync>;
+pub type SourceConstructor =
+    Arc<dyn Fn(&mut BuildContext) -> Result<Box<dyn Source>, OpError> + Send + Sync>;
 
 /// Builds the core of a node on a worker.
 #[derive(Clone)]
@@ -179,8 +203,11 @@ pub enum Constructor {
 
 /// Declares the output kinds from the parameters, for nodes whose outputs depend on them
 /// (a replay of a recording carries the kind stored in the file).
-pub type OutputKinds =
-    Arc<dyn Fn(&serde_json::Map<String, serde_json::Value>) -> Result<Vec<PortKind>, String> + Send + Sync>;
+pub type OutputKinds = Arc<
+    dyn Fn(&serde_json::Map<String, serde_json::Value>) -> Result<Vec<PortKind>, String>
+        + Send
+        + Sync,
+>;
 
 /// Everything the engine knows about an operator, source or sink.
 #[derive(Clone)]
@@ -224,7 +251,9 @@ impl OperatorSpec {
     ) -> Self {
         OperatorSpec {
             constructor: Constructor::Source(Arc::new(build)),
-            ..Self::operator(name, doc, |_| Err(OpError::new("a source has no operator constructor")))
+            ..Self::operator(name, doc, |_| {
+                Err(OpError::new("a source has no operator constructor"))
+            })
         }
     }
 
@@ -254,7 +283,10 @@ impl OperatorSpec {
     }
     pub fn output_kinds(
         mut self,
-        f: impl Fn(&serde_json::Map<String, serde_json::Value>) -> Result<Vec<PortKind>, String> + Send + Sync + 'static,
+        f: impl Fn(&serde_json::Map<String, serde_json::Value>) -> Result<Vec<PortKind>, String>
+        + Send
+        + Sync
+        + 'static,
     ) -> Self {
         self.output_kinds = Some(Arc::new(f));
         self
@@ -276,4 +308,3 @@ impl OperatorSpec {
         self.outputs.iter().position(|p| p.name == name)
     }
 }
-

@@ -21,7 +21,11 @@ struct Counter {
 impl Source for Counter {
     fn poll(&mut self, out: &mut SourceOutput) -> Result<SourceStatus, OpError> {
         if self.next >= self.n {
-            return if self.fail_at_end { Err(OpError::new("disk on fire")) } else { Ok(SourceStatus::Done) };
+            return if self.fail_at_end {
+                Err(OpError::new("disk on fire"))
+            } else {
+                Ok(SourceStatus::Done)
+            };
         }
         self.next += 1;
         let t = self.next * 10;
@@ -36,7 +40,13 @@ static SEEN: Mutex<Vec<(u64, usize)>> = Mutex::new(Vec::new());
 
 struct Collect;
 impl Operator for Collect {
-    fn on_data(&mut self, _: usize, time: u64, data: Payload, _: &mut Output) -> Result<(), OpError> {
+    fn on_data(
+        &mut self,
+        _: usize,
+        time: u64,
+        data: Payload,
+        _: &mut Output,
+    ) -> Result<(), OpError> {
         SEEN.lock().unwrap().push((time, data.len()));
         Ok(())
     }
@@ -45,7 +55,13 @@ impl Operator for Collect {
 /// Emits at `time - 1` (not allowed).
 struct EarlyBird;
 impl Operator for EarlyBird {
-    fn on_data(&mut self, _: usize, time: u64, data: Payload, out: &mut Output) -> Result<(), OpError> {
+    fn on_data(
+        &mut self,
+        _: usize,
+        time: u64,
+        data: Payload,
+        out: &mut Output,
+    ) -> Result<(), OpError> {
         out.emit(0, time - 1, data);
         Ok(())
     }
@@ -71,7 +87,11 @@ impl Operator for Total {
     fn on_frontier(&mut self, frontier: Option<u64>, out: &mut Output) -> Result<(), OpError> {
         if frontier.is_none() && !self.done {
             self.done = true;
-            out.emit(0, 1000, Payload::Records(vec![Record(serde_json::json!(*self.sum.borrow()))]));
+            out.emit(
+                0,
+                1000,
+                Payload::Records(vec![Record(serde_json::json!(*self.sum.borrow()))]),
+            );
         }
         Ok(())
     }
@@ -85,32 +105,49 @@ fn registry() -> Registry {
     r.register(
         OperatorSpec::source("test.counter", "", |ctx| {
             let n = ctx.params.get("n").and_then(|v| v.as_u64()).unwrap_or(5);
-            let fail = ctx.params.get("fail").and_then(|v| v.as_bool()).unwrap_or(false);
-            Ok(Box::new(Counter { next: 0, n, fail_at_end: fail }) as Box<dyn Source>)
+            let fail = ctx
+                .params
+                .get("fail")
+                .and_then(|v| v.as_bool())
+                .unwrap_or(false);
+            Ok(Box::new(Counter {
+                next: 0,
+                n,
+                fail_at_end: fail,
+            }) as Box<dyn Source>)
         })
         .output(PortSpec::new("events", PortKind::Events, ""))
         .param(flowgrasp_engine::ParamSpec::int("n", 5, ""))
         .param(flowgrasp_engine::ParamSpec::bool("fail", false, "")),
     );
     r.register(
-        OperatorSpec::operator("test.collect", "", |_| Ok(Box::new(Collect) as Box<dyn Operator>))
-            .input(PortSpec::new("in", PortKind::Any, ""))
-            .exchange(Exchange::Single)
-            .ordered(),
+        OperatorSpec::operator("test.collect", "", |_| {
+            Ok(Box::new(Collect) as Box<dyn Operator>)
+        })
+        .input(PortSpec::new("in", PortKind::Any, ""))
+        .exchange(Exchange::Single)
+        .ordered(),
     );
     r.register(
-        OperatorSpec::operator("test.early", "", |_| Ok(Box::new(EarlyBird) as Box<dyn Operator>))
-            .input(PortSpec::new("in", PortKind::Events, ""))
-            .output(PortSpec::new("out", PortKind::Events, "")),
+        OperatorSpec::operator("test.early", "", |_| {
+            Ok(Box::new(EarlyBird) as Box<dyn Operator>)
+        })
+        .input(PortSpec::new("in", PortKind::Events, ""))
+        .output(PortSpec::new("out", PortKind::Events, "")),
     );
     r.register(
-        OperatorSpec::operator("test.panic", "", |_| Ok(Box::new(Panicky) as Box<dyn Operator>))
-            .input(PortSpec::new("in", PortKind::Events, ""))
-            .output(PortSpec::new("out", PortKind::Events, "")),
+        OperatorSpec::operator("test.panic", "", |_| {
+            Ok(Box::new(Panicky) as Box<dyn Operator>)
+        })
+        .input(PortSpec::new("in", PortKind::Events, ""))
+        .output(PortSpec::new("out", PortKind::Events, "")),
     );
     r.register(
         OperatorSpec::operator("test.total", "", |_| {
-            Ok(Box::new(Total { sum: Rc::new(RefCell::new(0)), done: false }) as Box<dyn Operator>)
+            Ok(Box::new(Total {
+                sum: Rc::new(RefCell::new(0)),
+                done: false,
+            }) as Box<dyn Operator>)
         })
         .input(PortSpec::new("in", PortKind::Events, ""))
         .output(PortSpec::new("out", PortKind::Records, ""))
@@ -136,12 +173,18 @@ fn run(middle: &str, extra: &str, workers: usize) -> (runtime::RunSummary, Vec<(
 fn adapter_behaviour() {
     // A core emitting earlier than its input time fails its node with a clear message.
     let (summary, seen) = run("test.early", "", 1);
-    assert_eq!(summary.errors, vec!["node 'mid': emitted at time 9, earlier than the time 10 it may emit at".to_owned()]);
+    assert_eq!(
+        summary.errors,
+        vec!["node 'mid': emitted at time 9, earlier than the time 10 it may emit at".to_owned()]
+    );
     assert!(seen.is_empty());
 
     // A panic in a core is caught and reported, not a crash.
     let (summary, _) = run("test.panic", "", 2);
-    assert_eq!(summary.errors, vec!["node 'mid': internal error (panic): index out of bounds in my plugin".to_owned()]);
+    assert_eq!(
+        summary.errors,
+        vec!["node 'mid': internal error (panic): index out of bounds in my plugin".to_owned()]
+    );
 
     // A held time lets a core emit after its input ended, at that time.
     let (summary, seen) = run("test.total", "n: 7", 2);
@@ -154,10 +197,14 @@ fn adapter_behaviour() {
     let g = graph::load_str(yaml, "t.yaml", std::path::Path::new(""), &reg, &[]).unwrap();
     for workers in [1, 3] {
         SEEN.lock().unwrap().clear();
-        let summary = runtime::run(&g, Arc::new(registry()), &RunOptions::workers(workers)).unwrap();
+        let summary =
+            runtime::run(&g, Arc::new(registry()), &RunOptions::workers(workers)).unwrap();
         assert_eq!(summary.errors, vec!["node 'src': disk on fire".to_owned()]);
-        assert_eq!(*SEEN.lock().unwrap(), vec![(10, 1), (20, 1), (30, 1), (40, 1)], "-w {workers}");
+        assert_eq!(
+            *SEEN.lock().unwrap(),
+            vec![(10, 1), (20, 1), (30, 1), (40, 1)],
+            "-w {workers}"
+        );
         assert_eq!(summary.events, 4);
     }
 }
-

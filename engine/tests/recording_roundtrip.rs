@@ -9,7 +9,15 @@ use proptest::prelude::*;
 
 fn arb_batches() -> impl Strategy<Value = Vec<Vec<Event>>> {
     prop::collection::vec(
-        prop::collection::vec((0u64..5_000_000_000, any::<u16>(), any::<u16>(), any::<bool>()), 0..300),
+        prop::collection::vec(
+            (
+                0u64..5_000_000_000,
+                any::<u16>(),
+                any::<u16>(),
+                any::<bool>(),
+            ),
+            0..300,
+        ),
         0..12,
     )
     .prop_map(|batches| {
@@ -18,7 +26,10 @@ fn arb_batches() -> impl Strategy<Value = Vec<Vec<Event>>> {
         batches
             .into_iter()
             .map(|b| {
-                let mut b: Vec<Event> = b.into_iter().map(|(dt, x, y, p)| Event::new(dt, x, y, p)).collect();
+                let mut b: Vec<Event> = b
+                    .into_iter()
+                    .map(|(dt, x, y, p)| Event::new(dt, x, y, p))
+                    .collect();
                 b.sort_by_key(|e| e.t);
                 for e in &mut b {
                     e.t += t;
@@ -94,33 +105,62 @@ fn other_payloads_and_empty_batches_round_trip_with_their_times() {
     let header = Header::new("records", None, 0);
     let mut writer = RecordingWriter::new(Vec::new(), "mem", &header).unwrap();
     let records = Payload::Records(vec![Record(serde_json::json!({"a": 1, "b": [1.5, "x"]}))]);
-    let poses = Payload::Poses(vec![StampedPose { t: 7, pose: nalgebra::Isometry3::translation(1.0, 2.0, 3.0) }]);
+    let poses = Payload::Poses(vec![StampedPose {
+        t: 7,
+        pose: nalgebra::Isometry3::translation(1.0, 2.0, 3.0),
+    }]);
     writer.write_payload(5, &records).unwrap();
-    writer.write_payload(9, &Payload::Events(Vec::new())).unwrap();
+    writer
+        .write_payload(9, &Payload::Events(Vec::new()))
+        .unwrap();
     writer.write_payload(11, &poses).unwrap();
     let bytes = writer.into_inner();
     let mut reader = RecordingReader::new(bytes.as_slice(), "mem").unwrap();
     let mut events = Vec::new();
-    assert_eq!(reader.next_block(&mut events).unwrap(), Some((5, Some(records))));
+    assert_eq!(
+        reader.next_block(&mut events).unwrap(),
+        Some((5, Some(records)))
+    );
     assert_eq!(reader.next_block(&mut events).unwrap(), Some((9, None)));
     assert!(events.is_empty());
-    assert_eq!(reader.next_block(&mut events).unwrap(), Some((11, Some(poses))));
+    assert_eq!(
+        reader.next_block(&mut events).unwrap(),
+        Some((11, Some(poses)))
+    );
     assert_eq!(reader.next_block(&mut events).unwrap(), None);
-    assert_eq!(reader.end(), Some(&flowgrasp_engine::recording::RecordingEnd::Complete));
+    assert_eq!(
+        reader.end(),
+        Some(&flowgrasp_engine::recording::RecordingEnd::Complete)
+    );
 }
 
 #[test]
 fn header_problems_name_their_offset() {
     let header = Header::new("events", None, 0);
-    let mut bytes = RecordingWriter::new(Vec::new(), "mem", &header).unwrap().into_inner();
+    let mut bytes = RecordingWriter::new(Vec::new(), "mem", &header)
+        .unwrap()
+        .into_inner();
     bytes[8] = 9; // version 9
-    let err = RecordingReader::new(bytes.as_slice(), "f.fgr").err().unwrap();
-    assert_eq!(err.message(), "f.fgr: byte offset 8: recording format version 9, this flowgrasp reads version 1");
+    let err = RecordingReader::new(bytes.as_slice(), "f.fgr")
+        .err()
+        .unwrap();
+    assert_eq!(
+        err.message(),
+        "f.fgr: byte offset 8: recording format version 9, this flowgrasp reads version 1"
+    );
     let err = RecordingReader::new(&bytes[..12], "f.fgr").err().unwrap();
-    assert_eq!(err.message(), "f.fgr: byte offset 8: file ends inside the header");
+    assert_eq!(
+        err.message(),
+        "f.fgr: byte offset 8: file ends inside the header"
+    );
     bytes[8] = 1;
     let last = bytes.len() - 1;
     bytes[last] ^= 1;
-    let err = RecordingReader::new(bytes.as_slice(), "f.fgr").err().unwrap();
-    assert_eq!(err.message(), "f.fgr: byte offset 8: header checksum mismatch: corrupt header");
+    let err = RecordingReader::new(bytes.as_slice(), "f.fgr")
+        .err()
+        .unwrap();
+    assert_eq!(
+        err.message(),
+        "f.fgr: byte offset 8: header checksum mismatch: corrupt header"
+    );
 }

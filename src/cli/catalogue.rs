@@ -25,8 +25,13 @@ pub fn list() -> Result<(), Failure> {
 pub fn describe(name: &str) -> Result<(), Failure> {
     let registry = flowgrasp::registry();
     let Some(spec) = registry.get(name) else {
-        let hint = registry.nearest(name).map(|n| format!(" (did you mean '{n}'?)")).unwrap_or_default();
-        return Err(Failure::usage(format!("error: unknown operator '{name}'{hint}")));
+        let hint = registry
+            .nearest(name)
+            .map(|n| format!(" (did you mean '{n}'?)"))
+            .unwrap_or_default();
+        return Err(Failure::usage(format!(
+            "error: unknown operator '{name}'{hint}"
+        )));
     };
     print!("{}", description(spec));
     Ok(())
@@ -42,7 +47,12 @@ pub fn description(spec: &OperatorSpec) -> String {
         text.push_str(&format!("\n{title}:\n"));
         for port in ports.iter() {
             let optional = if port.optional { " (optional)" } else { "" };
-            text.push_str(&format!("  {:14} {:12} {}{optional}\n", port.name, port.kind.name(), port.doc));
+            text.push_str(&format!(
+                "  {:14} {:12} {}{optional}\n",
+                port.name,
+                port.kind.name(),
+                port.doc
+            ));
         }
     }
     if !spec.params.is_empty() {
@@ -51,7 +61,10 @@ pub fn description(spec: &OperatorSpec) -> String {
             let default = match &p.default {
                 ParamDefault::Required => "required".to_owned(),
                 ParamDefault::Unset => "unset".to_owned(),
-                other => format!("default {}", other.to_json().map(|v| v.to_string()).unwrap_or_default()),
+                other => format!(
+                    "default {}",
+                    other.to_json().map(|v| v.to_string()).unwrap_or_default()
+                ),
             };
             let range = match (p.min, p.max) {
                 (None, None) => String::new(),
@@ -61,7 +74,13 @@ pub fn description(spec: &OperatorSpec) -> String {
                     max.map_or("..".into(), |v| v.to_string())
                 ),
             };
-            text.push_str(&format!("  {:14} {:12} {}{range}: {}\n", p.name, p.ty.name(), default, p.doc));
+            text.push_str(&format!(
+                "  {:14} {:12} {}{range}: {}\n",
+                p.name,
+                p.ty.name(),
+                default,
+                p.doc
+            ));
         }
     }
     let exchange = match spec.exchange {
@@ -74,7 +93,9 @@ pub fn description(spec: &OperatorSpec) -> String {
         Delivery::Ordered => "in timestamp order",
     };
     if !spec.is_source() {
-        text.push_str(&format!("\nexchange: {exchange}; input delivered {delivery}\n"));
+        text.push_str(&format!(
+            "\nexchange: {exchange}; input delivered {delivery}\n"
+        ));
     }
     text
 }

@@ -24,15 +24,25 @@ pub struct Failure {
 
 impl Failure {
     pub fn runtime(message: impl Into<String>) -> Self {
-        Failure { code: RUNTIME_FAILURE, message: message.into() }
+        Failure {
+            code: RUNTIME_FAILURE,
+            message: message.into(),
+        }
     }
     pub fn usage(message: impl Into<String>) -> Self {
-        Failure { code: BAD_USAGE, message: message.into() }
+        Failure {
+            code: BAD_USAGE,
+            message: message.into(),
+        }
     }
 }
 
 #[derive(Parser)]
-#[command(name = "flowgrasp", version, about = "Event-camera robotics engine: dataflow graphs of event operators, replay and a simulated grasping cell")]
+#[command(
+    name = "flowgrasp",
+    version,
+    about = "Event-camera robotics engine: dataflow graphs of event operators, replay and a simulated grasping cell"
+)]
 pub struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -85,7 +95,11 @@ pub fn dispatch(cli: Cli) -> Result<(), Failure> {
         Command::Operators => catalogue::list(),
         Command::Describe { name } => catalogue::describe(&name),
         Command::Info { file, format } => files::info(&file, &format),
-        Command::Convert { input, output, format } => files::convert(&input, &output, &format),
+        Command::Convert {
+            input,
+            output,
+            format,
+        } => files::convert(&input, &output, &format),
         Command::Sim(command) => sim::run(command),
     }
 }

@@ -3,8 +3,8 @@
 
 use flowgrasp_engine::dataflow::Monitor;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -27,7 +27,10 @@ pub fn start(monitor: Arc<Monitor>) -> Progress {
             }
             let bar = bar.get_or_insert_with(|| {
                 let bar = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
-                bar.set_style(ProgressStyle::with_template("{spinner} {elapsed} {msg}").unwrap_or_else(|_| ProgressStyle::default_spinner()));
+                bar.set_style(
+                    ProgressStyle::with_template("{spinner} {elapsed} {msg}")
+                        .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+                );
                 bar
             });
             let events = monitor.events();
@@ -43,7 +46,10 @@ pub fn start(monitor: Arc<Monitor>) -> Progress {
             bar.finish_and_clear();
         }
     });
-    Progress { stop, thread: Some(thread) }
+    Progress {
+        stop,
+        thread: Some(thread),
+    }
 }
 
 impl Progress {

@@ -2,11 +2,15 @@
 
 use flowgrasp_engine::graph::ValidatedGraph;
 use flowgrasp_engine::runtime::RunSummary;
-use serde_json::{json, Value};
+use serde_json::{Value, json};
 
 pub fn summary_line(summary: &RunSummary) -> String {
     let seconds = summary.wall.as_secs_f64();
-    let rate = if seconds > 0.0 { summary.events as f64 / seconds / 1e6 } else { 0.0 };
+    let rate = if seconds > 0.0 {
+        summary.events as f64 / seconds / 1e6
+    } else {
+        0.0
+    };
     format!(
         "flowgrasp: {} events in {seconds:.3} s ({rate:.2} M events/s), event time up to {:.6} s{}",
         summary.events,
@@ -20,11 +24,15 @@ fn ns_per_item(busy_s: f64, items: u64) -> Option<f64> {
 }
 
 pub fn stats_table(summary: &RunSummary) -> String {
-    let mut text = format!("{:16} {:26} {:>12} {:>12} {:>10} {:>10}\n", "node", "op", "items in", "items out", "busy ms", "ns/item");
+    let mut text = format!(
+        "{:16} {:26} {:>12} {:>12} {:>10} {:>10}\n",
+        "node", "op", "items in", "items out", "busy ms", "ns/item"
+    );
     for node in &summary.nodes {
         let s = &node.stats;
         let busy = s.busy.as_secs_f64();
-        let per = ns_per_item(busy, s.items_in.max(s.items_out)).map_or("-".into(), |v| format!("{v:.1}"));
+        let per = ns_per_item(busy, s.items_in.max(s.items_out))
+            .map_or("-".into(), |v| format!("{v:.1}"));
         text.push_str(&format!(
             "{:16} {:26} {:>12} {:>12} {:>10.2} {:>10}\n",
             node.id,

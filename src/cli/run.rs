@@ -1,6 +1,6 @@
 //! `flowgrasp run` and `flowgrasp check`.
 
-use super::{progress, report, Failure};
+use super::{Failure, progress, report};
 use clap::Args;
 use flowgrasp_engine::graph;
 use flowgrasp_engine::runtime::{self, Cluster, RunOptions};
@@ -34,7 +34,11 @@ pub struct RunArgs {
     hosts: Option<PathBuf>,
 }
 
-fn load(path: &Path, set: &[String], registry: &flowgrasp_engine::Registry) -> Result<graph::ValidatedGraph, Failure> {
+fn load(
+    path: &Path,
+    set: &[String],
+    registry: &flowgrasp_engine::Registry,
+) -> Result<graph::ValidatedGraph, Failure> {
     graph::load(path, registry, set).map_err(|diags| Failure::usage(diags.to_string()))
 }
 
@@ -47,7 +51,11 @@ pub fn check(graphs: &[PathBuf], set: &[String]) -> Result<(), Failure> {
             Err(diags) => problems.push_str(&diags.to_string()),
         }
     }
-    if problems.is_empty() { Ok(()) } else { Err(Failure::usage(problems)) }
+    if problems.is_empty() {
+        Ok(())
+    } else {
+        Err(Failure::usage(problems))
+    }
 }
 
 fn cluster(args: &RunArgs) -> Result<Option<Cluster>, Failure> {
@@ -57,9 +65,15 @@ fn cluster(args: &RunArgs) -> Result<Option<Cluster>, Failure> {
     let Some(hosts_file) = &args.hosts else {
         return Err(Failure::usage("error: --processes > 1 needs --hosts FILE"));
     };
-    let text = std::fs::read_to_string(hosts_file)
-        .map_err(|e| Failure::usage(format!("error: {}: cannot read: {e}", hosts_file.display())))?;
-    let hosts: Vec<String> = text.lines().map(str::trim).filter(|l| !l.is_empty() && !l.starts_with('#')).map(String::from).collect();
+    let text = std::fs::read_to_string(hosts_file).map_err(|e| {
+        Failure::usage(format!("error: {}: cannot read: {e}", hosts_file.display()))
+    })?;
+    let hosts: Vec<String> = text
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !l.starts_with('#'))
+        .map(String::from)
+        .collect();
     if hosts.len() != args.processes {
         return Err(Failure::usage(format!(
             "error: {}: {} hosts for --processes {}",
@@ -69,19 +83,30 @@ fn cluster(args: &RunArgs) -> Result<Option<Cluster>, Failure> {
         )));
     }
     if args.process >= args.processes {
-        return Err(Failure::usage(format!("error: --process {} is not below --processes {}", args.process, args.processes)));
+        return Err(Failure::usage(format!(
+            "error: --process {} is not below --processes {}",
+            args.process, args.processes
+        )));
     }
-    Ok(Some(Cluster { process: args.process, hosts }))
+    Ok(Some(Cluster {
+        process: args.process,
+        hosts,
+    }))
 }
 
 pub fn run(args: RunArgs) -> Result<(), Failure> {
     let registry = flowgrasp::registry();
     let graph = load(&args.graph, &args.set, &registry)?;
-    let options = RunOptions { workers: args.workers as usize, cluster: cluster(&args)?, ..RunOptions::default() };
+    let options = RunOptions {
+        workers: args.workers as usize,
+        cluster: cluster(&args)?,
+        ..RunOptions::default()
+    };
     let bar = progress::start(options.monitor.clone());
     let result = runtime::run(&graph, Arc::new(registry), &options);
     bar.finish();
-    let summary = result.map_err(|e| Failure::runtime(format!("error: cannot start the workers: {e}")))?;
+    let summary =
+        result.map_err(|e| Failure::runtime(format!("error: cannot start the workers: {e}")))?;
     eprintln!("{}", report::summary_line(&summary));
     if args.stats {
         eprint!("{}", report::stats_table(&summary));
@@ -89,12 +114,23 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
     if let Some(path) = &args.report {
         let json = report::json(&graph, &summary, args.workers as usize);
         let text = serde_json::to_string_pretty(&json).unwrap_or_default();
-        std::fs::write(path, text + "\n")
-            .map_err(|e| Failure::runtime(format!("error: {}: cannot write the report: {e}", path.display())))?;
+        std::fs::write(path, text + "\n").map_err(|e| {
+            Failure::runtime(format!(
+                "error: {}: cannot write the report: {e}",
+                path.display()
+            ))
+        })?;
     }
     if summary.ok() {
         Ok(())
     } else {
-        Err(Failure::runtime(summary.errors.iter().map(|e| format!("error: {e}")).collect::<Vec<_>>().join("\n")))
+        Err(Failure::runtime(
+            summary
+                .errors
+                .iter()
+                .map(|e| format!("error: {e}"))
+                .collect::<Vec<_>>()
+                .join("\n"),
+        ))
     }
 }

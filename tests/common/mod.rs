@@ -5,7 +5,11 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 pub fn flowgrasp(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_flowgrasp")).args(args).env_remove("RUST_LOG").output().expect("run flowgrasp")
+    Command::new(env!("CARGO_BIN_EXE_flowgrasp"))
+        .args(args)
+        .env_remove("RUST_LOG")
+        .output()
+        .expect("run flowgrasp")
 }
 
 pub fn stdout(out: &Output) -> String {
@@ -29,7 +33,10 @@ pub fn arg(path: &Path) -> &str {
 
 /// The RPG text lines `t x y p` of events (t in µs).
 pub fn rpg_text(events: &[(u64, u16, u16, u8)]) -> String {
-    events.iter().map(|(t, x, y, p)| format!("{}.{:06} {x} {y} {p}\n", t / 1_000_000, t % 1_000_000)).collect()
+    events
+        .iter()
+        .map(|(t, x, y, p)| format!("{}.{:06} {x} {y} {p}\n", t / 1_000_000, t % 1_000_000))
+        .collect()
 }
 
 /// A graph replaying `input` (a path relative to the graph's directory) into a JSON-lines

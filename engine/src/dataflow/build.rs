@@ -1,19 +1,19 @@
 //! Graph to dataflow: nodes in topological order, each input port fed by the stream of the
 //! output port it names, sinks probed.
 
-use super::operator_node::{operator_node, NodeInfo};
-use super::source_node::{source_node, SourceInfo};
+use super::operator_node::{NodeInfo, operator_node};
+use super::source_node::{SourceInfo, source_node};
 use super::stats::{Monitor, WorkerRun};
 use super::{PortStream, Tagged, TaggedStream};
 use crate::graph::ValidatedGraph;
+use crate::payload::Payload;
 use crate::plugin::{BuildContext, SharedState};
 use crate::registry::Registry;
 use crate::spec::{Constructor, Exchange, OperatorSpec};
-use crate::payload::Payload;
 use std::rc::Rc;
 use std::sync::Arc;
-use timely::dataflow::operators::core::{Concatenate, Map, Partition, Probe};
 use timely::container::CapacityContainerBuilder;
+use timely::dataflow::operators::core::{Concatenate, Map, Partition, Probe};
 use timely::dataflow::operators::generic::operator::empty;
 use timely::dataflow::{ProbeHandle, Scope};
 
@@ -33,11 +33,16 @@ pub fn build<'s>(
     let mut streams: Vec<Vec<PortStream<'s>>> = Vec::with_capacity(graph.nodes.len());
     for (index, node) in graph.nodes.iter().enumerate() {
         let Some(spec) = registry.get(node.op) else {
-            run.fail(&node.id, format!("operator '{}' is not registered", node.op), monitor);
+            run.fail(
+                &node.id,
+                format!("operator '{}' is not registered", node.op),
+                monitor,
+            );
             streams.push(Vec::new());
             continue;
         };
-        let runs_here = scope.index() == 0 || !(spec.is_source() || spec.exchange == Exchange::Single);
+        let runs_here =
+            scope.index() == 0 || !(spec.is_source() || spec.exchange == Exchange::Single);
         let mut ctx = BuildContext {
             node: node.id.clone(),
             params: node.params.clone(),
@@ -50,14 +55,39 @@ pub fn build<'s>(
         let outputs = node.output_kinds.len();
         let tagged: TaggedStream<'s> = match &spec.constructor {
             Constructor::Source(construct) => {
-                let core = if runs_here { construct_or_fail(|| construct(&mut ctx), node.id.as_str(), run, monitor) } else { None };
-                let info = SourceInfo { id: node.id.clone(), index, outputs };
-                source_node(scope, info, core, probe.clone(), run.clone(), monitor.clone())
+                let core = if runs_here {
+                    construct_or_fail(|| construct(&mut ctx), node.id.as_str(), run, monitor)
+                } else {
+                    None
+                };
+                let info = SourceInfo {
+                    id: node.id.clone(),
+                    index,
+                    outputs,
+                };
+                source_node(
+                    scope,
+                    info,
+                    core,
+                    probe.clone(),
+                    run.clone(),
+                    monitor.clone(),
+                )
             }
             Constructor::Operator(construct) => {
-                let core = if runs_here { construct_or_fail(|| construct(&mut ctx), node.id.as_str(), run, monitor) } else { None };
+                let core = if runs_here {
+                    construct_or_fail(|| construct(&mut ctx), node.id.as_str(), run, monitor)
+                } else {
+                    None
+                };
                 let input = merge_inputs(scope, &node.inputs, &streams);
-                operator_node(input, node_info(&node.id, index, spec, outputs), core, run.clone(), monitor.clone())
+                operator_node(
+                    input,
+                    node_info(&node.id, index, spec, outputs),
+                    core,
+                    run.clone(),
+                    monitor.clone(),
+                )
             }
         };
         if spec.is_sink() {
@@ -121,6 +151,9 @@ fn split_outputs<'s>(tagged: TaggedStream<'s>, outputs: usize) -> Vec<PortStream
     match outputs {
         0 => Vec::new(),
         1 => vec![tagged.map::<Vec<Payload>, _, _>(|(_, payload)| payload)],
-        n => tagged.partition::<CapacityContainerBuilder<Vec<Payload>>, _, _>(n as u64, |(port, payload)| (port as u64, payload)),
+        n => tagged.partition::<CapacityContainerBuilder<Vec<Payload>>, _, _>(
+            n as u64,
+            |(port, payload)| (port as u64, payload),
+        ),
     }
 }

@@ -2,7 +2,7 @@
 //! with a message naming its node instead of a backtrace.
 
 use crate::OpError;
-use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::panic::{AssertUnwindSafe, catch_unwind};
 
 pub(crate) fn guarded<R>(f: impl FnOnce() -> Result<R, OpError>) -> Result<R, OpError> {
     match catch_unwind(AssertUnwindSafe(f)) {

@@ -5,19 +5,21 @@
 use super::guard::guarded;
 use super::stats::{Monitor, WorkerRun};
 use super::{Tagged, TaggedStream};
+use crate::OpError;
 use crate::operator::{Operator, Output};
 use crate::payload::{Payload, PortKind};
 use crate::spec::{Delivery, Exchange};
-use crate::OpError;
 use std::collections::BTreeMap;
 use std::rc::Rc;
 use std::sync::Arc;
 use std::time::Instant;
 use timely::container::CapacityContainerBuilder;
-use timely::dataflow::channels::pact::{Exchange as ExchangePact, ParallelizationContract, Pipeline};
+use timely::dataflow::channels::pact::{
+    Exchange as ExchangePact, ParallelizationContract, Pipeline,
+};
+use timely::dataflow::operators::Capability;
 use timely::dataflow::operators::generic::{Operator as _, OutputBuilderSession};
 use timely::dataflow::operators::vec::Broadcast;
-use timely::dataflow::operators::Capability;
 
 type Out<'a> = OutputBuilderSession<'a, u64, CapacityContainerBuilder<Vec<Tagged>>>;
 
@@ -42,7 +44,14 @@ pub(crate) fn operator_node<'s>(
 ) -> TaggedStream<'s> {
     match info.exchange {
         Exchange::Pipeline => with_pact(input, Pipeline, info, core, run, monitor),
-        Exchange::Single => with_pact(input, ExchangePact::new(|_: &Tagged| 0u64), info, core, run, monitor),
+        Exchange::Single => with_pact(
+            input,
+            ExchangePact::new(|_: &Tagged| 0u64),
+            info,
+            core,
+            run,
+            monitor,
+        ),
         Exchange::Broadcast => with_pact(input.broadcast(), Pipeline, info, core, run, monitor),
     }
 }
@@ -59,19 +68,34 @@ where
     P: ParallelizationContract<u64, Vec<Tagged>>,
 {
     let name = info.id.clone();
-    input.unary_frontier::<CapacityContainerBuilder<Vec<Tagged>>, _, _, _>(pact, &name, move |_initial, _| {
-        let mut driver = Driver { failed: core.is_none(), core, info, run, monitor, held: None, buffer: BTreeMap::new(), last_frontier: None };
-        move |(input, frontier), output| {
-            input.for_each(|cap, data| {
-                let Some(cap) = cap.retain_least(output.output_index()) else { return };
-                for (port, payload) in data.drain(..) {
-                    driver.receive(&cap, port as usize, payload, output);
-                }
-            });
-            let now = frontier.frontier().first().copied();
-            driver.advance(now, output);
-        }
-    })
+    input.unary_frontier::<CapacityContainerBuilder<Vec<Tagged>>, _, _, _>(
+        pact,
+        &name,
+        move |_initial, _| {
+            let mut driver = Driver {
+                failed: core.is_none(),
+                core,
+                info,
+                run,
+                monitor,
+                held: None,
+                buffer: BTreeMap::new(),
+                last_frontier: None,
+            };
+            move |(input, frontier), output| {
+                input.for_each(|cap, data| {
+                    let Some(cap) = cap.retain_least(output.output_index()) else {
+                        return;
+                    };
+                    for (port, payload) in data.drain(..) {
+                        driver.receive(&cap, port as usize, payload, output);
+                    }
+                });
+                let now = frontier.frontier().first().copied();
+                driver.advance(now, output);
+            }
+        },
+    )
 }
 
 struct Driver {
@@ -90,11 +114,22 @@ struct Driver {
 }
 
 impl Driver {
-    fn receive(&mut self, cap: &Capability<u64>, port: usize, payload: Payload, output: &mut Out<'_>) {
+    fn receive(
+        &mut self,
+        cap: &Capability<u64>,
+        port: usize,
+        payload: Payload,
+        output: &mut Out<'_>,
+    ) {
         if self.failed {
             return;
         }
-        let expected = self.info.input_kinds.get(port).copied().unwrap_or(PortKind::Any);
+        let expected = self
+            .info
+            .input_kinds
+            .get(port)
+            .copied()
+            .unwrap_or(PortKind::Any);
         if !payload.kind().feeds(expected) {
             let message = format!("input {port} expects {expected}, got {}", payload.kind());
             return self.fail(message);
@@ -103,17 +138,29 @@ impl Driver {
             Delivery::Arrival => self.deliver(cap, port, payload, output),
             Delivery::Ordered => {
                 let time = *cap.time();
-                self.buffer.entry(time).or_insert_with(|| (cap.clone(), Vec::new())).1.push((port, payload));
+                self.buffer
+                    .entry(time)
+                    .or_insert_with(|| (cap.clone(), Vec::new()))
+                    .1
+                    .push((port, payload));
             }
         }
     }
 
     /// Hands one input to the core and sends what it emits.
-    fn deliver(&mut self, cap: &Capability<u64>, port: usize, payload: Payload, output: &mut Out<'_>) {
+    fn deliver(
+        &mut self,
+        cap: &Capability<u64>,
+        port: usize,
+        payload: Payload,
+        output: &mut Out<'_>,
+    ) {
         if self.failed {
             return;
         }
-        let Some(core) = self.core.as_mut() else { return };
+        let Some(core) = self.core.as_mut() else {
+            return;
+        };
         let time = *cap.time();
         let items = payload.len() as u64;
         let mut out = Output::default();
@@ -125,7 +172,9 @@ impl Driver {
             s.items_in += items;
             s.busy += busy;
         });
-        let sent = result.and_then(|_| self.send(cap, out, output)).and_then(|_| self.update_hold(Some(cap)));
+        let sent = result
+            .and_then(|_| self.send(cap, out, output))
+            .and_then(|_| self.update_hold(Some(cap)));
         if let Err(e) = sent {
             self.fail(e);
         }
@@ -153,7 +202,9 @@ impl Driver {
             return;
         }
         self.last_frontier = Some(frontier);
-        let Some(core) = self.core.as_mut() else { return };
+        let Some(core) = self.core.as_mut() else {
+            return;
+        };
         let mut out = Output::default();
         let started = Instant::now();
         let result = guarded(|| core.on_frontier(frontier, &mut out));
@@ -177,11 +228,19 @@ impl Driver {
     }
 
     /// Sends emitted records, each with a capability for its time derived from `basis`.
-    fn send(&mut self, basis: &Capability<u64>, mut out: Output, output: &mut Out<'_>) -> Result<(), OpError> {
+    fn send(
+        &mut self,
+        basis: &Capability<u64>,
+        mut out: Output,
+        output: &mut Out<'_>,
+    ) -> Result<(), OpError> {
         let mut items = 0;
         for (port, time, payload) in out.take() {
             if port >= self.info.outputs {
-                return Err(OpError::new(format!("emitted on output {port}, but it has {} outputs", self.info.outputs)));
+                return Err(OpError::new(format!(
+                    "emitted on output {port}, but it has {} outputs",
+                    self.info.outputs
+                )));
             }
             if time < *basis.time() {
                 return Err(OpError::new(format!(
@@ -193,16 +252,21 @@ impl Driver {
             if time == *basis.time() {
                 output.session(basis).give((port as u8, payload));
             } else {
-                output.session(&basis.delayed(&time)).give((port as u8, payload));
+                output
+                    .session(&basis.delayed(&time))
+                    .give((port as u8, payload));
             }
         }
-        self.run.with_stats(self.info.index, |s| s.items_out += items);
+        self.run
+            .with_stats(self.info.index, |s| s.items_out += items);
         Ok(())
     }
 
     /// Keeps a capability for the time the core holds, derived from `basis` when needed.
     fn update_hold(&mut self, basis: Option<&Capability<u64>>) -> Result<(), OpError> {
-        let Some(core) = self.core.as_ref() else { return Ok(()) };
+        let Some(core) = self.core.as_ref() else {
+            return Ok(());
+        };
         match core.hold() {
             None => self.held = None,
             Some(hold) => match (&mut self.held, basis) {

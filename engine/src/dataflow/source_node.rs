@@ -44,94 +44,108 @@ pub(crate) fn source_node<'s>(
 ) -> TaggedStream<'s> {
     let peers = scope.peers();
     let name = info.id.clone();
-    let raw = source::<_, CapacityContainerBuilder<Vec<(u64, u8, Payload)>>, _, _>(scope, &name, move |cap, op| {
-        let activator = scope.activator_for(op.address.clone());
-        let mut core = core;
-        let mut cap = core.is_some().then_some(cap);
-        let mut sequence = 0u64;
-        let mut in_flight: VecDeque<u64> = VecDeque::new();
-        let mut wait = Wait::None;
-        move |output| {
-            let (Some(capability), Some(core)) = (cap.as_mut(), core.as_mut()) else {
-                cap = None;
-                return;
-            };
-            if monitor.failed() {
-                cap = None; // another node failed: stop reading
-                return;
-            }
-            match wait {
-                Wait::Until(due) if Instant::now() < due => {
-                    activator.activate_after(due - Instant::now());
+    let raw = source::<_, CapacityContainerBuilder<Vec<(u64, u8, Payload)>>, _, _>(
+        scope,
+        &name,
+        move |cap, op| {
+            let activator = scope.activator_for(op.address.clone());
+            let mut core = core;
+            let mut cap = core.is_some().then_some(cap);
+            let mut sequence = 0u64;
+            let mut in_flight: VecDeque<u64> = VecDeque::new();
+            let mut wait = Wait::None;
+            move |output| {
+                let (Some(capability), Some(core)) = (cap.as_mut(), core.as_mut()) else {
+                    cap = None;
+                    return;
+                };
+                if monitor.failed() {
+                    cap = None; // another node failed: stop reading
                     return;
                 }
-                Wait::Sinks(time) if probe.less_than(&time) => {
+                match wait {
+                    Wait::Until(due) if Instant::now() < due => {
+                        activator.activate_after(due - Instant::now());
+                        return;
+                    }
+                    Wait::Sinks(time) if probe.less_than(&time) => {
+                        activator.activate();
+                        return;
+                    }
+                    _ => wait = Wait::None,
+                }
+                while in_flight
+                    .front()
+                    .is_some_and(|t| !probe.less_than(&(t + 1)))
+                {
+                    in_flight.pop_front();
+                }
+                if in_flight.len() >= IN_FLIGHT_PER_WORKER * peers {
                     activator.activate();
                     return;
                 }
-                _ => wait = Wait::None,
-            }
-            while in_flight.front().is_some_and(|t| !probe.less_than(&(t + 1))) {
-                in_flight.pop_front();
-            }
-            if in_flight.len() >= IN_FLIGHT_PER_WORKER * peers {
-                activator.activate();
-                return;
-            }
-            let mut out = SourceOutput::new(*capability.time());
-            let started = Instant::now();
-            let status = guarded(|| core.poll(&mut out));
-            let busy = started.elapsed();
-            let mut items = 0u64;
-            for (port, time, payload) in out.take() {
-                if port >= info.outputs || time < *capability.time() {
-                    run.fail(&info.id, format!("emitted on output {port} at time {time}, not allowed (outputs {}, frontier {})", info.outputs, capability.time()), &monitor);
-                    cap = None;
-                    return;
-                }
-                items += payload.len() as u64;
-                if let Payload::Events(events) = &payload {
-                    monitor.add_events(events.len() as u64, events.last().map_or(time, |e| e.t));
-                }
-                if in_flight.back() != Some(&time) {
-                    in_flight.push_back(time);
-                }
-                output.session(&capability.delayed(&time)).give((sequence, port as u8, payload));
-                sequence += 1;
-            }
-            run.with_stats(info.index, |s| {
-                s.items_out += items;
-                s.busy += busy;
-            });
-            let frontier = out.frontier();
-            match status {
-                Ok(SourceStatus::Done) => {
-                    tracing::debug!("source '{}' finished at event time {frontier} µs", info.id);
-                    cap = None;
-                }
-                Err(e) => {
-                    run.fail(&info.id, e, &monitor);
-                    cap = None;
-                }
-                Ok(status) => {
-                    if frontier > *capability.time() {
-                        capability.downgrade(&frontier);
+                let mut out = SourceOutput::new(*capability.time());
+                let started = Instant::now();
+                let status = guarded(|| core.poll(&mut out));
+                let busy = started.elapsed();
+                let mut items = 0u64;
+                for (port, time, payload) in out.take() {
+                    if port >= info.outputs || time < *capability.time() {
+                        run.fail(&info.id, format!("emitted on output {port} at time {time}, not allowed (outputs {}, frontier {})", info.outputs, capability.time()), &monitor);
+                        cap = None;
+                        return;
                     }
-                    match status {
-                        SourceStatus::WaitUntil(due) => {
-                            wait = Wait::Until(due);
-                            activator.activate_after(due.saturating_duration_since(Instant::now()));
+                    items += payload.len() as u64;
+                    if let Payload::Events(events) = &payload {
+                        monitor
+                            .add_events(events.len() as u64, events.last().map_or(time, |e| e.t));
+                    }
+                    if in_flight.back() != Some(&time) {
+                        in_flight.push_back(time);
+                    }
+                    output
+                        .session(&capability.delayed(&time))
+                        .give((sequence, port as u8, payload));
+                    sequence += 1;
+                }
+                run.with_stats(info.index, |s| {
+                    s.items_out += items;
+                    s.busy += busy;
+                });
+                let frontier = out.frontier();
+                match status {
+                    Ok(SourceStatus::Done) => {
+                        tracing::debug!(
+                            "source '{}' finished at event time {frontier} µs",
+                            info.id
+                        );
+                        cap = None;
+                    }
+                    Err(e) => {
+                        run.fail(&info.id, e, &monitor);
+                        cap = None;
+                    }
+                    Ok(status) => {
+                        if frontier > *capability.time() {
+                            capability.downgrade(&frontier);
                         }
-                        SourceStatus::WaitForSinks => {
-                            wait = Wait::Sinks(frontier);
-                            activator.activate();
+                        match status {
+                            SourceStatus::WaitUntil(due) => {
+                                wait = Wait::Until(due);
+                                activator
+                                    .activate_after(due.saturating_duration_since(Instant::now()));
+                            }
+                            SourceStatus::WaitForSinks => {
+                                wait = Wait::Sinks(frontier);
+                                activator.activate();
+                            }
+                            _ => activator.activate(),
                         }
-                        _ => activator.activate(),
                     }
                 }
             }
-        }
-    });
+        },
+    );
     // Round-robin over the workers: record k goes to worker k mod peers.
     raw.exchange(|(sequence, _, _): &(u64, u8, Payload)| *sequence)
         .map::<Vec<Tagged>, _, _>(|(_, port, payload)| (port, payload))

@@ -68,11 +68,16 @@ pub struct WorkerRun {
 
 impl WorkerRun {
     pub fn new(nodes: usize) -> Self {
-        WorkerRun { errors: RefCell::new(Vec::new()), stats: RefCell::new(vec![NodeStats::default(); nodes]) }
+        WorkerRun {
+            errors: RefCell::new(Vec::new()),
+            stats: RefCell::new(vec![NodeStats::default(); nodes]),
+        }
     }
 
     pub(crate) fn fail(&self, node: &str, message: impl std::fmt::Display, monitor: &Monitor) {
-        self.errors.borrow_mut().push(format!("node '{node}': {message}"));
+        self.errors
+            .borrow_mut()
+            .push(format!("node '{node}': {message}"));
         monitor.fail();
     }
 

@@ -6,14 +6,15 @@ use super::diag::{Diagnostics, Pos};
 use super::model::{GraphFile, NodeDecl, ParamDecl};
 use super::{ValidNode, ValidatedGraph};
 use crate::payload::PortKind;
-use crate::registry::{nearest_name, Registry};
+use crate::registry::{Registry, nearest_name};
 use crate::spec::{OperatorSpec, ParamDefault, ParamSpec, ParamType};
 use serde_json::Value;
 use std::collections::{BTreeSet, HashMap};
 use std::path::Path;
 
 fn hint(name: Option<&str>) -> String {
-    name.map(|n| format!(" (did you mean '{n}'?)")).unwrap_or_default()
+    name.map(|n| format!(" (did you mean '{n}'?)"))
+        .unwrap_or_default()
 }
 
 /// Reports at a parameter's value, or at the `--set` that gave it.
@@ -25,7 +26,12 @@ fn at_param(diags: &mut Diagnostics, decl: &ParamDecl, pos: Pos, message: String
 }
 
 /// Checks `file` and builds the runnable graph, or returns every problem found.
-pub fn check(file: &GraphFile, registry: &Registry, base_dir: &Path, diags: &mut Diagnostics) -> Option<ValidatedGraph> {
+pub fn check(
+    file: &GraphFile,
+    registry: &Registry,
+    base_dir: &Path,
+    diags: &mut Diagnostics,
+) -> Option<ValidatedGraph> {
     let before = diags.list.len();
     let mut index: HashMap<&str, usize> = HashMap::new();
     for (i, node) in file.nodes.iter().enumerate() {
@@ -34,17 +40,30 @@ pub fn check(file: &GraphFile, registry: &Registry, base_dir: &Path, diags: &mut
         }
         if let Some(&first) = index.get(node.id.as_str()) {
             let line = file.nodes[first].id_pos.line;
-            diags.at(node.id_pos, format!("duplicate node id '{}' (first defined at line {line})", node.id));
+            diags.at(
+                node.id_pos,
+                format!(
+                    "duplicate node id '{}' (first defined at line {line})",
+                    node.id
+                ),
+            );
         } else {
             index.insert(&node.id, i);
         }
     }
-    let specs: Vec<Option<&OperatorSpec>> = file.nodes.iter().map(|n| lookup_op(n, registry, diags)).collect();
+    let specs: Vec<Option<&OperatorSpec>> = file
+        .nodes
+        .iter()
+        .map(|n| lookup_op(n, registry, diags))
+        .collect();
     let params: Vec<serde_json::Map<String, Value>> = file
         .nodes
         .iter()
         .zip(&specs)
-        .map(|(node, spec)| spec.map(|s| check_params(node, s, base_dir, diags)).unwrap_or_default())
+        .map(|(node, spec)| {
+            spec.map(|s| check_params(node, s, base_dir, diags))
+                .unwrap_or_default()
+        })
         .collect();
     let output_kinds: Vec<Option<Vec<PortKind>>> = file
         .nodes
@@ -77,14 +96,18 @@ pub fn check(file: &GraphFile, registry: &Registry, base_dir: &Path, diags: &mut
     if diags.list.len() > before {
         return None;
     }
-    let position: HashMap<usize, usize> = order.iter().enumerate().map(|(pos, &i)| (i, pos)).collect();
+    let position: HashMap<usize, usize> =
+        order.iter().enumerate().map(|(pos, &i)| (i, pos)).collect();
     let nodes = order
         .iter()
         .map(|&i| ValidNode {
             id: file.nodes[i].id.clone(),
             op: specs[i].map(|s| s.name).unwrap_or_default(),
             params: params[i].clone(),
-            inputs: edges[i].iter().map(|e| e.map(|(n, p)| (position[&n], p))).collect(),
+            inputs: edges[i]
+                .iter()
+                .map(|e| e.map(|(n, p)| (position[&n], p)))
+                .collect(),
             output_kinds: output_kinds[i].clone().unwrap_or_default(),
         })
         .collect();
@@ -97,7 +120,11 @@ pub fn check(file: &GraphFile, registry: &Registry, base_dir: &Path, diags: &mut
     })
 }
 
-fn lookup_op<'r>(node: &NodeDecl, registry: &'r Registry, diags: &mut Diagnostics) -> Option<&'r OperatorSpec> {
+fn lookup_op<'r>(
+    node: &NodeDecl,
+    registry: &'r Registry,
+    diags: &mut Diagnostics,
+) -> Option<&'r OperatorSpec> {
     if node.op.is_empty() {
         return None;
     }
@@ -105,14 +132,24 @@ fn lookup_op<'r>(node: &NodeDecl, registry: &'r Registry, diags: &mut Diagnostic
     if spec.is_none() {
         diags.at(
             node.op_pos,
-            format!("node '{}': unknown operator '{}'{}", node.id, node.op, hint(registry.nearest(&node.op))),
+            format!(
+                "node '{}': unknown operator '{}'{}",
+                node.id,
+                node.op,
+                hint(registry.nearest(&node.op))
+            ),
         );
     }
     spec
 }
 
 /// Checks each given parameter and fills in defaults. Paths are resolved against `base_dir`.
-fn check_params(node: &NodeDecl, spec: &OperatorSpec, base_dir: &Path, diags: &mut Diagnostics) -> serde_json::Map<String, Value> {
+fn check_params(
+    node: &NodeDecl,
+    spec: &OperatorSpec,
+    base_dir: &Path,
+    diags: &mut Diagnostics,
+) -> serde_json::Map<String, Value> {
     let mut out = serde_json::Map::new();
     for decl in &node.params {
         let Some(param) = spec.find_param(&decl.key) else {
@@ -150,7 +187,10 @@ fn check_params(node: &NodeDecl, spec: &OperatorSpec, base_dir: &Path, diags: &m
         match &param.default {
             ParamDefault::Required => diags.at(
                 node.id_pos,
-                format!("node '{}': missing required parameter '{}' ({}) of operator '{}'", node.id, param.name, param.doc, spec.name),
+                format!(
+                    "node '{}': missing required parameter '{}' ({}) of operator '{}'",
+                    node.id, param.name, param.doc, spec.name
+                ),
             ),
             default => {
                 if let Some(value) = default.to_json() {
@@ -179,7 +219,11 @@ fn check_value(param: &ParamSpec, value: &Value) -> Result<(), String> {
             if options.contains(&s.as_str()) {
                 None
             } else {
-                return Err(format!("must be one of {}, got \"{s}\"{}", options.join(", "), hint(nearest_name(s, options.iter().copied()))));
+                return Err(format!(
+                    "must be one of {}, got \"{s}\"{}",
+                    options.join(", "),
+                    hint(nearest_name(s, options.iter().copied()))
+                ));
             }
         }
         (ParamType::FloatList, Value::Array(items)) => {
@@ -192,7 +236,11 @@ fn check_value(param: &ParamSpec, value: &Value) -> Result<(), String> {
             None
         }
         (ty, _) => {
-            let article = if matches!(ty, ParamType::Int) { "an" } else { "a" };
+            let article = if matches!(ty, ParamType::Int) {
+                "an"
+            } else {
+                "a"
+            };
             return Err(format!("must be {article} {}, got {}", ty.name(), got()));
         }
     };
@@ -207,7 +255,11 @@ fn check_range(param: &ParamSpec, x: f64) -> Result<(), String> {
     let above = param.max.is_some_and(|max| x > max);
     if below || above {
         let show = |b: Option<f64>| b.map_or("..".to_owned(), |v| v.to_string());
-        return Err(format!("= {x} is out of range [{}, {}]", show(param.min), show(param.max)));
+        return Err(format!(
+            "= {x} is out of range [{}, {}]",
+            show(param.min),
+            show(param.max)
+        ));
     }
     Ok(())
 }
@@ -227,7 +279,11 @@ fn check_inputs(
     for decl in &node.inputs {
         let Some(port) = spec.input_index(&decl.port) else {
             let names: Vec<_> = spec.inputs.iter().map(|p| p.name).collect();
-            let listing = if names.is_empty() { "none".to_owned() } else { names.join(", ") };
+            let listing = if names.is_empty() {
+                "none".to_owned()
+            } else {
+                names.join(", ")
+            };
             diags.at(
                 decl.port_pos,
                 format!(
@@ -240,21 +296,37 @@ fn check_inputs(
             continue;
         };
         let Some((from, from_port)) = decl.source.split_once('.') else {
-            diags.at(decl.source_pos, format!("node '{id}': input '{}' must be NODE.PORT, got '{}'", decl.port, decl.source));
+            diags.at(
+                decl.source_pos,
+                format!(
+                    "node '{id}': input '{}' must be NODE.PORT, got '{}'",
+                    decl.port, decl.source
+                ),
+            );
             continue;
         };
         let Some(&from_index) = index.get(from) else {
             let near = nearest_name(from, file.nodes.iter().map(|n| n.id.as_str()));
             diags.at(
                 decl.source_pos,
-                format!("node '{id}': input '{}' names unknown node '{from}'{}", decl.port, hint(near)),
+                format!(
+                    "node '{id}': input '{}' names unknown node '{from}'{}",
+                    decl.port,
+                    hint(near)
+                ),
             );
             continue;
         };
-        let Some(from_spec) = specs[from_index] else { continue };
+        let Some(from_spec) = specs[from_index] else {
+            continue;
+        };
         let Some(out_port) = from_spec.output_index(from_port) else {
             let names: Vec<_> = from_spec.outputs.iter().map(|p| p.name).collect();
-            let listing = if names.is_empty() { "none, it is a sink".to_owned() } else { names.join(", ") };
+            let listing = if names.is_empty() {
+                "none, it is a sink".to_owned()
+            } else {
+                names.join(", ")
+            };
             diags.at(
                 decl.source_pos,
                 format!(
@@ -266,7 +338,11 @@ fn check_inputs(
             );
             continue;
         };
-        let produced = output_kinds[from_index].as_ref().and_then(|k| k.get(out_port)).copied().unwrap_or(PortKind::Any);
+        let produced = output_kinds[from_index]
+            .as_ref()
+            .and_then(|k| k.get(out_port))
+            .copied()
+            .unwrap_or(PortKind::Any);
         let expected = spec.inputs[port].kind;
         if !produced.feeds(expected) {
             diags.at(
@@ -285,7 +361,10 @@ fn check_inputs(
         if edges[port].is_none() && !input.optional && !declared {
             diags.at(
                 node.id_pos,
-                format!("node '{id}': required input '{}' ({}) is not connected", input.name, input.kind),
+                format!(
+                    "node '{id}': required input '{}' ({}) is not connected",
+                    input.name, input.kind
+                ),
             );
         }
     }
@@ -294,7 +373,11 @@ fn check_inputs(
 
 /// Kahn's algorithm, taking ready nodes in file order so the order is deterministic. Nodes
 /// left over lie on or behind a cycle; one cycle is reported per strongly connected group.
-fn topological_order(file: &GraphFile, edges: &[Vec<Option<(usize, usize)>>], diags: &mut Diagnostics) -> Vec<usize> {
+fn topological_order(
+    file: &GraphFile,
+    edges: &[Vec<Option<(usize, usize)>>],
+    diags: &mut Diagnostics,
+) -> Vec<usize> {
     let n = file.nodes.len();
     let mut consumers: Vec<Vec<usize>> = vec![Vec::new(); n];
     let mut pending: Vec<usize> = vec![0; n];
@@ -326,11 +409,19 @@ fn topological_order(file: &GraphFile, edges: &[Vec<Option<(usize, usize)>>], di
             }
             let first = *cycle.iter().min().unwrap_or(&start);
             let at = cycle.iter().position(|&i| i == first).unwrap_or(0);
-            let mut path: Vec<&str> = cycle[at..].iter().chain(&cycle[..at]).map(|&i| file.nodes[i].id.as_str()).collect();
+            let mut path: Vec<&str> = cycle[at..]
+                .iter()
+                .chain(&cycle[..at])
+                .map(|&i| file.nodes[i].id.as_str())
+                .collect();
             path.push(&file.nodes[first].id);
             diags.at(
                 file.nodes[first].id_pos,
-                format!("node '{}': cycle {} (feedback edges are not supported)", file.nodes[first].id, path.join(" -> ")),
+                format!(
+                    "node '{}': cycle {} (feedback edges are not supported)",
+                    file.nodes[first].id,
+                    path.join(" -> ")
+                ),
             );
         }
     }
@@ -340,13 +431,21 @@ fn topological_order(file: &GraphFile, edges: &[Vec<Option<(usize, usize)>>], di
 /// A cycle upstream of the blocked node `start`, as node indices in data-flow order. Every
 /// blocked node has a blocked producer, so walking upstream through blocked producers must
 /// repeat a node.
-fn find_cycle(start: usize, edges: &[Vec<Option<(usize, usize)>>], pending: &[usize]) -> Option<Vec<usize>> {
+fn find_cycle(
+    start: usize,
+    edges: &[Vec<Option<(usize, usize)>>],
+    pending: &[usize],
+) -> Option<Vec<usize>> {
     let mut path = vec![start];
     let mut seen = vec![usize::MAX; edges.len()];
     seen[start] = 0;
     let mut current = start;
     loop {
-        let next = edges[current].iter().flatten().map(|(from, _)| *from).find(|&f| pending[f] > 0)?;
+        let next = edges[current]
+            .iter()
+            .flatten()
+            .map(|(from, _)| *from)
+            .find(|&f| pending[f] > 0)?;
         if seen[next] != usize::MAX {
             let mut cycle = path[seen[next]..].to_vec();
             cycle.reverse(); // upstream walk -> data-flow order

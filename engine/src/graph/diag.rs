@@ -6,7 +6,11 @@ use std::fmt;
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Location {
     /// `line` and `col` are 1-based.
-    File { file: String, line: usize, col: usize },
+    File {
+        file: String,
+        line: usize,
+        col: usize,
+    },
     /// A `--set node.param=value` argument.
     Override(String),
 }
@@ -22,7 +26,9 @@ impl fmt::Display for Diagnostic {
     /// `FILE:LINE:COL: error: MESSAGE`, or `--set ARG: error: MESSAGE`.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match &self.location {
-            Location::File { file, line, col } => write!(f, "{file}:{line}:{col}: error: {}", self.message),
+            Location::File { file, line, col } => {
+                write!(f, "{file}:{line}:{col}: error: {}", self.message)
+            }
             Location::Override(arg) => write!(f, "--set {arg}: error: {}", self.message),
         }
     }
@@ -46,18 +52,29 @@ pub struct Diagnostics {
 
 impl Diagnostics {
     pub fn new(file: &str) -> Self {
-        Diagnostics { file: file.to_owned(), list: Vec::new(), overrides: Vec::new() }
+        Diagnostics {
+            file: file.to_owned(),
+            list: Vec::new(),
+            overrides: Vec::new(),
+        }
     }
 
     pub fn at(&mut self, pos: Pos, message: impl Into<String>) {
         self.list.push(Diagnostic {
-            location: Location::File { file: self.file.clone(), line: pos.line, col: pos.col },
+            location: Location::File {
+                file: self.file.clone(),
+                line: pos.line,
+                col: pos.col,
+            },
             message: message.into(),
         });
     }
 
     pub fn on_override(&mut self, arg: &str, message: impl Into<String>) {
-        self.list.push(Diagnostic { location: Location::Override(arg.to_owned()), message: message.into() });
+        self.list.push(Diagnostic {
+            location: Location::Override(arg.to_owned()),
+            message: message.into(),
+        });
     }
 
     pub fn is_empty(&self) -> bool {

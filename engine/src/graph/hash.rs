@@ -7,12 +7,20 @@ pub(crate) fn graph_hash(file: &GraphFile) -> u64 {
     let mut text = format!("{}\n", file.name);
     for node in &file.nodes {
         text.push_str(&format!("{} {}\n", node.id, node.op));
-        let mut params: Vec<_> = node.params.iter().map(|p| (p.key.as_str(), p.value.to_string())).collect();
+        let mut params: Vec<_> = node
+            .params
+            .iter()
+            .map(|p| (p.key.as_str(), p.value.to_string()))
+            .collect();
         params.sort();
         for (k, v) in params {
             text.push_str(&format!(" {k}={v}\n"));
         }
-        let mut inputs: Vec<_> = node.inputs.iter().map(|i| (i.port.as_str(), i.source.as_str())).collect();
+        let mut inputs: Vec<_> = node
+            .inputs
+            .iter()
+            .map(|i| (i.port.as_str(), i.source.as_str()))
+            .collect();
         inputs.sort();
         for (port, source) in inputs {
             text.push_str(&format!(" <{port}={source}\n"));
@@ -22,5 +30,7 @@ pub(crate) fn graph_hash(file: &GraphFile) -> u64 {
 }
 
 pub fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ *b as u64).wrapping_mul(0x0100_0000_01b3))
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ *b as u64).wrapping_mul(0x0100_0000_01b3)
+    })
 }

@@ -69,12 +69,20 @@ pub fn load_str(
 }
 
 /// Reads, parses and checks a graph file; relative paths resolve against its directory.
-pub fn load(path: &Path, registry: &Registry, overrides: &[String]) -> Result<ValidatedGraph, Diagnostics> {
+pub fn load(
+    path: &Path,
+    registry: &Registry,
+    overrides: &[String],
+) -> Result<ValidatedGraph, Diagnostics> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| {
         let mut diags = Diagnostics::new(&file);
         diags.list.push(Diagnostic {
-            location: Location::File { file: file.clone(), line: 1, col: 1 },
+            location: Location::File {
+                file: file.clone(),
+                line: 1,
+                col: 1,
+            },
             message: format!("cannot read the graph file: {e}"),
         });
         diags

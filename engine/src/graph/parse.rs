@@ -11,7 +11,10 @@ const TOP_KEYS: &[&str] = &["version", "name", "nodes"];
 const NODE_KEYS: &[&str] = &["id", "op", "params", "inputs"];
 
 fn pos(node: &MarkedYaml) -> Pos {
-    Pos { line: node.span.start.line(), col: node.span.start.col() + 1 }
+    Pos {
+        line: node.span.start.line(),
+        col: node.span.start.col() + 1,
+    }
 }
 
 /// Parses a graph file. Structural problems are added to `diags`; what could be read is
@@ -21,17 +24,29 @@ pub fn parse(text: &str, diags: &mut Diagnostics) -> GraphFile {
         Ok(docs) => docs,
         Err(e) => {
             let m = e.marker();
-            diags.at(Pos { line: m.line(), col: m.col() + 1 }, format!("YAML syntax: {}", e.info()));
+            diags.at(
+                Pos {
+                    line: m.line(),
+                    col: m.col() + 1,
+                },
+                format!("YAML syntax: {}", e.info()),
+            );
             return GraphFile::default();
         }
     };
     let Some(root) = docs.first() else {
-        diags.at(Pos { line: 1, col: 1 }, "empty graph file: expected keys version, name, nodes");
+        diags.at(
+            Pos { line: 1, col: 1 },
+            "empty graph file: expected keys version, name, nodes",
+        );
         return GraphFile::default();
     };
     let mut graph = GraphFile::default();
     let YamlData::Mapping(top) = &root.data else {
-        diags.at(pos(root), "a graph file is a mapping with keys version, name, nodes");
+        diags.at(
+            pos(root),
+            "a graph file is a mapping with keys version, name, nodes",
+        );
         return graph;
     };
     let mut saw_version = false;
@@ -42,7 +57,13 @@ pub fn parse(text: &str, diags: &mut Diagnostics) -> GraphFile {
                 saw_version = true;
                 match &value.data {
                     YamlData::Value(Scalar::Integer(1)) => graph.version = Some(1),
-                    _ => diags.at(pos(value), format!("unsupported graph version {}: this flowgrasp reads version 1", show(value))),
+                    _ => diags.at(
+                        pos(value),
+                        format!(
+                            "unsupported graph version {}: this flowgrasp reads version 1",
+                            show(value)
+                        ),
+                    ),
                 }
             }
             Some("name") => match scalar_string(value) {
@@ -53,7 +74,10 @@ pub fn parse(text: &str, diags: &mut Diagnostics) -> GraphFile {
                 saw_nodes = true;
                 match &value.data {
                     YamlData::Sequence(items) => {
-                        graph.nodes = items.iter().filter_map(|item| parse_node(item, diags)).collect()
+                        graph.nodes = items
+                            .iter()
+                            .filter_map(|item| parse_node(item, diags))
+                            .collect()
                     }
                     YamlData::Value(Scalar::Null) => {}
                     _ => diags.at(pos(value), "'nodes' must be a list of nodes"),
@@ -76,22 +100,34 @@ fn unknown_key(key: &str, known: &[&str], what: &str) -> String {
     let hint = crate::registry::nearest_name(key, known.iter().copied())
         .map(|n| format!(" (did you mean '{n}'?)"))
         .unwrap_or_default();
-    format!("unknown key '{key}' in {what}{hint}; expected one of {}", known.join(", "))
+    format!(
+        "unknown key '{key}' in {what}{hint}; expected one of {}",
+        known.join(", ")
+    )
 }
 
 fn parse_node(item: &MarkedYaml, diags: &mut Diagnostics) -> Option<NodeDecl> {
     let YamlData::Mapping(map) = &item.data else {
-        diags.at(pos(item), "a node is a mapping with keys id, op, params, inputs");
+        diags.at(
+            pos(item),
+            "a node is a mapping with keys id, op, params, inputs",
+        );
         return None;
     };
-    let mut node = NodeDecl { pos: pos(item), ..NodeDecl::default() };
+    let mut node = NodeDecl {
+        pos: pos(item),
+        ..NodeDecl::default()
+    };
     let mut params = None;
     let mut inputs = None;
     for (key, value) in map.iter() {
         match key_str(key) {
             Some("id") => match scalar_string(value) {
                 Some(id) if is_identifier(&id) => (node.id, node.id_pos) = (id, pos(value)),
-                Some(id) => diags.at(pos(value), format!("node id '{id}' must be letters, digits, '_' or '-' (no '.')")),
+                Some(id) => diags.at(
+                    pos(value),
+                    format!("node id '{id}' must be letters, digits, '_' or '-' (no '.')"),
+                ),
                 None => diags.at(pos(value), "node 'id' must be a string"),
             },
             Some("op") => match scalar_string(value) {
@@ -101,7 +137,11 @@ fn parse_node(item: &MarkedYaml, diags: &mut Diagnostics) -> Option<NodeDecl> {
             Some("params") => params = Some(value),
             Some("inputs") => inputs = Some(value),
             Some(other) => {
-                let what = if node.id.is_empty() { "a node".to_owned() } else { format!("node '{}'", node.id) };
+                let what = if node.id.is_empty() {
+                    "a node".to_owned()
+                } else {
+                    format!("node '{}'", node.id)
+                };
                 diags.at(pos(key), unknown_key(other, NODE_KEYS, &what))
             }
             None => diags.at(pos(key), "keys of a node must be strings"),
@@ -125,14 +165,20 @@ fn parse_node(item: &MarkedYaml, diags: &mut Diagnostics) -> Option<NodeDecl> {
 fn parse_params(id: &str, value: &MarkedYaml, diags: &mut Diagnostics) -> Vec<ParamDecl> {
     let YamlData::Mapping(map) = &value.data else {
         if !matches!(value.data, YamlData::Value(Scalar::Null)) {
-            diags.at(pos(value), format!("node '{id}': 'params' must be a mapping of parameter: value"));
+            diags.at(
+                pos(value),
+                format!("node '{id}': 'params' must be a mapping of parameter: value"),
+            );
         }
         return Vec::new();
     };
     let mut out = Vec::new();
     for (key, v) in map.iter() {
         let Some(name) = key_str(key) else {
-            diags.at(pos(key), format!("node '{id}': parameter names must be strings"));
+            diags.at(
+                pos(key),
+                format!("node '{id}': parameter names must be strings"),
+            );
             continue;
         };
         match to_json(v) {
@@ -152,14 +198,20 @@ fn parse_params(id: &str, value: &MarkedYaml, diags: &mut Diagnostics) -> Vec<Pa
 fn parse_inputs(id: &str, value: &MarkedYaml, diags: &mut Diagnostics) -> Vec<InputDecl> {
     let YamlData::Mapping(map) = &value.data else {
         if !matches!(value.data, YamlData::Value(Scalar::Null)) {
-            diags.at(pos(value), format!("node '{id}': 'inputs' must be a mapping of port: node.port"));
+            diags.at(
+                pos(value),
+                format!("node '{id}': 'inputs' must be a mapping of port: node.port"),
+            );
         }
         return Vec::new();
     };
     let mut out = Vec::new();
     for (key, v) in map.iter() {
         let Some(port) = key_str(key) else {
-            diags.at(pos(key), format!("node '{id}': input port names must be strings"));
+            diags.at(
+                pos(key),
+                format!("node '{id}': input port names must be strings"),
+            );
             continue;
         };
         match scalar_string(v) {
@@ -169,7 +221,10 @@ fn parse_inputs(id: &str, value: &MarkedYaml, diags: &mut Diagnostics) -> Vec<In
                 source,
                 source_pos: pos(v),
             }),
-            None => diags.at(pos(v), format!("node '{id}': input '{port}' must be NODE.PORT")),
+            None => diags.at(
+                pos(v),
+                format!("node '{id}': input '{port}' must be NODE.PORT"),
+            ),
         }
     }
     out
@@ -192,12 +247,17 @@ fn scalar_string(value: &MarkedYaml) -> Option<String> {
 }
 
 fn is_identifier(id: &str) -> bool {
-    !id.is_empty() && id.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+    !id.is_empty()
+        && id
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
 }
 
 /// Short text of a value for messages.
 fn show(value: &MarkedYaml) -> String {
-    to_json(value).map(|v| v.to_string()).unwrap_or_else(|_| "(complex value)".into())
+    to_json(value)
+        .map(|v| v.to_string())
+        .unwrap_or_else(|_| "(complex value)".into())
 }
 
 /// Converts a YAML value to JSON; parameters are JSON values for the operators.
@@ -207,11 +267,13 @@ pub(crate) fn to_json(value: &MarkedYaml) -> Result<serde_json::Value, String> {
         YamlData::Value(Scalar::Null) => Value::Null,
         YamlData::Value(Scalar::Boolean(b)) => Value::Bool(*b),
         YamlData::Value(Scalar::Integer(i)) => Value::from(*i),
-        YamlData::Value(Scalar::FloatingPoint(f)) => {
-            serde_json::Number::from_f64(f.into_inner()).map(Value::Number).ok_or("numbers must be finite")?
-        }
+        YamlData::Value(Scalar::FloatingPoint(f)) => serde_json::Number::from_f64(f.into_inner())
+            .map(Value::Number)
+            .ok_or("numbers must be finite")?,
         YamlData::Value(Scalar::String(s)) => Value::String(s.to_string()),
-        YamlData::Sequence(items) => Value::Array(items.iter().map(to_json).collect::<Result<_, _>>()?),
+        YamlData::Sequence(items) => {
+            Value::Array(items.iter().map(to_json).collect::<Result<_, _>>()?)
+        }
         YamlData::Mapping(map) => {
             let mut out = serde_json::Map::new();
             for (k, v) in map.iter() {

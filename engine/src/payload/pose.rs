@@ -23,7 +23,11 @@ impl StampedPose {
         }
         let s = ((t as f64 - a.t as f64) / (b.t as f64 - a.t as f64)).clamp(0.0, 1.0);
         let rotation: UnitQuaternion<f64> = a.pose.rotation.slerp(&b.pose.rotation, s);
-        let translation = a.pose.translation.vector.lerp(&b.pose.translation.vector, s);
+        let translation = a
+            .pose
+            .translation
+            .vector
+            .lerp(&b.pose.translation.vector, s);
         Isometry3::from_parts(Translation3::from(translation), rotation)
     }
 }

@@ -35,7 +35,9 @@ impl<'de> Deserialize<'de> for Record {
             serde_json::Value::deserialize(deserializer).map(Record)
         } else {
             let text = String::deserialize(deserializer)?;
-            serde_json::from_str(&text).map(Record).map_err(serde::de::Error::custom)
+            serde_json::from_str(&text)
+                .map(Record)
+                .map_err(serde::de::Error::custom)
         }
     }
 }

@@ -31,13 +31,29 @@ pub struct RobotState {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum ArmCommand {
     /// `speedl`: accelerate linearly (m/s^2) to a base-frame twist and hold it for `duration_s`.
-    TcpVelocity { twist: [f64; 6], acceleration: f64, duration_s: f64 },
+    TcpVelocity {
+        twist: [f64; 6],
+        acceleration: f64,
+        duration_s: f64,
+    },
     /// `movel`: straight-line move of the TCP to a pose.
-    MoveL { pose: Pose, speed: f64, acceleration: f64 },
+    MoveL {
+        pose: Pose,
+        speed: f64,
+        acceleration: f64,
+    },
     /// `movej`: joint-space move to joint angles.
-    MoveJ { joints: [f64; 6], speed: f64, acceleration: f64 },
+    MoveJ {
+        joints: [f64; 6],
+        speed: f64,
+        acceleration: f64,
+    },
     /// Joint velocities (rad/s), e.g. from a joint-space PID controller.
-    JointVelocity { qd: [f64; 6], acceleration: f64, duration_s: f64 },
+    JointVelocity {
+        qd: [f64; 6],
+        acceleration: f64,
+        duration_s: f64,
+    },
     /// `stopl`: decelerate to rest.
     Stop { deceleration: f64 },
 }

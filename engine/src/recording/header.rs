@@ -83,7 +83,9 @@ impl Header {
         hasher.update(&fixed);
         hasher.update(&json);
         if hasher.finalize() != u32::from_le_bytes(crc) {
-            return Err(OpError::new(format!("{name}: byte offset 8: header checksum mismatch: corrupt header")));
+            return Err(OpError::new(format!(
+                "{name}: byte offset 8: header checksum mismatch: corrupt header"
+            )));
         }
         let header: Header = serde_json::from_slice(&json)
             .map_err(|e| OpError::new(format!("{name}: byte offset 14: header JSON: {e}")))?;
@@ -91,10 +93,18 @@ impl Header {
     }
 }
 
-fn read_exact(input: &mut impl Read, buf: &mut [u8], name: &str, offset: u64, what: &str) -> Result<(), OpError> {
+fn read_exact(
+    input: &mut impl Read,
+    buf: &mut [u8],
+    name: &str,
+    offset: u64,
+    what: &str,
+) -> Result<(), OpError> {
     input.read_exact(buf).map_err(|e| {
         if e.kind() == std::io::ErrorKind::UnexpectedEof {
-            OpError::new(format!("{name}: byte offset {offset}: file ends inside the {what}"))
+            OpError::new(format!(
+                "{name}: byte offset {offset}: file ends inside the {what}"
+            ))
         } else {
             OpError::new(format!("{name}: byte offset {offset}: {e}"))
         }

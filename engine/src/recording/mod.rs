@@ -7,7 +7,7 @@ mod header;
 mod reader;
 mod writer;
 
-pub use header::{Header, FORMAT_VERSION, MAGIC};
+pub use header::{FORMAT_VERSION, Header, MAGIC};
 pub use reader::{RecordingEnd, RecordingReader};
 pub use writer::RecordingWriter;
 

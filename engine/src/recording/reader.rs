@@ -1,12 +1,12 @@
 //! Reads a recording block by block, never the whole file.
 
+use super::MAX_BLOCK_BYTES;
 use super::block::{self, Decoded};
 use super::header::Header;
-use super::MAX_BLOCK_BYTES;
+use crate::OpError;
 use crate::event::{Event, Resolution};
 use crate::payload::Payload;
 use crate::replay::EventReader;
-use crate::OpError;
 use std::fs::File;
 use std::io::{BufReader, ErrorKind, Read};
 use std::path::Path;
@@ -37,8 +37,12 @@ pub struct RecordingReader<R: Read> {
 
 impl RecordingReader<BufReader<File>> {
     pub fn open(path: &Path) -> Result<Self, OpError> {
-        let file = File::open(path).map_err(|e| OpError::new(format!("{}: cannot open: {e}", path.display())))?;
-        RecordingReader::new(BufReader::with_capacity(1 << 20, file), &path.display().to_string())
+        let file = File::open(path)
+            .map_err(|e| OpError::new(format!("{}: cannot open: {e}", path.display())))?;
+        RecordingReader::new(
+            BufReader::with_capacity(1 << 20, file),
+            &path.display().to_string(),
+        )
     }
 }
 
@@ -74,7 +78,10 @@ impl<R: Read> RecordingReader<R> {
     /// Reads the next block. Events are appended to `events` and reported as
     /// `Some((time, None))`; other payloads come back as `Some((time, Some(payload)))`.
     /// `None` at the end of the file (see [`RecordingReader::end`]).
-    pub fn next_block(&mut self, events: &mut Vec<Event>) -> Result<Option<(u64, Option<Payload>)>, OpError> {
+    pub fn next_block(
+        &mut self,
+        events: &mut Vec<Event>,
+    ) -> Result<Option<(u64, Option<Payload>)>, OpError> {
         if self.end.is_some() {
             return Ok(None);
         }
@@ -87,7 +94,12 @@ impl<R: Read> RecordingReader<R> {
             }
             Ok(n) if n < prefix.len() => return Ok(self.truncated(start)),
             Ok(_) => {}
-            Err(e) => return Err(OpError::new(format!("{}: byte offset {start}: {e}", self.name))),
+            Err(e) => {
+                return Err(OpError::new(format!(
+                    "{}: byte offset {start}: {e}",
+                    self.name
+                )));
+            }
         }
         let len = u32::from_le_bytes([prefix[0], prefix[1], prefix[2], prefix[3]]) as usize;
         let crc = u32::from_le_bytes([prefix[4], prefix[5], prefix[6], prefix[7]]);
@@ -101,7 +113,12 @@ impl<R: Read> RecordingReader<R> {
         match read_full(&mut self.input, &mut self.body) {
             Ok(n) if n < len => return Ok(self.truncated(start)),
             Ok(_) => {}
-            Err(e) => return Err(OpError::new(format!("{}: byte offset {start}: {e}", self.name))),
+            Err(e) => {
+                return Err(OpError::new(format!(
+                    "{}: byte offset {start}: {e}",
+                    self.name
+                )));
+            }
         }
         if crc32fast::hash(&self.body) != crc {
             return Err(OpError::new(format!(
@@ -110,8 +127,12 @@ impl<R: Read> RecordingReader<R> {
             )));
         }
         let before = events.len();
-        let decoded = block::decode(&self.body, events)
-            .map_err(|e| OpError::new(format!("{}: byte offset {start}: block {}: {e}", self.name, self.blocks)))?;
+        let decoded = block::decode(&self.body, events).map_err(|e| {
+            OpError::new(format!(
+                "{}: byte offset {start}: block {}: {e}",
+                self.name, self.blocks
+            ))
+        })?;
         self.offset += 8 + len as u64;
         self.blocks += 1;
         match decoded {
@@ -128,7 +149,10 @@ impl<R: Read> RecordingReader<R> {
     }
 
     fn truncated(&mut self, offset: u64) -> Option<(u64, Option<Payload>)> {
-        self.end = Some(RecordingEnd::Truncated { offset, blocks: self.blocks });
+        self.end = Some(RecordingEnd::Truncated {
+            offset,
+            blocks: self.blocks,
+        });
         tracing::warn!(
             "{}: byte offset {offset}: recording cut off inside block {}; replayed the {} complete blocks before it",
             self.name,
@@ -157,16 +181,28 @@ impl<R: Read> EventReader for RecordingReader<R> {
     }
 
     fn locate(&self, index: u64) -> String {
-        match self.recent_blocks.iter().rev().find(|(first, _)| *first <= index) {
+        match self
+            .recent_blocks
+            .iter()
+            .rev()
+            .find(|(first, _)| *first <= index)
+        {
             Some((first, offset)) => {
-                format!("{}: block at byte offset {offset}, event {}", self.name, index - first)
+                format!(
+                    "{}: block at byte offset {offset}, event {}",
+                    self.name,
+                    index - first
+                )
             }
             None => format!("{}: event #{index}", self.name),
         }
     }
 
     fn resolution(&self) -> Option<Resolution> {
-        Some(Resolution { width: self.header.width?, height: self.header.height? })
+        Some(Resolution {
+            width: self.header.width?,
+            height: self.header.height?,
+        })
     }
 }
 

@@ -1,11 +1,11 @@
 //! Writes a recording: header first, then one block per record.
 
+use super::MAX_BLOCK_EVENTS;
 use super::block;
 use super::header::Header;
-use super::MAX_BLOCK_EVENTS;
+use crate::OpError;
 use crate::event::Event;
 use crate::payload::Payload;
-use crate::OpError;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::Path;
@@ -22,15 +22,27 @@ pub struct RecordingWriter<W: Write> {
 impl RecordingWriter<BufWriter<File>> {
     /// Creates (or truncates) a recording file.
     pub fn create(path: &Path, header: &Header) -> Result<Self, OpError> {
-        let file = File::create(path).map_err(|e| OpError::new(format!("{}: cannot create: {e}", path.display())))?;
-        RecordingWriter::new(BufWriter::with_capacity(1 << 20, file), &path.display().to_string(), header)
+        let file = File::create(path)
+            .map_err(|e| OpError::new(format!("{}: cannot create: {e}", path.display())))?;
+        RecordingWriter::new(
+            BufWriter::with_capacity(1 << 20, file),
+            &path.display().to_string(),
+            header,
+        )
     }
 }
 
 impl<W: Write> RecordingWriter<W> {
     pub fn new(mut out: W, name: &str, header: &Header) -> Result<Self, OpError> {
-        let offset = header.write_to(&mut out).map_err(|e| OpError::new(format!("{name}: write: {e}")))?;
-        Ok(RecordingWriter { out, name: name.to_owned(), offset, body: Vec::new() })
+        let offset = header
+            .write_to(&mut out)
+            .map_err(|e| OpError::new(format!("{name}: write: {e}")))?;
+        Ok(RecordingWriter {
+            out,
+            name: name.to_owned(),
+            offset,
+            body: Vec::new(),
+        })
     }
 
     /// Writes events stamped with their first event's time (file conversion).
@@ -57,7 +69,10 @@ impl<W: Write> RecordingWriter<W> {
                 .unwrap_or(rest.len().min(MAX_BLOCK_EVENTS));
             let (head, tail) = rest.split_at(fits.max(1));
             if head.iter().any(|e| e.t < base) {
-                return Err(OpError::new(format!("{}: events out of time order at t = {} µs", self.name, head[0].t)));
+                return Err(OpError::new(format!(
+                    "{}: events out of time order at t = {} µs",
+                    self.name, head[0].t
+                )));
             }
             self.body.clear();
             block::encode_events(time.unwrap_or(base), base, head, &mut self.body);
@@ -73,7 +88,8 @@ impl<W: Write> RecordingWriter<W> {
             return self.write_events_at(Some(time), events);
         }
         self.body.clear();
-        block::encode_json(time, payload, &mut self.body).map_err(|e| OpError::new(format!("{}: {e}", self.name)))?;
+        block::encode_json(time, payload, &mut self.body)
+            .map_err(|e| OpError::new(format!("{}: {e}", self.name)))?;
         self.write_body()
     }
 
@@ -85,7 +101,12 @@ impl<W: Write> RecordingWriter<W> {
             .write_all(&len.to_le_bytes())
             .and_then(|_| self.out.write_all(&crc.to_le_bytes()))
             .and_then(|_| self.out.write_all(&self.body));
-        result.map_err(|e| OpError::new(format!("{}: byte offset {}: write: {e}", self.name, self.offset)))?;
+        result.map_err(|e| {
+            OpError::new(format!(
+                "{}: byte offset {}: write: {e}",
+                self.name, self.offset
+            ))
+        })?;
         self.offset += 8 + self.body.len() as u64;
         Ok(())
     }
@@ -97,7 +118,9 @@ impl<W: Write> RecordingWriter<W> {
 
     /// Flushes buffered blocks to the file.
     pub fn finish(&mut self) -> Result<(), OpError> {
-        self.out.flush().map_err(|e| OpError::new(format!("{}: flush: {e}", self.name)))
+        self.out
+            .flush()
+            .map_err(|e| OpError::new(format!("{}: flush: {e}", self.name)))
     }
 
     pub fn into_inner(self) -> W {

@@ -20,7 +20,8 @@ impl Pacer {
             return None;
         }
         let (start, first) = *self.start.get_or_insert((Instant::now(), t));
-        let due = start + Duration::from_secs_f64(t.saturating_sub(first) as f64 / 1e6 / self.speed);
+        let due =
+            start + Duration::from_secs_f64(t.saturating_sub(first) as f64 / 1e6 / self.speed);
         (Instant::now() < due).then_some(due)
     }
 }

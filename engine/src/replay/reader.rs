@@ -1,7 +1,7 @@
 //! The interface of an event file reader: a streaming decoder of event chunks.
 
-use crate::event::{Event, Resolution};
 use crate::OpError;
+use crate::event::{Event, Resolution};
 
 /// A streaming event decoder. Readers never load a whole file.
 pub trait EventReader {

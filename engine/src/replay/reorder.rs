@@ -2,10 +2,10 @@
 //! bounded window.
 
 use super::reader::EventReader;
-use crate::event::Event;
 use crate::OpError;
-use std::collections::BinaryHeap;
+use crate::event::Event;
 use std::cmp::Reverse;
+use std::collections::BinaryHeap;
 
 /// Checks that events come in time order, or re-sorts them within `reorder_us`.
 pub struct Monotonic {
@@ -22,13 +22,24 @@ pub struct Monotonic {
 
 impl Monotonic {
     pub fn new(reorder_us: u64) -> Self {
-        Monotonic { reorder_us, index: 0, latest: None, released: None, held: BinaryHeap::new() }
+        Monotonic {
+            reorder_us,
+            index: 0,
+            latest: None,
+            released: None,
+            held: BinaryHeap::new(),
+        }
     }
 
     /// Checks `events` (the next ones in read order) and appends those ready to `out`.
     /// On a backwards timestamp, the events before it are in `out` and the error names the
     /// event's location.
-    pub fn push(&mut self, events: &[Event], out: &mut Vec<Event>, reader: &dyn EventReader) -> Result<(), OpError> {
+    pub fn push(
+        &mut self,
+        events: &[Event],
+        out: &mut Vec<Event>,
+        reader: &dyn EventReader,
+    ) -> Result<(), OpError> {
         if self.reorder_us == 0 {
             let mut latest = self.latest.unwrap_or(0);
             for (i, e) in events.iter().enumerate() {
@@ -63,7 +74,8 @@ impl Monotonic {
                     self.reorder_us
                 )));
             }
-            self.held.push(Reverse((e.t, self.index, e.x, e.y, e.polarity)));
+            self.held
+                .push(Reverse((e.t, self.index, e.x, e.y, e.polarity)));
             self.index += 1;
             self.latest = Some(latest);
             while let Some(Reverse((t, ..))) = self.held.peek() {

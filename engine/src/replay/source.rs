@@ -4,10 +4,10 @@ use super::options::ReplayOptions;
 use super::pacer::Pacer;
 use super::reader::EventReader;
 use super::reorder::Monotonic;
+use crate::OpError;
 use crate::event::Event;
 use crate::operator::{Source, SourceOutput, SourceStatus};
 use crate::payload::Payload;
-use crate::OpError;
 
 /// Replays events in batches whose timely time is their first event's time. A batch never
 /// splits a run of events with the same timestamp, so batch times strictly increase: that
@@ -56,7 +56,9 @@ impl ReplaySource {
         while self.pending.len() < want && !self.reader_done && self.error.is_none() {
             self.chunk.clear();
             let result = self.reader.read(&mut self.chunk, want.max(4096));
-            let checked = self.order.push(&self.chunk, &mut self.pending, self.reader.as_ref());
+            let checked = self
+                .order
+                .push(&self.chunk, &mut self.pending, self.reader.as_ref());
             match (result, checked) {
                 (_, Err(e)) => self.error = Some(e),
                 (Err(e), Ok(())) => self.error = Some(e),
@@ -75,7 +77,10 @@ impl ReplaySource {
             return 0;
         }
         let last_t = self.pending[n - 1].t;
-        n + self.pending[n..].iter().take_while(|e| e.t == last_t).count()
+        n + self.pending[n..]
+            .iter()
+            .take_while(|e| e.t == last_t)
+            .count()
     }
 
     fn finished(&self) -> bool {

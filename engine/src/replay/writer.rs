@@ -1,7 +1,7 @@
 //! The interface of an event file writer.
 
-use crate::event::Event;
 use crate::OpError;
+use crate::event::Event;
 
 /// A streaming event encoder.
 pub trait EventWriter {
