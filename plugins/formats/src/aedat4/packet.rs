@@ -53,6 +53,9 @@ thread_local! {
 fn zstd_decompress(raw: &[u8], out: &mut Vec<u8>) -> Result<usize, String> {
     if let Ok(Some(size)) = zstd::zstd_safe::get_frame_content_size(raw)
         && size as usize <= MAX_PACKET
+        // Do not allocate from a size field alone: a claim far beyond what the input could
+        // plausibly hold goes the streaming way, which grows with the real output.
+        && size as usize <= raw.len().saturating_mul(32).saturating_add(1 << 16)
     {
         let size = size as usize;
         if out.len() < size {
