@@ -201,3 +201,118 @@ pub fn three_objects() -> Vec<MovingRect> {
 pub fn events_of(labeled: &[LabeledEvent]) -> Vec<Event> {
     labeled.iter().map(|l| l.event).collect()
 }
+
+// ---------------------------------------------------------------------------------------
+// A linear scan for EMVS: an eye-in-hand camera moving 0.2 m along x in 1 s, looking along
+// +z at the edges of two boxes at 0.6-0.7 m and 0.8-0.95 m.
+
+use flowgrasp_engine::CameraGeometry;
+use flowgrasp_engine::payload::{Pose, StampedPose};
+use nalgebra::{Translation3, UnitQuaternion, Vector3};
+
+/// Samples (1 mm apart) of the 12 edges of two boxes at 0.6-0.7 m and 0.8-0.95 m depth.
+pub fn box_edges() -> Vec<Vector3<f64>> {
+    let boxes = [
+        ([-0.15, -0.05, 0.6], [-0.05, 0.05, 0.7]),
+        ([0.05, -0.10, 0.8], [0.15, 0.0, 0.95]),
+    ];
+    let mut points = Vec::new();
+    for (lo, hi) in boxes {
+        let corner = |i: usize| {
+            Vector3::new(
+                if i & 1 == 0 { lo[0] } else { hi[0] },
+                if i & 2 == 0 { lo[1] } else { hi[1] },
+                if i & 4 == 0 { lo[2] } else { hi[2] },
+            )
+        };
+        for a in 0..8usize {
+            for bit in [1usize, 2, 4] {
+                if a & bit == 0 {
+                    let (p, q): (Vector3<f64>, Vector3<f64>) = (corner(a), corner(a | bit));
+                    let n = ((q - p).norm() / 0.001).ceil() as usize;
+                    for k in 0..=n {
+                        points.push(p + (q - p) * (k as f64 / n as f64));
+                    }
+                }
+            }
+        }
+    }
+    points
+}
+
+pub fn scan_camera_at(t: u64) -> Pose {
+    // A linear scan along x, 0.2 m in 1 s, looking along +z.
+    let x = -0.1 + 0.2 * t as f64 * 1e-6;
+    Pose::from_parts(Translation3::new(x, 0.0, 0.0), UnitQuaternion::identity())
+}
+
+/// Ideal edge events: a pixel fires when an edge enters it (ON) or leaves it (OFF), as the
+/// brightness changes; an edge sliding along itself changes nothing and fires nothing (as
+/// with a real camera, whose edges parallel to the motion are invisible to EMVS too).
+pub fn scan_events(
+    camera: &CameraGeometry,
+    points: &[Vector3<f64>],
+) -> (Vec<Event>, Vec<StampedPose>) {
+    // The scans of the tests are all the same: render once.
+    static SCAN: std::sync::OnceLock<(Vec<Event>, Vec<StampedPose>)> = std::sync::OnceLock::new();
+    if *camera == CameraGeometry::davis346_ideal() && points.len() == box_edges().len() {
+        return SCAN.get_or_init(|| render_scan(camera, points)).clone();
+    }
+    render_scan(camera, points)
+}
+
+fn render_scan(camera: &CameraGeometry, points: &[Vector3<f64>]) -> (Vec<Event>, Vec<StampedPose>) {
+    let k = camera.intrinsics;
+    let (w, h) = (
+        camera.resolution.width as usize,
+        camera.resolution.height as usize,
+    );
+    let mut previous: Vec<usize> = Vec::new();
+    let mut events = Vec::new();
+    for step in 0..=1000u64 {
+        let t = step * 1000;
+        let inverse = scan_camera_at(t).inverse();
+        let mut occupied: Vec<usize> = points
+            .iter()
+            .filter_map(|p| {
+                let c = inverse * nalgebra::Point3::from(*p);
+                let (u, v) = (
+                    (k.fx * c.x / c.z + k.cx).floor() as i64,
+                    (k.fy * c.y / c.z + k.cy).floor() as i64,
+                );
+                (u >= 0 && v >= 0 && (u as usize) < w && (v as usize) < h)
+                    .then(|| v as usize * w + u as usize)
+            })
+            .collect();
+        occupied.sort_unstable();
+        occupied.dedup();
+        if step > 0 {
+            // Pixels in exactly one of the two sets changed, in pixel order.
+            let mut changed: Vec<(usize, bool)> = occupied
+                .iter()
+                .filter(|i| previous.binary_search(i).is_err())
+                .map(|&i| (i, true))
+                .collect();
+            changed.extend(
+                previous
+                    .iter()
+                    .filter(|i| occupied.binary_search(i).is_err())
+                    .map(|&i| (i, false)),
+            );
+            changed.sort_unstable();
+            events.extend(
+                changed
+                    .into_iter()
+                    .map(|(i, on)| Event::new(t, (i % w) as u16, (i / w) as u16, on)),
+            );
+        }
+        previous = occupied;
+    }
+    let poses = (0..=100u64)
+        .map(|i| StampedPose {
+            t: i * 10_000,
+            pose: scan_camera_at(i * 10_000),
+        })
+        .collect();
+    (events, poses)
+}

@@ -283,7 +283,10 @@ impl Operator for EmvsOperator {
         if self.windowed {
             self.windows.earliest_end()
         } else {
-            self.whole.as_ref().map(|w| w.0)
+            // The whole-stream reconstruction is emitted at the latest event time: hold
+            // that (it only grows), not the first, or the sinks' progress is held back and
+            // the sources wait for them.
+            self.whole.as_ref().map(|w| w.0.max(self.latest))
         }
     }
 }
