@@ -19,10 +19,18 @@ pub fn paper_table(records: &[serde_json::Value]) -> String {
                     .collect()
             })
             .unwrap_or_default();
+        let dims = size.join("x");
+        // The paper's size study names its hexahedra small, medium and large.
+        let name = match (shape, dims.as_str()) {
+            ("box", "10x7x8") => "small box",
+            ("box", "15x10x10") => "medium box",
+            ("box", "15x10x12") => "large box",
+            _ => shape,
+        };
         if size.is_empty() {
-            shape.to_owned()
+            name.to_owned()
         } else {
-            format!("{shape} {}", size.join("x"))
+            format!("{name} {dims}")
         }
     };
     // BTreeMap: rows in a fixed order whatever the order of the grasps.
@@ -81,13 +89,13 @@ mod tests {
         let lines: Vec<&str> = table.lines().collect();
         assert_eq!(lines.len(), 4, "{table}");
         assert!(
-            lines[1].starts_with("box 15x10x12")
-                && lines[1].contains(" 1.500 ")
-                && lines[1].contains(" 0.500 "),
+            lines[2].starts_with("large box 15x10x12")
+                && lines[2].contains(" 1.500 ")
+                && lines[2].contains(" 0.500 "),
             "{table}"
         );
         assert!(
-            lines[2].starts_with("heptahedron 15x10x12") && lines[2].contains(" 1.000 "),
+            lines[1].starts_with("heptahedron 15x10x12") && lines[1].contains(" 1.000 "),
             "{table}"
         );
         // Overall: e_gp 1.5, SS 2/3, Q_G 0.567, N 3.
