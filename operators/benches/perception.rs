@@ -185,12 +185,61 @@ fn clustering<M: Measurement>(c: &mut Criterion<M>) {
     group.finish();
 }
 
+fn emvs<M: Measurement>(c: &mut Criterion<M>) {
+    use flowgrasp_engine::CameraGeometry;
+    use flowgrasp_operators::emvs::dsi::bearing_table;
+    use flowgrasp_operators::emvs::poses::Trajectory;
+    use flowgrasp_operators::emvs::{EmvsConfig, plane_share, vote_window};
+    use flowgrasp_operators::synthetic::{box_edges, scan_events};
+    let camera = CameraGeometry::davis346_ideal();
+    let (events, poses) = scan_events(&camera, &box_edges());
+    let mut trajectory = Trajectory::default();
+    trajectory.extend(&poses);
+    let bearings = bearing_table(&camera);
+    let config = EmvsConfig {
+        min_depth: 0.4,
+        max_depth: 1.5,
+        ..EmvsConfig::default()
+    };
+    let mut group = c.benchmark_group("emvs_100_planes");
+    group.throughput(Throughput::Elements(events.len() as u64));
+    group.bench_function("one_worker_all_planes", |b| {
+        b.iter(|| {
+            black_box(
+                vote_window(&events, &trajectory, &camera, &bearings, &config, 0, 100)
+                    .map(|m| m.count),
+            )
+        })
+    });
+    // With two workers each votes half the planes on its own core: the rate of the pair is
+    // the rate of one share.
+    let (first, count) = plane_share(100, 1, 2);
+    group.bench_function("share_of_two_workers", |b| {
+        b.iter(|| {
+            black_box(
+                vote_window(
+                    &events,
+                    &trajectory,
+                    &camera,
+                    &bearings,
+                    &config,
+                    first,
+                    count,
+                )
+                .map(|m| m.count),
+            )
+        })
+    });
+    group.finish();
+}
+
 fn run<M: Measurement>(c: &mut Criterion<M>) {
     noise_filter(c);
     eharris(c);
     mems(c);
     registration(c);
     clustering(c);
+    emvs(c);
 }
 
 /// CPU time of the benchmark thread by default (the machine is shared); wall-clock time with

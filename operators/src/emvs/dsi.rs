@@ -75,7 +75,9 @@ pub struct Dsi {
     pub first: usize,
     pub count: usize,
     pub depths: Vec<f64>,
-    /// `votes[(plane - first) * width * height + y * width + x]`.
+    /// `votes[(y * width + x) * count + plane - first]`: the planes of a pixel side by side,
+    /// since a ray's votes on successive planes fall on the same or neighbouring pixels (so
+    /// they stay in a few cache lines instead of one per plane).
     pub votes: Vec<f32>,
     fx: f64,
     fy: f64,
@@ -149,7 +151,7 @@ impl Dsi {
             })
             .collect();
         let (w, h) = (self.width, self.height);
-        let plane_len = w * h;
+        let n = self.count;
         let (wm, hm) = ((w - 1) as f32, (h - 1) as f32);
         for b in bearings {
             let ray = r * Vector3::new(b[0], b[1], 1.0);
@@ -170,26 +172,30 @@ impl Dsi {
                 if !(xi >= 0.0 && yi >= 0.0 && xi < wm && yi < hm) {
                     continue;
                 }
-                let (xf, yf) = (xi.floor(), yi.floor());
-                let (dx, dy) = (xi - xf, yi - yf);
-                let base = k * plane_len + yf as usize * w + xf as usize;
-                let votes = &mut self.votes[base..base + w + 2];
-                votes[0] += (1.0 - dx) * (1.0 - dy);
-                votes[1] += dx * (1.0 - dy);
-                votes[w] += (1.0 - dx) * dy;
-                votes[w + 1] += dx * dy;
+                // Truncation is the floor here (both are non-negative), without the libm call
+                // that `floor` is on baseline x86-64.
+                let (xf, yf) = (xi as usize, yi as usize);
+                let (dx, dy) = (xi - xf as f32, yi - yf as f32);
+                let base = (yf * w + xf) * n + k;
+                let below = base + w * n;
+                self.votes[base] += (1.0 - dx) * (1.0 - dy);
+                self.votes[base + n] += dx * (1.0 - dy);
+                self.votes[below] += (1.0 - dx) * dy;
+                self.votes[below + n] += dx * dy;
             }
         }
     }
 
     /// Per pixel, the largest vote over the planes held and its plane index (global).
     pub fn maxima(&self) -> (Vec<f32>, Vec<u16>) {
-        let n = self.width * self.height;
-        let mut best = vec![0f32; n];
-        let mut index = vec![0u16; n];
-        for k in 0..self.count {
-            let plane = &self.votes[k * n..(k + 1) * n];
-            for (i, &v) in plane.iter().enumerate() {
+        let pixels = self.width * self.height;
+        let mut best = vec![0f32; pixels];
+        let mut index = vec![0u16; pixels];
+        if self.count == 0 {
+            return (best, index);
+        }
+        for (i, planes) in self.votes.chunks_exact(self.count).enumerate() {
+            for (k, &v) in planes.iter().enumerate() {
                 if v > best[i] {
                     best[i] = v;
                     index[i] = (self.first + k) as u16;
