@@ -3,7 +3,8 @@
 //! Inputs: 4 M synthetic VGA events (1-3 µs apart, a third of them in runs along a row, as an
 //! edge gives) encoded by flowgrasp's EVT 3.0 writer and by a minimal EVT 2.0 encoder here,
 //! decoded from memory; the real sample stream (the `events` of all messages of the shared ROS
-//! bag, 343 474 events); and the shared ROS 1 and ROS 2 (.db3) bags read from their files.
+//! bag, 343 474 events); the shared ROS 1 and ROS 2 (.db3) bags read from their files; and
+//! the MCAP fixture with zstd chunks (its first 120 messages, 37 571 events).
 
 use criterion::measurement::Measurement;
 use criterion::{Criterion, Throughput};
@@ -142,6 +143,16 @@ fn bench<M: Measurement>(c: &mut Criterion<M>) {
             })
         });
     }
+    let path = data("evt3_ros2_subset_zstd.mcap");
+    group.throughput(Throughput::Elements(37_571));
+    group.bench_function("rosbag2_mcap_zstd_subset", |b| {
+        b.iter(|| {
+            assert_eq!(
+                drain(format::open(&path, "auto", &none).unwrap(), &mut out),
+                37_571
+            )
+        })
+    });
     group.finish();
 }
 

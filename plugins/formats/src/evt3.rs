@@ -153,14 +153,14 @@ impl WordDecoder for Evt3Decoder {
     #[inline]
     fn decode(&mut self, bytes: &[u8], out: &mut Vec<Event>, limit: usize) -> Result<usize, Fault> {
         let words = bytes.len() / 2;
-        let mut i = 0;
         // Capacity for a VECT_12 word's events without reallocating inside the loop.
         out.reserve((limit.saturating_sub(out.len())).min(words * 12) + 12);
-        while i < words {
+        let mut used = 0;
+        for pair in bytes.chunks_exact(2) {
             if out.len() >= limit {
                 break;
             }
-            let word = u16::from_le_bytes([bytes[2 * i], bytes[2 * i + 1]]);
+            let word = u16::from_le_bytes([pair[0], pair[1]]);
             let content = word & 0xFFF;
             match word >> 12 {
                 0x0 => {
@@ -173,7 +173,7 @@ impl WordDecoder for Evt3Decoder {
                         let x = content & 0x7FF;
                         if x >= self.width || self.y >= self.height {
                             return Err(Fault {
-                                at: 2 * i,
+                                at: used,
                                 what: self.outside(x as u32),
                             });
                         }
@@ -199,7 +199,7 @@ impl WordDecoder for Evt3Decoder {
                         let top = self.base_x as u32 + 31 - mask.leading_zeros();
                         if top >= self.width as u32 || self.y >= self.height {
                             return Err(Fault {
-                                at: 2 * i,
+                                at: used,
                                 what: self.outside(top),
                             });
                         }
@@ -219,14 +219,14 @@ impl WordDecoder for Evt3Decoder {
                 0x7 | 0xA | 0xD | 0xE | 0xF => {} // continued data, triggers, IMU, system words
                 kind => {
                     return Err(Fault {
-                        at: 2 * i,
+                        at: used,
                         what: format!("unknown EVT 3.0 word type {kind:#x} (word {word:#06x})"),
                     });
                 }
             }
-            i += 1;
+            used += 2;
         }
-        Ok(2 * i)
+        Ok(used)
     }
 }
 
