@@ -15,6 +15,7 @@ pub mod per_batch;
 pub mod noise_background_activity;
 pub mod orientation_pca;
 pub mod register_inexact_model;
+pub mod sae;
 pub mod sink_count;
 pub mod spatial;
 pub mod synthetic;
@@ -38,4 +39,5 @@ pub fn register(registry: &mut Registry) {
     registry.register(cloud_cluster::spec());
     registry.register(emvs::spec());
     registry.register(emvs::merge_spec());
+    registry.register(sae::spec());
 }
