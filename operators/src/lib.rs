@@ -5,6 +5,7 @@ use flowgrasp_engine::Registry;
 
 pub mod cloud_cluster;
 pub mod cloud_outlier;
+pub mod control;
 pub mod corners_eharris;
 pub mod emvs;
 pub mod event_windows;
@@ -40,4 +41,5 @@ pub fn register(registry: &mut Registry) {
     registry.register(emvs::spec());
     registry.register(emvs::merge_spec());
     registry.register(sae::spec());
+    control::register(registry);
 }

@@ -1,0 +1,70 @@
+# The paper's model-based pipeline (Algorithm "Model-based Grasping Framework")
+# in the simulated cell. Run: flowgrasp run graphs/model_based.yaml
+# Experiments: --set cell.scene=sizes, --set cell.lighting=low, --set cell.seed=N
+# (scripts/experiments.sh runs the set for 5 seeds and writes the summary table).
+version: 1
+name: model_based
+nodes:
+  - id: cell
+    op: sim.cell
+    # Start 8 cm off-axis in y so the camera (8 cm beside the hand) looks at the region's
+    # centre. Mounting errors: the paper's sources ("the camera is not installed exactly
+    # parallel to the work plane", camera-gripper offset), at a fraction of a degree / mm.
+    params:
+      scene: three_boxes
+      seed: 7
+      lighting: normal
+      start_pose: [0.70, 0.08, 0.50, 0.0]
+      tilt_deg: [0.4, -0.3]
+      offset_m: [0.002, -0.0015, 0.0]
+      duration_s: 100
+  - id: denoise
+    op: noise.background_activity
+    inputs: { events: cell.events }
+    params: { dt_us: 2000 }
+  # Scan stage: the sequencer moves the camera in a line; e-Harris corners of the scan go
+  # into EMVS (one window = the scan), then outlier removal, Euclidean clustering and the
+  # inexact-model (unit cube) registration per cluster.
+  - id: corners
+    op: corners.eharris
+    inputs: { events: denoise.events }
+  - id: emvs
+    op: emvs
+    inputs: { events: corners.corners, poses: cell.poses, camera: cell.camera }
+    params: { window_us: 2000000, min_depth: 0.3, max_depth: 1.2, planes: 100, missing_poses: skip }
+  - id: depth
+    op: emvs.merge
+    inputs: { partial: emvs.partial }
+  - id: outliers
+    op: cloud.outlier
+    inputs: { cloud: depth.cloud }
+    params: { method: radius, radius: 0.03, min_neighbors: 2 }
+  - id: clusters
+    op: cloud.cluster
+    inputs: { cloud: outliers.cloud }
+    params: { tolerance: 0.03, min_size: 4 }
+  - id: register
+    op: register.inexact_model
+    inputs: { clusters: clusters.clusters }
+  - id: sequencer
+    op: task.sequencer
+    inputs:
+      robot_state: cell.robot_state
+      camera: cell.camera
+      objects: register.objects
+    params: { mode: model_based }
+  - id: arm
+    op: sim.robot
+    inputs: { commands: sequencer.commands }
+  - id: progress
+    op: sink.jsonl
+    inputs: { in: sequencer.progress }
+    params: { path: "-" }
+  - id: estimates
+    op: sink.jsonl
+    inputs: { in: register.objects }
+    params: { path: "-" }
+  - id: metrics
+    op: sink.jsonl
+    inputs: { in: cell.metrics }
+    params: { path: "-" }

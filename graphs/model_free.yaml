@@ -1,0 +1,64 @@
+# The paper's model-free pipeline (Algorithm "Purely Event-based Multiple-object Grasping")
+# in the simulated cell. Run: flowgrasp run graphs/model_free.yaml
+# Experiments: --set cell.scene=sizes|shapes, --set cell.lighting=low, --set cell.seed=N
+# (scripts/experiments.sh runs the set for 5 seeds and writes the summary table).
+version: 1
+name: model_free
+nodes:
+  - id: cell
+    op: sim.cell
+    # Start 8 cm off-axis in y so the camera (8 cm beside the hand) looks at the region's
+    # centre. Mounting errors: the paper's sources ("the camera is not installed exactly
+    # parallel to the work plane", camera-gripper offset), at a fraction of a degree / mm.
+    params:
+      scene: three_boxes
+      seed: 7
+      lighting: normal
+      start_pose: [0.70, 0.08, 0.50, 0.0]
+      tilt_deg: [0.4, -0.3]
+      offset_m: [0.002, -0.0015, 0.0]
+      duration_s: 100
+  - id: denoise
+    op: noise.background_activity
+    inputs: { events: cell.events }
+    params: { dt_us: 2000 }
+  # Depth exploration: EMVS over the first window (the exploration move); the sequencer
+  # freezes the first cloud.
+  - id: emvs
+    op: emvs
+    inputs: { events: denoise.events, poses: cell.poses, camera: cell.camera }
+    params: { window_us: 2000000, min_depth: 0.3, max_depth: 1.2, planes: 100, missing_poses: skip }
+  - id: depth
+    op: emvs.merge
+    inputs: { partial: emvs.partial }
+  - id: segment
+    op: mems
+    inputs: { events: denoise.events }
+    params: { alpha: 0.35, beta: 4, window_us: 30000 }
+  - id: orientation
+    op: orientation.pca
+    inputs: { clusters: segment.clusters }
+    params: { robust: false }
+  - id: corners
+    op: corners.eharris
+    inputs: { events: denoise.events }
+  - id: sequencer
+    op: task.sequencer
+    inputs:
+      robot_state: cell.robot_state
+      camera: cell.camera
+      clusters: orientation.clusters
+      corners: corners.stable
+      depth: depth.cloud
+    params: { mode: model_free }
+  - id: arm
+    op: sim.robot
+    inputs: { commands: sequencer.commands }
+  - id: progress
+    op: sink.jsonl
+    inputs: { in: sequencer.progress }
+    params: { path: "-" }
+  - id: metrics
+    op: sink.jsonl
+    inputs: { in: cell.metrics }
+    params: { path: "-" }

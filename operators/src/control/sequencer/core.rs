@@ -1,0 +1,861 @@
+//! The multi-object state machine of the paper's two algorithms.
+//!
+//! Model-free ("Purely Event-based Multiple-object Grasping"): explore once (linear move,
+//! EMVS depth frozen), then per object: slosh, segment (MEMS clusters), select the largest,
+//! servo (EVS: translational then angular correction on the robust centroid), compensate the
+//! camera-gripper offset, descend to the depth from the frozen map, grasp, lift, place in the
+//! drop box, return to the initial pose, next.
+//! Model-based ("Model-based Grasping Framework"): scan once (linear move; corners, EMVS,
+//! outlier removal, clustering and registration run upstream), then per registered object:
+//! Barrett grasp plan, PBVS (IK, joint trajectory, PID) to the pre-grasp and grasp poses,
+//! grasp, lift, place, return, next.
+//! Every phase has a simulated-time bound; a lost target is searched for again, then given
+//! up; an object too wide for the hand is skipped with the reason.
+
+use super::super::barrett::{self, HandConfig};
+use super::super::evs::{EvsConfig, EvsCore, EvsStage, Measurement, speedl};
+use super::super::geometry::{camera_pose, image_angle_to_world_yaw, pixel_on_plane, tool_x_yaw};
+use super::super::kinematics::{Arm, Joints};
+use super::super::pbvs::{PbvsCore, PidGains, speedj};
+use super::params::Params;
+use super::target::{Candidate, Candidates, OrientationHistogram, Track, extent};
+use flowgrasp_engine::payload::{
+    ArmCommand, Cluster, Command, GraspPlan, GripperCommand, ObjectEstimate, Pose, Record,
+    RobotState,
+};
+use flowgrasp_engine::{CameraGeometry, Event};
+use std::f64::consts::TAU;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Phase {
+    Init,
+    Explore,
+    Home,
+    Slosh,
+    Servo,
+    Localize,
+    PbvsPre,
+    PbvsGrasp,
+    Approach,
+    Descend,
+    Close,
+    Lift,
+    Place,
+    Release,
+    Done,
+}
+
+impl Phase {
+    fn name(self) -> &'static str {
+        match self {
+            Phase::Init => "init",
+            Phase::Explore => "explore",
+            Phase::Home => "return",
+            Phase::Slosh => "slosh",
+            Phase::Servo => "servo",
+            Phase::Localize => "localize",
+            Phase::PbvsPre => "pbvs_approach",
+            Phase::PbvsGrasp => "pbvs_grasp",
+            Phase::Approach => "approach",
+            Phase::Descend => "descend",
+            Phase::Close => "grasp",
+            Phase::Lift => "lift",
+            Phase::Place => "place",
+            Phase::Release => "release",
+            Phase::Done => "done",
+        }
+    }
+}
+
+/// What the sequencer emits: commands for the arm and hand, records, grasp plans.
+#[derive(Default)]
+pub struct Emitted {
+    pub commands: Vec<Command>,
+    pub records: Vec<Record>,
+    pub plans: Vec<GraspPlan>,
+}
+
+/// The current target.
+#[derive(Clone, Debug)]
+struct Target {
+    /// 1-based number in grasp order.
+    number: u32,
+    /// World position estimate (x, y) and top height.
+    xy: [f64; 2],
+    top: f64,
+    short_m: f64,
+    plan: Option<GraspPlan>,
+    holding: bool,
+    /// The registered object (model-based), to queue it again for a retry.
+    estimate: Option<ObjectEstimate>,
+}
+
+pub struct Sequencer {
+    p: Params,
+    model_based: bool,
+    hand: HandConfig,
+    camera: Option<CameraGeometry>,
+    state: Option<RobotState>,
+    home: Option<(Pose, Joints)>,
+    phase: Phase,
+    phase_start: u64,
+    now: u64,
+    explored: bool,
+    after_home: Phase,
+    goal: Option<Pose>,
+    candidates: Candidates,
+    /// World xy of objects given up on (skipped, lost, failed): never selected again.
+    excluded: Vec<[f64; 2]>,
+    /// Failed attempts by world xy.
+    failures: Vec<([f64; 2], u32)>,
+    searches: u32,
+    track: Option<Track>,
+    hist: OrientationHistogram,
+    evs: EvsCore,
+    pbvs: PbvsCore,
+    cloud: Vec<[f64; 3]>,
+    objects: Option<Vec<ObjectEstimate>>,
+    target: Option<Target>,
+    started: u32,
+    placed: u32,
+    /// Last servo twist and when it was computed (renewed with the dither between updates).
+    servo_twist: ([f64; 6], u64),
+    last_debug: u64,
+    rejected: u32,
+    out: Emitted,
+}
+
+fn near(a: [f64; 2], b: [f64; 2], r: f64) -> bool {
+    (a[0] - b[0]).hypot(a[1] - b[1]) < r
+}
+
+impl Sequencer {
+    pub fn new(p: Params) -> Self {
+        let evs = EvsCore::new(EvsConfig {
+            gain: p.gain,
+            max_speed: p.max_speed,
+            threshold_px: p.threshold_px,
+            rot_gain: p.rot_gain,
+            max_rot_speed: p.max_rot_speed,
+            rot_threshold_deg: p.rot_threshold_deg,
+            settle: p.settle,
+        });
+        let gains = PidGains {
+            kp: p.kp,
+            ki: p.ki,
+            kd: p.kd,
+            max_speed: p.max_joint_speed,
+        };
+        let pbvs = PbvsCore::new(Arm::ur10(p.tool_length), gains, p.joint_tolerance);
+        let hand = barrett::hand_config(
+            p.finger_distance,
+            p.clearance,
+            p.height_fraction,
+            p.min_height,
+        );
+        Sequencer {
+            model_based: p.mode == "model_based",
+            p,
+            hand,
+            camera: None,
+            state: None,
+            home: None,
+            phase: Phase::Init,
+            phase_start: 0,
+            now: 0,
+            explored: false,
+            after_home: Phase::Slosh,
+            goal: None,
+            candidates: Candidates::default(),
+            excluded: Vec::new(),
+            failures: Vec::new(),
+            searches: 0,
+            track: None,
+            hist: OrientationHistogram::default(),
+            evs,
+            pbvs,
+            cloud: Vec::new(),
+            objects: None,
+            target: None,
+            started: 0,
+            placed: 0,
+            servo_twist: ([0.0; 6], 0),
+            last_debug: 0,
+            rejected: 0,
+            out: Emitted::default(),
+        }
+    }
+
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    pub fn take(&mut self) -> Emitted {
+        std::mem::take(&mut self.out)
+    }
+
+    fn record(&mut self, v: serde_json::Value) {
+        self.out.records.push(Record::new(v));
+    }
+
+    fn arm(&mut self, command: ArmCommand) {
+        self.out.commands.push(Command::Arm {
+            t: self.now,
+            command,
+        });
+    }
+
+    fn gripper(&mut self, command: GripperCommand) {
+        self.out.commands.push(Command::Gripper {
+            t: self.now,
+            command,
+        });
+    }
+
+    fn enter(&mut self, phase: Phase) {
+        self.phase = phase;
+        self.phase_start = self.now;
+        let object = self.target.as_ref().map(|t| t.number);
+        self.record(serde_json::json!({"type": "phase", "t": self.now, "phase": phase.name(), "object": object}));
+    }
+
+    fn elapsed(&self) -> f64 {
+        self.now.saturating_sub(self.phase_start) as f64 * 1e-6
+    }
+
+    fn move_l(&mut self, pose: Pose, speed: f64) {
+        self.goal = Some(pose);
+        let acceleration = self.p.move_accel;
+        self.arm(ArmCommand::MoveL {
+            pose,
+            speed,
+            acceleration,
+        });
+    }
+
+    fn go_home(&mut self, then: Phase) {
+        self.after_home = then;
+        if let Some((_, q)) = self.home {
+            self.arm(ArmCommand::MoveJ {
+                joints: q,
+                speed: 1.0,
+                acceleration: 1.5,
+            });
+        }
+        self.enter(Phase::Home);
+    }
+
+    fn tcp(&self) -> Option<Pose> {
+        self.state.map(|s| s.tcp_pose)
+    }
+
+    fn still(&self) -> bool {
+        self.state
+            .is_some_and(|s| s.tcp_speed.iter().all(|v| v.abs() < 2e-3))
+    }
+
+    fn at_goal(&self) -> bool {
+        match (self.goal, self.tcp()) {
+            (Some(g), Some(t)) => {
+                (g.translation.vector - t.translation.vector).norm() < 1.5e-3
+                    && g.rotation.angle_to(&t.rotation) < 0.3f64.to_radians()
+                    && self.still()
+            }
+            _ => false,
+        }
+    }
+
+    fn at_home(&self) -> bool {
+        match (self.home, self.state) {
+            (Some((_, q0)), Some(s)) => {
+                (0..6).all(|i| (s.joints[i] - q0[i]).abs() < 2e-3) && self.still()
+            }
+            _ => false,
+        }
+    }
+
+    pub fn on_camera(&mut self, camera: CameraGeometry) {
+        self.camera = Some(camera);
+    }
+
+    /// Freezes the first non-empty depth cloud (the exploration's EMVS).
+    pub fn on_cloud(&mut self, points: &[[f64; 3]]) {
+        if self.cloud.is_empty() && !points.is_empty() {
+            self.cloud = points
+                .iter()
+                .copied()
+                .filter(|p| p.iter().all(|v| v.is_finite()))
+                .collect();
+            let n = self.cloud.len();
+            self.record(serde_json::json!({"type": "depth_frozen", "t": self.now, "points": n}));
+        }
+    }
+
+    /// Registered objects (model-based), gathered until the grasping starts. Registrations
+    /// that cannot be a graspable object on the table (centre below it or far above, edges
+    /// outside 3..40 cm, poor fit) are dropped with a record.
+    pub fn on_objects(&mut self, objects: Vec<ObjectEstimate>) {
+        if !self.model_based
+            || !matches!(
+                self.phase,
+                Phase::Init | Phase::Explore | Phase::Home | Phase::Localize
+            )
+        {
+            return;
+        }
+        for o in objects {
+            let c = o.pose.translation.vector;
+            let plausible = (0.01..0.3).contains(&c.z)
+                && o.size.iter().all(|s| (0.03..0.4).contains(s))
+                && o.residual.is_finite()
+                && o.residual <= self.p.max_residual_m;
+            if plausible {
+                self.objects.get_or_insert_with(Vec::new).push(o);
+            } else {
+                self.rejected += 1;
+            }
+        }
+        if let Some(list) = &mut self.objects {
+            // Largest first, as in the model-free approach.
+            list.sort_by(|a, b| {
+                (b.size[0] * b.size[1] * b.size[2]).total_cmp(&(a.size[0] * a.size[1] * a.size[2]))
+            });
+        }
+    }
+
+    /// Object top height at world (x, y) from the frozen depth cloud (90th percentile of the
+    /// heights within the radius), or the default.
+    fn top_at(&self, xy: [f64; 2]) -> f64 {
+        let mut z: Vec<f64> = self
+            .cloud
+            .iter()
+            .filter(|p| near([p[0], p[1]], xy, self.p.depth_radius_m))
+            .map(|p| p[2])
+            .collect();
+        if z.len() < 5 {
+            return self.p.default_top_m;
+        }
+        z.sort_by(f64::total_cmp);
+        let top = z[z.len() / 2];
+        if (0.02..0.3).contains(&top) {
+            top
+        } else {
+            self.p.default_top_m
+        }
+    }
+
+    pub fn on_corners(&mut self, corners: &[Event], time: u64) {
+        if let Some(track) = &mut self.track {
+            track.add_corners(corners, time);
+        }
+    }
+
+    pub fn on_clusters(&mut self, clusters: &[Cluster], time: u64) {
+        self.now = self.now.max(time);
+        match self.phase {
+            Phase::Slosh if self.elapsed() >= self.p.slosh_period_s => {
+                let (Some(camera), Some(tcp)) = (&self.camera, self.tcp()) else {
+                    return;
+                };
+                let cam = camera_pose(camera, &tcp);
+                self.candidates
+                    .add(clusters, self.p.gate_px, self.p.min_cluster_events, |a| {
+                        image_angle_to_world_yaw(&cam, a)
+                    });
+            }
+            Phase::Servo => self.servo(clusters),
+            _ => {}
+        }
+    }
+
+    fn servo(&mut self, clusters: &[Cluster]) {
+        let (Some(camera), Some(tcp), Some(target)) =
+            (self.camera.clone(), self.tcp(), self.target.clone())
+        else {
+            return;
+        };
+        let Some(track) = &mut self.track else { return };
+        let Some((centre, events)) =
+            track.update(clusters, self.p.gate_px, self.p.mask_margin_px, self.now)
+        else {
+            return;
+        };
+        let cam = camera_pose(&camera, &tcp);
+        let angle = extent(&events).map(|x| x.angle);
+        let raw = track.robust_centroid(centre, self.p.min_corners);
+        // Exponential smoothing of the centroid: the edges that fire change with the motion.
+        let s = self.p.smoothing;
+        let pixel = [
+            track.pixel[0] * s + raw[0] * (1.0 - s),
+            track.pixel[1] * s + raw[1] * (1.0 - s),
+        ];
+        track.pixel = pixel;
+        // Orientation samples only while the motion is mostly the circular dither (a straight
+        // motion hides the edges parallel to it and biases the PCA).
+        let (tw, _) = self.servo_twist;
+        if let Some(a) = angle.filter(|_| tw[0].hypot(tw[1]) < self.p.dither_speed) {
+            self.hist.add(image_angle_to_world_yaw(&cam, a));
+        }
+        let axis = self.hist.robust().filter(|_| self.hist.count() >= 5);
+        let desired_yaw = axis.map(|a| barrett::closing_yaw(a, tool_x_yaw(&tcp)));
+        let depth = (cam.translation.z - target.top).max(0.05);
+        let m = Measurement {
+            pixel,
+            depth,
+            cam,
+            tcp,
+            desired_yaw,
+        };
+        let twist = self.evs.step(&camera.intrinsics, &m);
+        if self.now >= self.last_debug + 250_000 {
+            self.last_debug = self.now;
+            let k = camera.intrinsics;
+            let yaw_err = desired_yaw
+                .map(|y| super::super::geometry::wrap_pi(y - tool_x_yaw(&tcp)).to_degrees());
+            let corners = self.track.as_ref().map(|t| t.corner_count());
+            self.record(serde_json::json!({"type": "servo", "t": self.now, "stage": format!("{:?}", self.evs.stage()), "error_px": [pixel[0] - k.cx, pixel[1] - k.cy], "yaw_err_deg": yaw_err, "corners": corners, "samples": self.hist.count()}));
+        }
+        if self.evs.stage() == EvsStage::Aligned {
+            let Some(axis) = axis else { return };
+            let k = camera.intrinsics;
+            let xy = pixel_on_plane(&camera, &cam, pixel[0], pixel[1], target.top)
+                .map(|p| [p.x, p.y])
+                .unwrap_or(target.xy);
+            let top = self.top_at(xy);
+            self.arm(ArmCommand::Stop { deceleration: 2.0 });
+            let _ = k;
+            match barrett::plan(
+                &self.hand,
+                target.number,
+                xy,
+                top,
+                axis,
+                target.short_m,
+                tool_x_yaw(&tcp),
+            ) {
+                Ok(plan) => {
+                    self.record(serde_json::json!({"type": "aligned", "t": self.now, "object": target.number, "pixel": pixel, "xy": xy, "top": top, "axis_deg": axis.to_degrees(), "corners": self.track.as_ref().map(|t| t.corner_count())}));
+                    self.out.plans.push(plan.clone());
+                    let mut pre = plan.pose;
+                    pre.translation.vector.z += self.p.approach_height;
+                    if let Some(t) = &mut self.target {
+                        t.xy = xy;
+                        t.top = top;
+                        t.plan = Some(plan);
+                    }
+                    self.move_l(pre, self.p.move_speed);
+                    self.enter(Phase::Approach);
+                }
+                Err(reason) => self.give_up(&reason),
+            }
+            return;
+        }
+        self.servo_twist = (twist, self.now);
+        self.servo_command();
+    }
+
+    /// The servo twist (while fresh) plus a small circular dither that keeps the static
+    /// edges firing (events need motion), renewed at every robot state.
+    fn servo_command(&mut self) {
+        let (mut twist, at) = self.servo_twist;
+        if self.now.saturating_sub(at) as f64 * 1e-6 > 2.0 * self.p.hold_s {
+            twist = [0.0; 6];
+        }
+        let w = TAU / self.p.slosh_period_s;
+        let ph = self.now as f64 * 1e-6 * w;
+        twist[0] += self.p.dither_speed * ph.cos();
+        twist[1] += self.p.dither_speed * ph.sin();
+        self.out
+            .commands
+            .push(speedl(self.now, twist, self.p.hold_s));
+    }
+
+    /// Gives up on the current target: excluded from now on, the run goes on.
+    fn give_up(&mut self, reason: &str) {
+        if let Some(t) = self.target.take() {
+            self.excluded.push(t.xy);
+            self.record(serde_json::json!({"type": "skip", "t": self.now, "object": t.number, "xy": t.xy, "reason": reason}));
+        }
+        self.track = None;
+        self.arm(ArmCommand::Stop { deceleration: 2.0 });
+        let next = if self.model_based {
+            Phase::Localize
+        } else {
+            Phase::Slosh
+        };
+        self.go_home(next);
+    }
+
+    fn finish(&mut self, reason: &str) {
+        self.track = None;
+        self.target = None;
+        self.enter(Phase::Done);
+        let (started, placed) = (self.started, self.placed);
+        self.record(serde_json::json!({"type": "sequence_done", "t": self.now, "reason": reason, "objects": started, "placed": placed}));
+    }
+
+    /// Picks the next model-free target after sloshing: the largest candidate not excluded.
+    fn select(&mut self) {
+        let (Some(camera), Some(tcp)) = (self.camera.clone(), self.tcp()) else {
+            return;
+        };
+        let cam = camera_pose(&camera, &tcp);
+        let seen = self.candidates.sorted(self.p.min_seen);
+        self.candidates = Candidates::default();
+        for c in seen {
+            let Candidate {
+                centroid,
+                minor,
+                hist,
+                ..
+            } = c;
+            let Some(p) = pixel_on_plane(
+                &camera,
+                &cam,
+                centroid[0],
+                centroid[1],
+                self.p.default_top_m,
+            ) else {
+                continue;
+            };
+            let xy = [p.x, p.y];
+            if self.excluded.iter().any(|e| near(*e, xy, 0.05)) {
+                continue;
+            }
+            if self.started >= self.p.max_objects {
+                return self.finish("max_objects reached");
+            }
+            let top = self.top_at(xy);
+            let depth = (cam.translation.z - top).max(0.05);
+            let short_m = minor * depth / camera.intrinsics.fx;
+            self.started += 1;
+            self.target = Some(Target {
+                number: self.started,
+                xy,
+                top,
+                short_m,
+                plan: None,
+                holding: false,
+                estimate: None,
+            });
+            if let Err(reason) = barrett::plan(&self.hand, self.started, xy, top, 0.0, short_m, 0.0)
+            {
+                self.excluded.push(xy);
+                self.record(serde_json::json!({"type": "skip", "t": self.now, "object": self.started, "xy": xy, "reason": reason}));
+                self.target = None;
+                continue;
+            }
+            self.record(serde_json::json!({"type": "target", "t": self.now, "object": self.started, "pixel": centroid, "xy": xy, "top": top, "short_cm": short_m * 100.0}));
+            self.track = Some(Track::new(centroid, self.now, self.p.corner_span_us));
+            self.hist = hist;
+            self.evs.reset();
+            self.enter(Phase::Servo);
+            return;
+        }
+        let reason = if self.started == 0 {
+            "no objects in view"
+        } else {
+            "no objects left"
+        };
+        self.finish(reason);
+    }
+
+    /// Next model-based object: plan its grasp and start PBVS.
+    fn next_object(&mut self) {
+        let Some(state) = self.state else { return };
+        loop {
+            let Some(objects) = &mut self.objects else {
+                return self.finish("no objects localized");
+            };
+            if objects.is_empty() {
+                return self.finish(if self.started == 0 {
+                    "no objects localized"
+                } else {
+                    "no objects left"
+                });
+            }
+            let o = objects.remove(0);
+            let xy = [o.pose.translation.x, o.pose.translation.y];
+            self.started += 1;
+            let number = self.started;
+            match barrett::plan_object(&self.hand, &o, tool_x_yaw(&state.tcp_pose)) {
+                Ok(mut plan) => {
+                    plan.object = number;
+                    let (_, _, short) = barrett::object_axes(&o);
+                    let top = o.pose.translation.z + o.size[2] / 2.0;
+                    self.target = Some(Target {
+                        number,
+                        xy,
+                        top,
+                        short_m: short,
+                        plan: Some(plan.clone()),
+                        holding: false,
+                        estimate: Some(o.clone()),
+                    });
+                    self.record(serde_json::json!({"type": "target", "t": self.now, "object": number, "xy": xy, "size": o.size, "residual": o.residual}));
+                    self.out.plans.push(plan.clone());
+                    let mut pre = plan.pose;
+                    pre.translation.vector.z += self.p.approach_height;
+                    match self.pbvs.set_goal(self.now, &state.joints, &pre) {
+                        Ok(()) => return self.enter(Phase::PbvsPre),
+                        Err(e) => self.give_up(&e),
+                    }
+                    return;
+                }
+                Err(reason) => {
+                    self.record(serde_json::json!({"type": "skip", "t": self.now, "object": number, "xy": xy, "reason": reason}));
+                }
+            }
+        }
+    }
+
+    pub fn on_state(&mut self, states: &[RobotState], time: u64) {
+        let Some(s) = states.last().copied() else {
+            return;
+        };
+        self.state = Some(s);
+        self.now = self.now.max(time).max(s.t);
+        self.tick();
+    }
+
+    fn phase_timed_out(&mut self) -> bool {
+        if self.phase == Phase::Done || self.elapsed() <= self.p.phase_timeout_s {
+            return false;
+        }
+        let phase = self.phase.name();
+        self.record(serde_json::json!({"type": "timeout", "t": self.now, "phase": phase}));
+        match self.phase {
+            Phase::Home | Phase::Lift | Phase::Place | Phase::Release => self.finish("timeout"),
+            _ => self.give_up(&format!("phase {phase} timed out")),
+        }
+        true
+    }
+
+    fn tick(&mut self) {
+        if self.phase_timed_out() {
+            return;
+        }
+        let p = self.p.clone();
+        match self.phase {
+            Phase::Init => {
+                let (Some(_), Some(s)) = (&self.camera, self.state) else {
+                    return;
+                };
+                self.home = Some((s.tcp_pose, s.joints));
+                self.gripper(GripperCommand::Spread(0.0));
+                self.gripper(GripperCommand::Open);
+                if p.explore_s > 0.0 {
+                    self.enter(Phase::Explore);
+                } else {
+                    self.explored = true;
+                    let next = if self.model_based {
+                        Phase::Localize
+                    } else {
+                        Phase::Slosh
+                    };
+                    self.enter(next);
+                }
+            }
+            Phase::Explore => {
+                // Linear move along the tool's x axis and back (one-time EMVS / scan).
+                let Some(tcp) = self.tcp() else { return };
+                let e = self.elapsed();
+                if e >= p.explore_s {
+                    self.explored = true;
+                    let next = if self.model_based {
+                        Phase::Localize
+                    } else {
+                        Phase::Slosh
+                    };
+                    return self.go_home(next);
+                }
+                let sign = if e < p.explore_s / 2.0 { 1.0 } else { -1.0 };
+                let x = tcp.rotation * nalgebra::Vector3::x() * (sign * p.explore_speed);
+                self.out
+                    .commands
+                    .push(speedl(self.now, [x.x, x.y, 0.0, 0.0, 0.0, 0.0], p.hold_s));
+            }
+            Phase::Home => {
+                if self.at_home() {
+                    let next = self.after_home;
+                    self.enter(next);
+                }
+            }
+            Phase::Slosh => {
+                let e = self.elapsed();
+                let periods = (p.slosh_s / p.slosh_period_s).ceil().max(2.0);
+                if e >= periods * p.slosh_period_s {
+                    return self.select();
+                }
+                let w = TAU / p.slosh_period_s;
+                let twist = [
+                    p.slosh_speed * (w * e).cos(),
+                    p.slosh_speed * (w * e).sin(),
+                    0.0,
+                    0.0,
+                    0.0,
+                    0.0,
+                ];
+                self.out.commands.push(speedl(self.now, twist, p.hold_s));
+            }
+            Phase::Servo => {
+                let lost = self.track.as_ref().is_none_or(|t| {
+                    self.now.saturating_sub(t.last_seen_us) as f64 * 1e-6 > p.lost_timeout_s
+                });
+                if lost {
+                    self.searches += 1;
+                    let number = self.target.as_ref().map(|t| t.number);
+                    self.record(serde_json::json!({"type": "lost", "t": self.now, "object": number, "search": self.searches}));
+                    if self.searches > p.max_searches {
+                        self.searches = 0;
+                        return self.give_up("target lost during servoing");
+                    }
+                    // Search again: slosh and select, the same object is the largest again.
+                    self.target = None;
+                    self.started = self.started.saturating_sub(1);
+                    self.track = None;
+                    self.arm(ArmCommand::Stop { deceleration: 2.0 });
+                    return self.go_home(Phase::Slosh);
+                }
+                self.servo_command();
+            }
+            Phase::Localize => {
+                if self.objects.is_some() && self.elapsed() > 0.0 {
+                    if self.rejected > 0 {
+                        let n = self.rejected;
+                        self.rejected = 0;
+                        self.record(serde_json::json!({"type": "rejected_registrations", "t": self.now, "count": n}));
+                    }
+                    self.next_object();
+                } else if self.elapsed() > p.localize_timeout_s {
+                    self.finish("no objects localized");
+                }
+            }
+            Phase::PbvsPre | Phase::PbvsGrasp => {
+                let Some(s) = self.state else { return };
+                let (qd, done) = self.pbvs.step(self.now, &s.joints);
+                if !done {
+                    self.out.commands.push(speedj(self.now, qd, p.hold_s));
+                    return;
+                }
+                self.arm(ArmCommand::Stop { deceleration: 2.0 });
+                let plan = self.target.as_ref().and_then(|t| t.plan.clone());
+                match (self.phase, plan) {
+                    (Phase::PbvsPre, Some(plan)) => {
+                        match self.pbvs.set_goal(self.now, &s.joints, &plan.pose) {
+                            Ok(()) => self.enter(Phase::PbvsGrasp),
+                            Err(e) => self.give_up(&e),
+                        }
+                    }
+                    (Phase::PbvsGrasp, Some(_)) => {
+                        self.gripper(GripperCommand::Close);
+                        self.enter(Phase::Close);
+                    }
+                    _ => self.give_up("no grasp plan"),
+                }
+            }
+            Phase::Approach => {
+                if self.at_goal() {
+                    let Some(plan) = self.target.as_ref().and_then(|t| t.plan.clone()) else {
+                        return self.give_up("no grasp plan");
+                    };
+                    self.move_l(plan.pose, 0.1);
+                    self.enter(Phase::Descend);
+                }
+            }
+            Phase::Descend => {
+                if self.at_goal() {
+                    self.gripper(GripperCommand::Close);
+                    self.enter(Phase::Close);
+                }
+            }
+            Phase::Close => {
+                if self.elapsed() < p.closing_wait_s {
+                    return;
+                }
+                let held = self.state.is_some_and(|s| s.gripper.holding.is_some());
+                let Some(tcp) = self.tcp() else { return };
+                let Some(target) = &mut self.target else {
+                    return self.go_home(Phase::Slosh);
+                };
+                target.holding = held;
+                let (number, xy) = (target.number, target.xy);
+                self.record(serde_json::json!({"type": "attempt", "t": self.now, "object": number, "held": held}));
+                if !held {
+                    self.gripper(GripperCommand::Open);
+                    let fails = match self.failures.iter_mut().find(|(f, _)| near(*f, xy, 0.05)) {
+                        Some((_, n)) => {
+                            *n += 1;
+                            *n
+                        }
+                        None => {
+                            self.failures.push((xy, 1));
+                            1
+                        }
+                    };
+                    if fails >= p.max_attempts {
+                        self.excluded.push(xy);
+                        self.record(serde_json::json!({"type": "skip", "t": self.now, "object": number, "xy": xy, "reason": format!("{fails} grasp attempts failed")}));
+                    } else if self.model_based {
+                        // Retry: the same object goes back to the front of the queue.
+                        let estimate = self.target.as_ref().and_then(|t| t.estimate.clone());
+                        if let (Some(objects), Some(o)) = (&mut self.objects, estimate) {
+                            objects.insert(0, o);
+                            self.started = self.started.saturating_sub(1);
+                        }
+                    } else {
+                        self.started = self.started.saturating_sub(1);
+                    }
+                }
+                let mut up = tcp;
+                up.translation.vector.z = p.lift_z;
+                self.move_l(up, p.move_speed);
+                self.enter(Phase::Lift);
+            }
+            Phase::Lift => {
+                if self.at_goal() {
+                    if self.target.as_ref().is_some_and(|t| t.holding) {
+                        let Some(tcp) = self.tcp() else { return };
+                        let [x, y] = [
+                            p.drop_xy.first().copied().unwrap_or(0.1),
+                            p.drop_xy.get(1).copied().unwrap_or(-0.75),
+                        ];
+                        let mut drop = tcp;
+                        drop.translation.vector.x = x;
+                        drop.translation.vector.y = y;
+                        self.move_l(drop, p.move_speed);
+                        self.enter(Phase::Place);
+                    } else {
+                        self.target = None;
+                        let next = if self.model_based {
+                            Phase::Localize
+                        } else {
+                            Phase::Slosh
+                        };
+                        self.go_home(next);
+                    }
+                }
+            }
+            Phase::Place => {
+                if self.at_goal() {
+                    self.gripper(GripperCommand::Open);
+                    self.enter(Phase::Release);
+                }
+            }
+            Phase::Release => {
+                if self.elapsed() >= 0.5 {
+                    self.placed += 1;
+                    self.target = None;
+                    self.searches = 0;
+                    let next = if self.model_based {
+                        Phase::Localize
+                    } else {
+                        Phase::Slosh
+                    };
+                    self.go_home(next);
+                }
+            }
+            Phase::Done => {}
+        }
+    }
+}

@@ -1,0 +1,402 @@
+//! What the sequencer knows about the objects in view (model-free approach): candidates
+//! gathered while sloshing, sorted by size (the paper: "sort objects according to volume"),
+//! the target's track during servoing, its robust centroid from the corners inside its mask
+//! (SAFE -> SALE -> SAVE) and the robust orientation histogram (61 bins of 3 degrees).
+
+use super::super::geometry::wrap_half_pi;
+use flowgrasp_engine::Event;
+use flowgrasp_engine::payload::Cluster;
+
+/// Spatial statistics of a cluster's events, pixels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Extent {
+    pub centroid: [f64; 2],
+    /// Principal axis angle in the image, radians.
+    pub angle: f64,
+    /// 5th..95th percentile spans along the principal and the minor axis, pixels.
+    pub major: f64,
+    pub minor: f64,
+}
+
+/// PCA of the event coordinates, with robust spans; None below 10 events or if degenerate.
+pub fn extent(events: &[Event]) -> Option<Extent> {
+    if events.len() < 10 {
+        return None;
+    }
+    let n = events.len() as f64;
+    let (mx, my) = events
+        .iter()
+        .fold((0.0, 0.0), |(x, y), e| (x + e.x as f64, y + e.y as f64));
+    let (mx, my) = (mx / n, my / n);
+    let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
+    for e in events {
+        let (dx, dy) = (e.x as f64 - mx, e.y as f64 - my);
+        sxx += dx * dx;
+        syy += dy * dy;
+        sxy += dx * dy;
+    }
+    // Principal axis of the 2x2 covariance (paper eq. COV; theta = atan(u1y / u1x)).
+    let angle = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    if !angle.is_finite() {
+        return None;
+    }
+    let (c, s) = (angle.cos(), angle.sin());
+    let mut a: Vec<f64> = events
+        .iter()
+        .map(|e| (e.x as f64 - mx) * c + (e.y as f64 - my) * s)
+        .collect();
+    let mut b: Vec<f64> = events
+        .iter()
+        .map(|e| -(e.x as f64 - mx) * s + (e.y as f64 - my) * c)
+        .collect();
+    let span = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        let lo = v[(v.len() as f64 * 0.05) as usize];
+        let hi = v[((v.len() as f64 * 0.95) as usize).min(v.len() - 1)];
+        hi - lo
+    };
+    Some(Extent {
+        centroid: [mx, my],
+        angle,
+        major: span(&mut a),
+        minor: span(&mut b),
+    })
+}
+
+/// An object seen while sloshing: mean centroid and extent over the windows it was seen in.
+#[derive(Clone, Debug)]
+pub struct Candidate {
+    pub centroid: [f64; 2],
+    pub major: f64,
+    pub minor: f64,
+    pub seen: u32,
+    /// World yaws of its principal axis while sloshing (all edges fire in a circle).
+    pub hist: OrientationHistogram,
+}
+
+impl Candidate {
+    pub fn area(&self) -> f64 {
+        self.major * self.minor
+    }
+}
+
+/// Gathers clusters into candidates by proximity of their centroids.
+#[derive(Clone, Debug, Default)]
+pub struct Candidates {
+    pub list: Vec<Candidate>,
+}
+
+impl Candidates {
+    /// Adds a window's clusters; `to_world_yaw` maps an image angle to a world yaw.
+    pub fn add(
+        &mut self,
+        clusters: &[Cluster],
+        gate_px: f64,
+        min_events: usize,
+        to_world_yaw: impl Fn(f64) -> f64,
+    ) {
+        for c in clusters.iter().filter(|c| c.events.len() >= min_events) {
+            let Some(x) = extent(&c.events) else { continue };
+            let angle = c.orientation_deg.map(f64::to_radians).unwrap_or(x.angle);
+            let yaw = to_world_yaw(angle);
+            let near = self.list.iter_mut().find(|k| {
+                (k.centroid[0] - x.centroid[0]).hypot(k.centroid[1] - x.centroid[1]) < gate_px
+            });
+            match near {
+                Some(k) => {
+                    let w = k.seen as f64;
+                    let avg = |a: f64, b: f64| (a * w + b) / (w + 1.0);
+                    k.centroid = [
+                        avg(k.centroid[0], x.centroid[0]),
+                        avg(k.centroid[1], x.centroid[1]),
+                    ];
+                    k.major = avg(k.major, x.major);
+                    k.minor = avg(k.minor, x.minor);
+                    k.seen += 1;
+                    k.hist.add(yaw);
+                }
+                None => {
+                    let mut hist = OrientationHistogram::default();
+                    hist.add(yaw);
+                    self.list.push(Candidate {
+                        centroid: x.centroid,
+                        major: x.major,
+                        minor: x.minor,
+                        seen: 1,
+                        hist,
+                    });
+                }
+            }
+        }
+    }
+
+    /// Candidates seen in at least `min_seen` windows, largest first.
+    pub fn sorted(&self, min_seen: u32) -> Vec<Candidate> {
+        let mut v: Vec<Candidate> = self
+            .list
+            .iter()
+            .filter(|c| c.seen >= min_seen)
+            .cloned()
+            .collect();
+        v.sort_by(|a, b| b.area().total_cmp(&a.area()));
+        v
+    }
+}
+
+/// The 61-bin, 3-degree orientation histogram over [-90, 90] degrees (paper, "Grasping Plan").
+#[derive(Clone, Debug)]
+pub struct OrientationHistogram {
+    bins: [u32; 61],
+}
+
+impl Default for OrientationHistogram {
+    fn default() -> Self {
+        OrientationHistogram { bins: [0; 61] }
+    }
+}
+
+impl OrientationHistogram {
+    pub fn add(&mut self, yaw: f64) {
+        if !yaw.is_finite() {
+            return;
+        }
+        let deg = wrap_half_pi(yaw).to_degrees();
+        let i = ((deg + 90.0) / 3.0).round().clamp(0.0, 60.0) as usize;
+        self.bins[i] += 1;
+    }
+
+    pub fn count(&self) -> u32 {
+        self.bins.iter().sum()
+    }
+
+    /// The fullest bin's centre, radians (ties: the lower bin), folding +90 onto -90.
+    pub fn robust(&self) -> Option<f64> {
+        let mut folded = self.bins;
+        folded[0] += folded[60];
+        folded[60] = 0;
+        let (i, &n) = folded
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(&a.0)))?;
+        (n > 0).then(|| (i as f64 * 3.0 - 90.0).to_radians())
+    }
+}
+
+/// The target while servoing: its last position in the image and the corners that fell in
+/// its mask lately.
+#[derive(Clone, Debug)]
+pub struct Track {
+    pub pixel: [f64; 2],
+    pub last_seen_us: u64,
+    pub mask: Option<[f64; 4]>,
+    corners: Vec<Event>,
+    pub span_us: u64,
+}
+
+impl Track {
+    pub fn new(pixel: [f64; 2], now: u64, span_us: u64) -> Self {
+        Track {
+            pixel,
+            last_seen_us: now,
+            mask: None,
+            corners: Vec::new(),
+            span_us,
+        }
+    }
+
+    /// Gathers the clusters of the target: the one nearest to the track within `gate_px`
+    /// and every other whose centroid lies inside the target's last extent (close up, an
+    /// object is larger than the mean-shift bandwidth and splits into several modes).
+    /// Updates the mask (their events' bounding box, dilated) and returns the centre of the
+    /// events' robust (3rd..97th percentile) bounding box and the union's events.
+    pub fn update(
+        &mut self,
+        clusters: &[Cluster],
+        gate_px: f64,
+        margin: f64,
+        now: u64,
+    ) -> Option<([f64; 2], Vec<Event>)> {
+        let (d, nearest) = clusters
+            .iter()
+            .filter(|c| c.events.len() >= 10)
+            .map(|c| {
+                (
+                    (c.centroid[0] - self.pixel[0]).hypot(c.centroid[1] - self.pixel[1]),
+                    c,
+                )
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0))?;
+        if d > gate_px {
+            return None;
+        }
+        let inside = |c: &Cluster| match self.mask {
+            Some([x0, y0, x1, y1]) => {
+                c.centroid[0] >= x0
+                    && c.centroid[0] <= x1
+                    && c.centroid[1] >= y0
+                    && c.centroid[1] <= y1
+            }
+            None => false,
+        };
+        let events: Vec<Event> = clusters
+            .iter()
+            .filter(|c| std::ptr::eq(*c, nearest) || (c.events.len() >= 10 && inside(c)))
+            .flat_map(|c| c.events.iter().copied())
+            .collect();
+        let pct = |mut v: Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            let lo = v[(v.len() as f64 * 0.03) as usize];
+            let hi = v[((v.len() as f64 * 0.97) as usize).min(v.len() - 1)];
+            (lo, hi)
+        };
+        let (x0, x1) = pct(events.iter().map(|e| e.x as f64).collect());
+        let (y0, y1) = pct(events.iter().map(|e| e.y as f64).collect());
+        self.mask = Some([x0 - margin, y0 - margin, x1 + margin, y1 + margin]);
+        self.last_seen_us = now;
+        Some(([(x0 + x1) / 2.0, (y0 + y1) / 2.0], events))
+    }
+
+    /// Keeps the corner events inside the mask (SALE) of the last `span_us`.
+    pub fn add_corners(&mut self, corners: &[Event], now: u64) {
+        if let Some([x0, y0, x1, y1]) = self.mask {
+            self.corners.extend(corners.iter().filter(|e| {
+                let (x, y) = (e.x as f64, e.y as f64);
+                x >= x0 && x <= x1 && y >= y0 && y <= y1
+            }));
+        }
+        let keep_from = now.saturating_sub(self.span_us);
+        self.corners.retain(|e| e.t >= keep_from);
+    }
+
+    /// The robust centroid (SAVE): the median of the target's recent corners (SALE) when
+    /// there are at least `min_corners`, averaged with the events' box centre; else that.
+    pub fn robust_centroid(&self, box_centre: [f64; 2], min_corners: usize) -> [f64; 2] {
+        if self.corners.len() < min_corners {
+            return box_centre;
+        }
+        let median = |mut v: Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        let m = [
+            median(self.corners.iter().map(|e| e.x as f64).collect()),
+            median(self.corners.iter().map(|e| e.y as f64).collect()),
+        ];
+        [(m[0] + box_centre[0]) / 2.0, (m[1] + box_centre[1]) / 2.0]
+    }
+
+    pub fn corner_count(&self) -> usize {
+        self.corners.len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rect_outline(cx: f64, cy: f64, w: f64, h: f64, angle: f64) -> Vec<Event> {
+        let mut v = Vec::new();
+        let (c, s) = (angle.cos(), angle.sin());
+        let mut push = |a: f64, b: f64| {
+            let x = cx + a * c - b * s;
+            let y = cy + a * s + b * c;
+            v.push(Event {
+                t: v.len() as u64,
+                x: x.round() as u16,
+                y: y.round() as u16,
+                polarity: true,
+            });
+        };
+        for i in 0..=100 {
+            let f = i as f64 / 100.0 - 0.5;
+            push(f * w, -h / 2.0);
+            push(f * w, h / 2.0);
+            push(-w / 2.0, f * h);
+            push(w / 2.0, f * h);
+        }
+        v
+    }
+
+    #[test]
+    fn extent_finds_the_principal_axis_and_spans() {
+        let x = extent(&rect_outline(150.0, 120.0, 60.0, 30.0, 0.3)).expect("extent");
+        assert!((x.angle - 0.3).abs() < 0.03, "{}", x.angle);
+        assert!(
+            (x.major - 60.0).abs() < 6.0 && (x.minor - 30.0).abs() < 4.0,
+            "{x:?}"
+        );
+        assert!(extent(&[]).is_none());
+    }
+
+    #[test]
+    fn candidates_merge_and_sort_by_size() {
+        let big = Cluster {
+            id: 1,
+            centroid: [100.0, 100.0],
+            size: 404,
+            orientation_deg: None,
+            events: rect_outline(100.0, 100.0, 60.0, 40.0, 0.0),
+        };
+        let small = Cluster {
+            id: 2,
+            centroid: [250.0, 100.0],
+            size: 404,
+            orientation_deg: None,
+            events: rect_outline(250.0, 100.0, 30.0, 20.0, 0.0),
+        };
+        let mut c = Candidates::default();
+        c.add(&[small.clone(), big.clone()], 30.0, 10, |a| a);
+        c.add(&[small, big], 30.0, 10, |a| a);
+        let s = c.sorted(2);
+        assert_eq!(s.len(), 2);
+        assert!((s[0].centroid[0] - 100.0).abs() < 1.0);
+        assert!(s[0].hist.robust().expect("angle").abs() < 0.06);
+    }
+
+    #[test]
+    fn histogram_takes_the_fullest_bin_and_folds() {
+        let mut h = OrientationHistogram::default();
+        assert!(h.robust().is_none());
+        for a in [10.0, 10.5, 11.0, 40.0, f64::NAN] {
+            h.add(f64::to_radians(a));
+        }
+        assert!((h.robust().expect("bin").to_degrees() - 12.0).abs() < 1e-9);
+        let mut h = OrientationHistogram::default();
+        h.add(89.9f64.to_radians());
+        h.add(-89.9f64.to_radians());
+        assert!((h.robust().expect("bin").to_degrees() + 90.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn track_follows_the_nearest_cluster_and_medians_its_corners() {
+        let c = Cluster {
+            id: 3,
+            centroid: [100.0, 100.0],
+            size: 404,
+            orientation_deg: None,
+            events: rect_outline(100.0, 100.0, 40.0, 40.0, 0.0),
+        };
+        let mut t = Track::new([110.0, 95.0], 0, 50_000);
+        assert!(t.update(std::slice::from_ref(&c), 30.0, 3.0, 10).is_some());
+        let corner = |x, y, t| Event {
+            t,
+            x,
+            y,
+            polarity: true,
+        };
+        t.add_corners(
+            &[
+                corner(80, 80, 5),
+                corner(120, 120, 6),
+                corner(81, 120, 7),
+                corner(300, 10, 8),
+            ],
+            10,
+        );
+        assert_eq!(t.corner_count(), 3);
+        assert_eq!(t.robust_centroid([1.0, 0.0], 3), [41.0, 60.0]);
+        assert_eq!(t.robust_centroid([1.0, 2.0], 5), [1.0, 2.0]);
+        let mut far = Track::new([300.0, 200.0], 0, 50_000);
+        assert!(far.update(&[c], 30.0, 3.0, 10).is_none());
+    }
+}
