@@ -276,3 +276,41 @@ fn convert_of_a_malformed_file_writes_what_came_before() {
         "t,x,y,p\n100000,1,1,1\n200000,2,2,0\n"
     );
 }
+
+#[test]
+fn info_of_the_shared_ros1_bag_with_reader_options() {
+    let bag = "plugins/formats/tests/data/evt3_640x480_ros1.bag";
+    let out = flowgrasp(&[
+        "info",
+        bag,
+        "--opt",
+        "topic=/event_camera/events",
+        "--opt",
+        "on_error=skip",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let info: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    // The reference decode of ../shared/data/events/README.md.
+    assert_eq!(info["format"], "rosbag1");
+    assert_eq!(
+        (info["events"].as_u64(), info["on_events"].as_u64()),
+        (Some(343_474), Some(125_183))
+    );
+    assert_eq!(
+        (info["t_first_us"].as_u64(), info["t_last_us"].as_u64()),
+        (Some(7_139_845), Some(9_218_023))
+    );
+    assert_eq!(info["skipped"], 0);
+
+    let out = flowgrasp(&["info", bag, "--opt", "topic=/nope"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(
+        stderr(&out),
+        format!(
+            "error: {bag}: no topic '/nope' (topics: /event_camera/events (event_camera_msgs/EventPacket))\n"
+        )
+    );
+    let out = flowgrasp(&["info", bag, "--opt", "topic"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(stderr(&out), "error: --opt topic: expected KEY=VALUE\n");
+}

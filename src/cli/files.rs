@@ -1,10 +1,30 @@
 //! `flowgrasp info` and `flowgrasp convert`.
 
 use super::Failure;
+use flowgrasp::formats::format::Options;
 use std::path::Path;
 
-pub fn info(file: &Path, format: &str) -> Result<(), Failure> {
-    let info = flowgrasp::formats::tools::info(file, format)
+/// `KEY=VALUE` reader options; values that read as numbers or booleans become those.
+fn reader_options(options: &[String]) -> Result<Options, Failure> {
+    let mut map = Options::new();
+    for option in options {
+        let Some((key, text)) = option.split_once('=') else {
+            return Err(Failure::usage(format!(
+                "error: --opt {option}: expected KEY=VALUE"
+            )));
+        };
+        let value = serde_json::from_str::<serde_json::Value>(text)
+            .ok()
+            .filter(|v| v.is_number() || v.is_boolean())
+            .unwrap_or_else(|| serde_json::Value::String(text.to_owned()));
+        map.insert(key.to_owned(), value);
+    }
+    Ok(map)
+}
+
+pub fn info(file: &Path, format: &str, options: &[String]) -> Result<(), Failure> {
+    let options = reader_options(options)?;
+    let info = flowgrasp::formats::tools::info(file, format, &options)
         .map_err(|e| Failure::runtime(format!("error: {e}")))?;
     println!(
         "{}",
@@ -13,8 +33,14 @@ pub fn info(file: &Path, format: &str) -> Result<(), Failure> {
     Ok(())
 }
 
-pub fn convert(input: &Path, output: &Path, format: &str) -> Result<(), Failure> {
-    match flowgrasp::formats::tools::convert(input, format, output) {
+pub fn convert(
+    input: &Path,
+    output: &Path,
+    format: &str,
+    options: &[String],
+) -> Result<(), Failure> {
+    let options = reader_options(options)?;
+    match flowgrasp::formats::tools::convert(input, format, &options, output) {
         Ok(done) => {
             eprintln!(
                 "converted {} events: {} -> {}",

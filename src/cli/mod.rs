@@ -74,6 +74,9 @@ enum Command {
         /// File format (default: detected).
         #[arg(long, default_value = "auto")]
         format: String,
+        /// A reader option, as the replay source's parameter (on_error=skip, topic=/events, stream=0).
+        #[arg(long = "opt", value_name = "KEY=VALUE")]
+        options: Vec<String>,
     },
     /// The simulated work cell: render views, record streams.
     #[command(subcommand)]
@@ -85,6 +88,9 @@ enum Command {
         /// Input format (default: detected).
         #[arg(long, default_value = "auto")]
         format: String,
+        /// A reader option, as the replay source's parameter (on_error=skip, topic=/events, stream=0).
+        #[arg(long = "opt", value_name = "KEY=VALUE")]
+        options: Vec<String>,
     },
 }
 
@@ -94,12 +100,17 @@ pub fn dispatch(cli: Cli) -> Result<(), Failure> {
         Command::Check { graphs, set } => run::check(&graphs, &set),
         Command::Operators => catalogue::list(),
         Command::Describe { name } => catalogue::describe(&name),
-        Command::Info { file, format } => files::info(&file, &format),
+        Command::Info {
+            file,
+            format,
+            options,
+        } => files::info(&file, &format, &options),
         Command::Convert {
             input,
             output,
             format,
-        } => files::convert(&input, &output, &format),
+            options,
+        } => files::convert(&input, &output, &format, &options),
         Command::Sim(command) => sim::run(command),
     }
 }

@@ -14,6 +14,11 @@ pub trait EventReader {
     /// `"data.txt:1234"` or `"rec.raw: byte offset 5678"`, for error messages.
     fn locate(&self, index: u64) -> String;
 
+    /// How many corrupt packets, messages or words were skipped so far (`on_error: skip`).
+    fn skipped(&self) -> u64 {
+        0
+    }
+
     /// The sensor geometry declared by the file, if any.
     fn resolution(&self) -> Option<Resolution> {
         None

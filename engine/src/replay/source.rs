@@ -109,6 +109,12 @@ impl Source for ReplaySource {
             out.advance_to(last_t + 1);
         }
         if self.finished() {
+            let skipped = self.reader.skipped();
+            if skipped > 0 {
+                tracing::warn!(
+                    "skipped {skipped} corrupt packets, messages or words (on_error: skip)"
+                );
+            }
             return match self.error.take() {
                 Some(e) => Err(e),
                 None => Ok(SourceStatus::Done),

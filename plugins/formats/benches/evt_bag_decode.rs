@@ -117,7 +117,13 @@ fn bench<M: Measurement>(c: &mut Criterion<M>) {
     let real = {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("sample.raw");
-        flowgrasp_formats::tools::convert(&data("evt3_640x480_ros1.bag"), "auto", &path).unwrap();
+        flowgrasp_formats::tools::convert(
+            &data("evt3_640x480_ros1.bag"),
+            "auto",
+            &Default::default(),
+            &path,
+        )
+        .unwrap();
         std::fs::read(&path).unwrap()
     };
     group.throughput(Throughput::Elements(343_474));

@@ -271,6 +271,10 @@ fn decode_mono(
 }
 
 impl EventReader for BagEventReader {
+    fn skipped(&self) -> u64 {
+        Self::skipped(self)
+    }
+
     fn read(&mut self, out: &mut Vec<Event>, max: usize) -> Result<bool, OpError> {
         if !self.pending.is_empty() {
             out.append(&mut self.pending);

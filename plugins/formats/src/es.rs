@@ -373,6 +373,10 @@ fn read_full(input: &mut impl Read, buf: &mut [u8]) -> Result<(), String> {
 }
 
 impl<R: Read> EventReader for EsReader<R> {
+    fn skipped(&self) -> u64 {
+        Self::skipped(self)
+    }
+
     fn read(&mut self, out: &mut Vec<Event>, max: usize) -> Result<bool, OpError> {
         let target = out.len() + max.max(1);
         self.first_index = self.delivered;

@@ -4,7 +4,7 @@ use crate::format::{self, Options};
 use flowgrasp_engine::recording::{RecordingEnd, RecordingReader};
 use flowgrasp_engine::replay::EventReader;
 use flowgrasp_engine::{Event, OpError};
-use serde_json::{json, Value};
+use serde_json::{Value, json};
 use std::path::Path;
 
 const CHUNK: usize = 1 << 16;
@@ -37,16 +37,17 @@ impl Span {
 
 /// A JSON description of an event file: `format`, `width`, `height` (null when the file has
 /// no geometry), `events`, `t_first_us`, `t_last_us`, and more. Streams the whole file.
-pub fn info(path: &Path, format_name: &str) -> Result<Value, OpError> {
+pub fn info(path: &Path, format_name: &str, options: &Options) -> Result<Value, OpError> {
     let format = if format_name == "auto" {
         format::detect(path)?
     } else {
-        format::by_name(format_name).ok_or_else(|| OpError::new(format!("unknown event file format '{format_name}'")))?
+        format::by_name(format_name)
+            .ok_or_else(|| OpError::new(format!("unknown event file format '{format_name}'")))?
     };
     if format.name == "native" {
         return recording_info(path);
     }
-    let mut reader = (format.open)(path, &Options::new())?;
+    let mut reader = (format.open)(path, options)?;
     let mut span = Span::default();
     let mut chunk = Vec::with_capacity(CHUNK);
     loop {
@@ -60,7 +61,8 @@ pub fn info(path: &Path, format_name: &str) -> Result<Value, OpError> {
     let mut info = describe(format.name, reader.as_ref(), &span);
     // AEDAT4 files also hold frames, IMU samples and triggers: list every stream.
     if format.name == "aedat4"
-        && let (Value::Object(map), Ok(Value::Object(streams))) = (&mut info, crate::aedat4::aedat4_streams(path))
+        && let (Value::Object(map), Ok(Value::Object(streams))) =
+            (&mut info, crate::aedat4::aedat4_streams(path))
     {
         map.extend(streams);
     }
@@ -80,6 +82,7 @@ fn describe(format: &str, reader: &dyn EventReader, span: &Span) -> Value {
         "duration_us": span.first.zip(span.last).map(|(a, b)| b - a),
         "x_max": (span.events > 0).then_some(span.max_x),
         "y_max": (span.events > 0).then_some(span.max_y),
+        "skipped": reader.skipped(),
     })
 }
 
@@ -125,15 +128,26 @@ pub struct Converted {
 /// Copies the events of `input` into `output` (format by the output's extension). On a
 /// read error, the events before it are written and the output is finished before the error
 /// is returned, so nothing already read is lost.
-pub fn convert(input: &Path, input_format: &str, output: &Path) -> Result<Converted, (Converted, OpError)> {
+pub fn convert(
+    input: &Path,
+    input_format: &str,
+    options: &Options,
+    output: &Path,
+) -> Result<Converted, (Converted, OpError)> {
     let fail = |e| (Converted::default(), e);
     let out_format = format::for_extension(output).ok_or_else(|| {
-        fail(OpError::new(format!("{}: cannot tell the output format from the file extension", output.display())))
+        fail(OpError::new(format!(
+            "{}: cannot tell the output format from the file extension",
+            output.display()
+        )))
     })?;
-    let create = out_format
-        .create
-        .ok_or_else(|| fail(OpError::new(format!("flowgrasp cannot write the {} format", out_format.name))))?;
-    let mut reader = format::open(input, input_format, &Options::new()).map_err(fail)?;
+    let create = out_format.create.ok_or_else(|| {
+        fail(OpError::new(format!(
+            "flowgrasp cannot write the {} format",
+            out_format.name
+        )))
+    })?;
+    let mut reader = format::open(input, input_format, options).map_err(fail)?;
     let mut writer = create(output, reader.resolution()).map_err(fail)?;
     let mut done = Converted::default();
     let mut chunk = Vec::with_capacity(CHUNK);

@@ -160,6 +160,10 @@ impl<R: Read, D: WordDecoder> WordStreamReader<R, D> {
 }
 
 impl<R: Read, D: WordDecoder> EventReader for WordStreamReader<R, D> {
+    fn skipped(&self) -> u64 {
+        Self::skipped(self)
+    }
+
     fn read(&mut self, out: &mut Vec<Event>, max: usize) -> Result<bool, OpError> {
         let target = out.len() + max;
         loop {

@@ -85,7 +85,12 @@ fn streams_report_lists_imu_and_triggers() {
 
 #[test]
 fn info_reports_the_exact_time_span() {
-    let info = flowgrasp_formats::tools::info(&data("aedat4_zstd_346x260.aedat4"), "auto").unwrap();
+    let info = flowgrasp_formats::tools::info(
+        &data("aedat4_zstd_346x260.aedat4"),
+        "auto",
+        &Default::default(),
+    )
+    .unwrap();
     assert_eq!(info["format"], "aedat4");
     assert_eq!(info["events"], 20_000);
     assert_eq!(info["t_first_us"], 1_700_000_000_000_021u64);
@@ -376,13 +381,13 @@ fn convert_csv_to_aedat4_and_back_is_lossless() {
     let aedat = dir.path().join("mid.aedat4");
     let back = dir.path().join("back.csv");
     assert_eq!(
-        flowgrasp_formats::tools::convert(&csv, "auto", &aedat)
+        flowgrasp_formats::tools::convert(&csv, "auto", &Default::default(), &aedat)
             .unwrap()
             .events,
         5000
     );
     assert_eq!(
-        flowgrasp_formats::tools::convert(&aedat, "auto", &back)
+        flowgrasp_formats::tools::convert(&aedat, "auto", &Default::default(), &back)
             .unwrap()
             .events,
         5000

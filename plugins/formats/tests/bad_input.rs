@@ -129,8 +129,12 @@ fn evt2_without_geometry_and_with_bad_words() {
         err.unwrap()
             .ends_with("byte offset 24: unknown EVT 2.0 word type 0x3 (word 0x30000000)")
     );
-    let info =
-        flowgrasp_formats::tools::info(&write(&dir, "ok.raw", &bytes[..24]), "auto").unwrap();
+    let info = flowgrasp_formats::tools::info(
+        &write(&dir, "ok.raw", &bytes[..24]),
+        "auto",
+        &Default::default(),
+    )
+    .unwrap();
     assert_eq!(info["width"], serde_json::Value::Null);
     assert_eq!(info["events"], 1);
 }

@@ -98,7 +98,9 @@ fn generic_fixture_decodes_its_xyp_payloads() {
 
 #[test]
 fn info_reports_the_exact_time_span() {
-    let info = flowgrasp_formats::tools::info(&data("es_dvs_346x260.es"), "auto").unwrap();
+    let info =
+        flowgrasp_formats::tools::info(&data("es_dvs_346x260.es"), "auto", &Default::default())
+            .unwrap();
     assert_eq!(info["format"], "es");
     assert_eq!(info["events"], 5000);
     assert_eq!(info["t_first_us"], 1167);

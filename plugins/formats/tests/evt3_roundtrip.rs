@@ -109,9 +109,13 @@ fn the_writer_refuses_events_out_of_order_or_outside_the_geometry() {
 fn convert_of_the_sample_bag_to_evt3_is_lossless() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("bag.raw");
-    let done =
-        flowgrasp_formats::tools::convert(&common::data("evt3_640x480_ros1.bag"), "auto", &out)
-            .unwrap();
+    let done = flowgrasp_formats::tools::convert(
+        &common::data("evt3_640x480_ros1.bag"),
+        "auto",
+        &Default::default(),
+        &out,
+    )
+    .unwrap();
     assert_eq!(done.events, 343_474);
     assert_eq!(format::detect(&out).unwrap().name, "evt3");
     let reader = format::open(&out, "auto", &Options::new()).unwrap();

@@ -51,7 +51,12 @@ fn evt2_fixture_matches_faery() {
 
 #[test]
 fn info_reports_the_exact_span() {
-    let info = flowgrasp_formats::tools::info(&data("faery_evt3_640x480.raw"), "auto").unwrap();
+    let info = flowgrasp_formats::tools::info(
+        &data("faery_evt3_640x480.raw"),
+        "auto",
+        &Default::default(),
+    )
+    .unwrap();
     assert_eq!(info["format"], "evt3");
     assert_eq!(info["events"], 112_639);
     assert_eq!(info["t_first_us"], 16_000_000);

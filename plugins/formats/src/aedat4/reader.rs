@@ -360,6 +360,10 @@ fn list(streams: &[Stream]) -> String {
 }
 
 impl<R: Read + Seek> EventReader for Aedat4Reader<R> {
+    fn skipped(&self) -> u64 {
+        Self::skipped(self)
+    }
+
     fn read(&mut self, out: &mut Vec<Event>, max: usize) -> Result<bool, OpError> {
         let mut room = max.max(1);
         while room > 0 && !self.done {
