@@ -100,6 +100,41 @@ impl Operator for Total {
     }
 }
 
+/// Holds its first input time until all input is done, then emits the count there: the
+/// kind of whole-stream operator that must not deadlock against a source's lead bound.
+struct Hoard {
+    first: Option<u64>,
+    count: usize,
+    done: bool,
+}
+impl Operator for Hoard {
+    fn on_data(
+        &mut self,
+        _: usize,
+        time: u64,
+        data: Payload,
+        _: &mut Output,
+    ) -> Result<(), OpError> {
+        self.first.get_or_insert(time);
+        self.count += data.len();
+        Ok(())
+    }
+    fn on_frontier(&mut self, frontier: Option<u64>, out: &mut Output) -> Result<(), OpError> {
+        if let (None, Some(first), false) = (frontier, self.first, self.done) {
+            self.done = true;
+            out.emit(
+                0,
+                first,
+                Payload::Records(vec![Record(serde_json::json!(self.count))]),
+            );
+        }
+        Ok(())
+    }
+    fn hold(&self) -> Option<u64> {
+        if self.done { None } else { self.first }
+    }
+}
+
 fn registry() -> Registry {
     let mut r = Registry::new();
     r.register(
@@ -141,6 +176,19 @@ fn registry() -> Registry {
         })
         .input(PortSpec::new("in", PortKind::Events, ""))
         .output(PortSpec::new("out", PortKind::Events, "")),
+    );
+    r.register(
+        OperatorSpec::operator("test.hoard", "", |_| {
+            Ok(Box::new(Hoard {
+                first: None,
+                count: 0,
+                done: false,
+            }) as Box<dyn Operator>)
+        })
+        .input(PortSpec::new("in", PortKind::Events, ""))
+        .output(PortSpec::new("out", PortKind::Records, ""))
+        .exchange(Exchange::Single)
+        .ordered(),
     );
     r.register(
         OperatorSpec::operator("test.total", "", |_| {
@@ -190,6 +238,15 @@ fn adapter_behaviour() {
     let (summary, seen) = run("test.total", "n: 7", 2);
     assert!(summary.ok(), "{:?}", summary.errors);
     assert_eq!(seen, vec![(1000, 1)]);
+
+    // An operator holding its first input time to the end does not deadlock the source's
+    // bounded lead (200 batches, far more than the bound of 8 per worker).
+    for workers in [1, 2] {
+        let (summary, seen) = run("test.hoard", "n: 200", workers);
+        assert!(summary.ok(), "{:?}", summary.errors);
+        assert_eq!(seen, vec![(10, 1)], "-w {workers}");
+        assert_eq!(summary.events, 200);
+    }
 
     // A failing source: everything emitted before the failure reaches the sink.
     let yaml = "version: 1\nname: t\nnodes:\n  - id: src\n    op: test.counter\n    params: { n: 4, fail: true }\n  - id: sink\n    op: test.collect\n    inputs: { in: src.events }\n";

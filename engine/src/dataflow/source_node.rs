@@ -10,7 +10,7 @@ use crate::payload::Payload;
 use std::collections::VecDeque;
 use std::rc::Rc;
 use std::sync::Arc;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 use timely::container::CapacityContainerBuilder;
 use timely::dataflow::operators::core::{Exchange, Map};
 use timely::dataflow::operators::generic::operator::source;
@@ -19,6 +19,73 @@ use timely::dataflow::{ProbeHandle, Scope};
 /// How far (in records) a source may run ahead of the sinks, per worker: enough to keep
 /// every worker busy, few enough to keep memory flat on long replays.
 const IN_FLIGHT_PER_WORKER: usize = 8;
+
+/// How long the sinks' frontier may stand still while a source waits on its lead bound
+/// before the bound is lifted: an operator holding an early time until the end of its input
+/// (a whole-stream accumulator) would otherwise deadlock the run.
+const STALL: Duration = Duration::from_millis(20);
+
+/// The lead bound over the sinks, with its escape from a frontier that cannot move.
+struct LeadBound {
+    /// Times of emitted records the sinks have not yet passed.
+    in_flight: VecDeque<u64>,
+    limit: usize,
+    /// The sinks' frontier when it was last seen to change, and since when it stands.
+    seen: Option<(Option<u64>, Instant)>,
+    /// The frontier at which the bound was lifted: it stays lifted until the frontier moves.
+    lifted_at: Option<Option<u64>>,
+}
+
+impl LeadBound {
+    fn new(limit: usize) -> Self {
+        LeadBound {
+            in_flight: VecDeque::new(),
+            limit,
+            seen: None,
+            lifted_at: None,
+        }
+    }
+
+    fn record(&mut self, time: u64) {
+        if self.in_flight.back() != Some(&time) {
+            self.in_flight.push_back(time);
+        }
+    }
+
+    /// Whether the source may emit now.
+    fn allows(&mut self, probe: &ProbeHandle<u64>) -> bool {
+        while self
+            .in_flight
+            .front()
+            .is_some_and(|t| !probe.less_than(&(t + 1)))
+        {
+            self.in_flight.pop_front();
+        }
+        if self.in_flight.len() < self.limit {
+            return true;
+        }
+        let frontier = probe.with_frontier(|f| f.first().copied());
+        if self.lifted_at == Some(frontier) {
+            return true;
+        }
+        match self.seen {
+            Some((seen, since)) if seen == frontier => {
+                if since.elapsed() >= STALL {
+                    tracing::debug!(
+                        "sinks' frontier stands at {frontier:?}: lifting the source's lead bound"
+                    );
+                    self.lifted_at = Some(frontier);
+                    return true;
+                }
+                false
+            }
+            _ => {
+                self.seen = Some((frontier, Instant::now()));
+                false
+            }
+        }
+    }
+}
 
 /// Why a source is not polled now.
 enum Wait {
@@ -52,7 +119,7 @@ pub(crate) fn source_node<'s>(
             let mut core = core;
             let mut cap = core.is_some().then_some(cap);
             let mut sequence = 0u64;
-            let mut in_flight: VecDeque<u64> = VecDeque::new();
+            let mut lead = LeadBound::new(IN_FLIGHT_PER_WORKER * peers);
             let mut wait = Wait::None;
             move |output| {
                 let (Some(capability), Some(core)) = (cap.as_mut(), core.as_mut()) else {
@@ -74,13 +141,7 @@ pub(crate) fn source_node<'s>(
                     }
                     _ => wait = Wait::None,
                 }
-                while in_flight
-                    .front()
-                    .is_some_and(|t| !probe.less_than(&(t + 1)))
-                {
-                    in_flight.pop_front();
-                }
-                if in_flight.len() >= IN_FLIGHT_PER_WORKER * peers {
+                if !lead.allows(&probe) {
                     activator.activate();
                     return;
                 }
@@ -100,9 +161,7 @@ pub(crate) fn source_node<'s>(
                         monitor
                             .add_events(events.len() as u64, events.last().map_or(time, |e| e.t));
                     }
-                    if in_flight.back() != Some(&time) {
-                        in_flight.push_back(time);
-                    }
+                    lead.record(time);
                     output
                         .session(&capability.delayed(&time))
                         .give((sequence, port as u8, payload));
