@@ -8,7 +8,9 @@ pub use flowgrasp_sim as sim;
 
 use flowgrasp_engine::Registry;
 use flowgrasp_engine::graph::{self, Diagnostics, ValidatedGraph};
-use flowgrasp_engine::runtime::{self, RunOptions, RunSummary};
+pub use flowgrasp_engine::runtime::{RunOptions, RunSummary};
+
+use flowgrasp_engine::runtime;
 use std::sync::Arc;
 
 /// A registry holding every operator, source and sink that ships with flowgrasp.
