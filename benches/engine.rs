@@ -129,14 +129,16 @@ fn native(c: &mut Criterion) {
     group.throughput(Throughput::Elements(n as u64));
     group.sample_size(10);
     let header = Header::new("events", None, 0);
+    // The output buffer is reused so the figure is the encoding, not first-touch page faults.
+    let mut sink: Vec<u8> = Vec::with_capacity(n * 9);
     group.bench_function("write", |b| {
         b.iter(|| {
-            let mut writer =
-                RecordingWriter::new(Vec::with_capacity(n * 9), "bench", &header).expect("writer");
+            sink.clear();
+            let mut writer = RecordingWriter::new(&mut sink, "bench", &header).expect("writer");
             for chunk in all.chunks(BATCH) {
                 writer.write_events(chunk).expect("write");
             }
-            writer.into_inner().len()
+            writer.offset()
         })
     });
     let mut writer = RecordingWriter::new(Vec::new(), "bench", &header).expect("writer");
