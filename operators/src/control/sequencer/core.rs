@@ -295,7 +295,9 @@ impl Sequencer {
     /// that cannot be a graspable object on the table (centre below it or far above, edges
     /// outside 3..40 cm, poor fit) are dropped with a record.
     pub fn on_objects(&mut self, objects: Vec<ObjectEstimate>) {
+        // Only the scan's registrations: later windows would queue the same objects again.
         if !self.model_based
+            || self.started > 0
             || !matches!(
                 self.phase,
                 Phase::Init | Phase::Explore | Phase::Home | Phase::Localize
