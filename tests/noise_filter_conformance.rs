@@ -19,7 +19,11 @@ fn lines_sha256(events: &[Event]) -> String {
     for e in events {
         hasher.update(format!("{},{},{},{}\n", e.t, e.x, e.y, e.polarity as u8).as_bytes());
     }
-    hasher.finalize().iter().map(|b| format!("{b:02x}")).collect()
+    hasher
+        .finalize()
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }
 
 #[test]
@@ -33,11 +37,19 @@ fn background_activity_filter_matches_dv_processing_on_the_real_bag() {
     let mut events = Vec::new();
     while reader.read(&mut events, 1 << 16).expect("the bag decodes") {}
     assert_eq!(events.len(), DECODED, "decoded CD events");
-    let mut filter = BackgroundActivityFilter::new(Resolution { width: 640, height: 480 }, 2000);
+    let mut filter = BackgroundActivityFilter::new(
+        Resolution {
+            width: 640,
+            height: 480,
+        },
+        2000,
+    );
     // Fed in uneven batches, as a replay would.
     let mut kept = Vec::new();
     for chunk in events.chunks(4093) {
-        filter.filter_into(chunk, &mut kept).expect("events inside the sensor");
+        filter
+            .filter_into(chunk, &mut kept)
+            .expect("events inside the sensor");
     }
     assert_eq!(kept.len(), KEPT);
     assert_eq!(lines_sha256(&kept), KEPT_SHA256);

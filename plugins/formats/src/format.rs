@@ -58,8 +58,8 @@ pub fn detect(path: &Path) -> Result<Format, OpError> {
         return by_name("rosbag2").ok_or_else(|| OpError::new("rosbag2 format missing"));
     }
     let mut head = Vec::new();
-    let mut file =
-        std::fs::File::open(path).map_err(|e| OpError::new(format!("{}: cannot open: {e}", path.display())))?;
+    let mut file = std::fs::File::open(path)
+        .map_err(|e| OpError::new(format!("{}: cannot open: {e}", path.display())))?;
     (&mut file)
         .take(4096)
         .read_to_end(&mut head)
@@ -80,7 +80,9 @@ pub fn detect(path: &Path) -> Result<Format, OpError> {
 /// The format named by a file's extension (for output files, which have no content yet).
 pub fn for_extension(path: &Path) -> Option<Format> {
     let ext = path.extension()?.to_str()?.to_ascii_lowercase();
-    all().into_iter().find(|f| f.extensions.contains(&ext.as_str()))
+    all()
+        .into_iter()
+        .find(|f| f.extensions.contains(&ext.as_str()))
 }
 
 /// Opens a reader for `path`, detecting the format when `format` is `auto`.
@@ -88,7 +90,8 @@ pub fn open(path: &Path, format: &str, options: &Options) -> Result<Box<dyn Even
     let format = if format == "auto" {
         detect(path)?
     } else {
-        by_name(format).ok_or_else(|| OpError::new(format!("unknown event file format '{format}'")))?
+        by_name(format)
+            .ok_or_else(|| OpError::new(format!("unknown event file format '{format}'")))?
     };
     (format.open)(path, options)
 }

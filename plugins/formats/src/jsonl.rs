@@ -10,21 +10,34 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 
 pub fn spec() -> OperatorSpec {
-    OperatorSpec::operator("sink.jsonl", "write any stream as JSON lines, one per record, with its time", |ctx| {
-        #[derive(serde::Deserialize)]
-        struct Params {
-            path: String,
-        }
-        let path = ctx.params::<Params>()?.path;
-        let out: Box<dyn Write> = if path == "-" {
-            Box::new(std::io::stdout())
-        } else {
-            Box::new(File::create(&path).map_err(|e| OpError::new(format!("{path}: cannot create: {e}")))?)
-        };
-        Ok(Box::new(JsonLines { out: BufWriter::with_capacity(1 << 20, out), name: path }) as Box<dyn Operator>)
-    })
+    OperatorSpec::operator(
+        "sink.jsonl",
+        "write any stream as JSON lines, one per record, with its time",
+        |ctx| {
+            #[derive(serde::Deserialize)]
+            struct Params {
+                path: String,
+            }
+            let path = ctx.params::<Params>()?.path;
+            let out: Box<dyn Write> = if path == "-" {
+                Box::new(std::io::stdout())
+            } else {
+                Box::new(
+                    File::create(&path)
+                        .map_err(|e| OpError::new(format!("{path}: cannot create: {e}")))?,
+                )
+            };
+            Ok(Box::new(JsonLines {
+                out: BufWriter::with_capacity(1 << 20, out),
+                name: path,
+            }) as Box<dyn Operator>)
+        },
+    )
     .input(PortSpec::new("in", PortKind::Any, "the stream to write"))
-    .param(ParamSpec::path("path", "output file, or - for standard output"))
+    .param(ParamSpec::path(
+        "path",
+        "output file, or - for standard output",
+    ))
     .exchange(Exchange::Single)
     .ordered()
 }
@@ -45,7 +58,13 @@ impl JsonLines {
 }
 
 impl Operator for JsonLines {
-    fn on_data(&mut self, _: usize, time: u64, data: Payload, _: &mut Output) -> Result<(), OpError> {
+    fn on_data(
+        &mut self,
+        _: usize,
+        time: u64,
+        data: Payload,
+        _: &mut Output,
+    ) -> Result<(), OpError> {
         match data {
             Payload::Records(records) => {
                 for record in &records {
@@ -62,7 +81,9 @@ impl Operator for JsonLines {
 
     fn on_frontier(&mut self, frontier: Option<u64>, _: &mut Output) -> Result<(), OpError> {
         if frontier.is_none() {
-            self.out.flush().map_err(|e| OpError::new(format!("{}: flush: {e}", self.name)))?;
+            self.out
+                .flush()
+                .map_err(|e| OpError::new(format!("{}: flush: {e}", self.name)))?;
         }
         Ok(())
     }

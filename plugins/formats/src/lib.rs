@@ -35,7 +35,12 @@ pub fn register(registry: &mut Registry) {
         if format.name == "native" {
             continue; // replay.native replays any kind, not only events
         }
-        registry.register(replay_spec(format.source, format.doc, Some(format.name), (format.params)()));
+        registry.register(replay_spec(
+            format.source,
+            format.doc,
+            Some(format.name),
+            (format.params)(),
+        ));
     }
     registry.register(replay_spec(
         "replay.file",
@@ -53,21 +58,45 @@ pub fn register(registry: &mut Registry) {
 }
 
 /// The replay source of one format (or of any, when `format` is `None`).
-fn replay_spec(name: &'static str, doc: &'static str, format: Option<&'static str>, extra: Vec<ParamSpec>) -> OperatorSpec {
+fn replay_spec(
+    name: &'static str,
+    doc: &'static str,
+    format: Option<&'static str>,
+    extra: Vec<ParamSpec>,
+) -> OperatorSpec {
     let mut spec = OperatorSpec::source(name, doc, move |ctx| {
-        let path = ctx.params.get("path").and_then(|p| p.as_str()).map(PathBuf::from).unwrap_or_default();
+        let path = ctx
+            .params
+            .get("path")
+            .and_then(|p| p.as_str())
+            .map(PathBuf::from)
+            .unwrap_or_default();
         let format = match format {
             Some(name) => name.to_owned(),
-            None => ctx.params.get("format").and_then(|f| f.as_str()).unwrap_or("auto").to_owned(),
+            None => ctx
+                .params
+                .get("format")
+                .and_then(|f| f.as_str())
+                .unwrap_or("auto")
+                .to_owned(),
         };
         let reader = format::open(&path, &format, &ctx.params)?;
         let options = ReplayOptions::from_params(&ctx.params)?;
         Ok(Box::new(ReplaySource::new(reader, options)) as Box<dyn Source>)
     })
-    .output(PortSpec::new("events", PortKind::Events, "the recorded events, with their recorded timestamps"))
+    .output(PortSpec::new(
+        "events",
+        PortKind::Events,
+        "the recorded events, with their recorded timestamps",
+    ))
     .param(ParamSpec::path("path", "event file"));
     if format.is_none() {
-        spec = spec.param(ParamSpec::choice("format", format_names(), "auto", "file format; auto detects it"));
+        spec = spec.param(ParamSpec::choice(
+            "format",
+            format_names(),
+            "auto",
+            "file format; auto detects it",
+        ));
     }
     spec.params(extra).params(ReplayOptions::params())
 }
@@ -75,10 +104,16 @@ fn replay_spec(name: &'static str, doc: &'static str, format: Option<&'static st
 /// `auto` and the name of every format, for the `format` parameter.
 fn format_names() -> &'static [&'static str] {
     static NAMES: std::sync::OnceLock<Vec<&'static str>> = std::sync::OnceLock::new();
-    NAMES.get_or_init(|| std::iter::once("auto").chain(format::all().iter().map(|f| f.name)).collect())
+    NAMES.get_or_init(|| {
+        std::iter::once("auto")
+            .chain(format::all().iter().map(|f| f.name))
+            .collect()
+    })
 }
 
 /// Opens any event file for tools and tests.
-pub fn open(path: &std::path::Path) -> Result<Box<dyn flowgrasp_engine::replay::EventReader>, OpError> {
+pub fn open(
+    path: &std::path::Path,
+) -> Result<Box<dyn flowgrasp_engine::replay::EventReader>, OpError> {
     format::open(path, "auto", &format::Options::new())
 }

@@ -1,9 +1,9 @@
 //! flowgrasp's own recordings (`.fgr`) as an event format, the `replay.native` source for
 //! recordings of any kind, and the `record` sink.
 
-use crate::format::{no_params, Format, Options};
+use crate::format::{Format, Options, no_params};
 use flowgrasp_engine::operator::{Operator, Output, Source, SourceOutput, SourceStatus};
-use flowgrasp_engine::recording::{Header, RecordingReader, RecordingWriter, MAGIC};
+use flowgrasp_engine::recording::{Header, MAGIC, RecordingReader, RecordingWriter};
 use flowgrasp_engine::replay::{EventWriter, Pacer, ReplayOptions};
 use flowgrasp_engine::spec::{Exchange, OperatorSpec, ParamSpec, PortSpec};
 use flowgrasp_engine::{BuildContext, Event, OpError, Payload, PortKind, Resolution};
@@ -29,7 +29,10 @@ struct NativeEventWriter(RecordingWriter<BufWriter<File>>);
 
 impl NativeEventWriter {
     fn create(path: &Path, resolution: Option<Resolution>) -> Result<Self, OpError> {
-        Ok(NativeEventWriter(RecordingWriter::create(path, &Header::new("events", resolution, 0))?))
+        Ok(NativeEventWriter(RecordingWriter::create(
+            path,
+            &Header::new("events", resolution, 0),
+        )?))
     }
 }
 
@@ -46,22 +49,38 @@ impl EventWriter for NativeEventWriter {
 fn recorded_kind(path: &Path) -> Result<PortKind, String> {
     let reader = RecordingReader::open(path).map_err(|e| e.to_string())?;
     let kind = &reader.header().kind;
-    PortKind::from_name(kind).ok_or_else(|| format!("{}: unknown recorded kind '{kind}'", path.display()))
+    PortKind::from_name(kind)
+        .ok_or_else(|| format!("{}: unknown recorded kind '{kind}'", path.display()))
 }
 
 /// `replay.native`: replays a recording of any kind block by block, each block at its
 /// recorded timely time, so the stream is the one that was recorded, batch for batch.
 pub fn replay_spec() -> OperatorSpec {
-    OperatorSpec::source("replay.native", "replay a flowgrasp recording (.fgr) of any stream kind, batch for batch", |ctx| {
-        let path = PathBuf::from(ctx.params::<PathParam>()?.path);
-        let speed = ReplayOptions::from_params(&ctx.params)?.speed;
-        Ok(Box::new(BlockReplay { reader: RecordingReader::open(&path)?, pacer: Pacer::new(speed), next: None }) as Box<dyn Source>)
-    })
-    .output(PortSpec::new("out", PortKind::Any, "the recorded stream (its kind is in the file header)"))
+    OperatorSpec::source(
+        "replay.native",
+        "replay a flowgrasp recording (.fgr) of any stream kind, batch for batch",
+        |ctx| {
+            let path = PathBuf::from(ctx.params::<PathParam>()?.path);
+            let speed = ReplayOptions::from_params(&ctx.params)?.speed;
+            Ok(Box::new(BlockReplay {
+                reader: RecordingReader::open(&path)?,
+                pacer: Pacer::new(speed),
+                next: None,
+            }) as Box<dyn Source>)
+        },
+    )
+    .output(PortSpec::new(
+        "out",
+        PortKind::Any,
+        "the recorded stream (its kind is in the file header)",
+    ))
     .param(ParamSpec::path("path", "recording file (.fgr)"))
     .param(ReplayOptions::speed_param())
     .output_kinds(|params| {
-        let path = params.get("path").and_then(|p| p.as_str()).ok_or("parameter 'path' is missing")?;
+        let path = params
+            .get("path")
+            .and_then(|p| p.as_str())
+            .ok_or("parameter 'path' is missing")?;
         Ok(vec![recorded_kind(Path::new(path))?])
     })
 }
@@ -83,9 +102,14 @@ impl Source for BlockReplay {
     fn poll(&mut self, out: &mut SourceOutput) -> Result<SourceStatus, OpError> {
         if self.next.is_none() {
             let mut events = Vec::new();
-            self.next = self.reader.next_block(&mut events)?.map(|(time, payload)| (time, payload.unwrap_or(Payload::Events(events))));
+            self.next = self
+                .reader
+                .next_block(&mut events)?
+                .map(|(time, payload)| (time, payload.unwrap_or(Payload::Events(events))));
         }
-        let Some((time, _)) = &self.next else { return Ok(SourceStatus::Done) };
+        let Some((time, _)) = &self.next else {
+            return Ok(SourceStatus::Done);
+        };
         if let Some(due) = self.pacer.wait_until(*time) {
             return Ok(SourceStatus::WaitUntil(due));
         }
@@ -106,13 +130,32 @@ impl Source for BlockReplay {
 
 /// `record`: writes any stream to a recording, one block per record, in time order.
 pub fn record_spec() -> OperatorSpec {
-    OperatorSpec::operator("record", "record any stream to a flowgrasp recording (.fgr)", |ctx| {
-        Ok(Box::new(RecordSink::new(ctx)?) as Box<dyn Operator>)
-    })
+    OperatorSpec::operator(
+        "record",
+        "record any stream to a flowgrasp recording (.fgr)",
+        |ctx| Ok(Box::new(RecordSink::new(ctx)?) as Box<dyn Operator>),
+    )
     .input(PortSpec::new("in", PortKind::Any, "the stream to record"))
-    .param(ParamSpec::path("path", "output file (.fgr); replaced if it exists"))
-    .param(ParamSpec::int("width", 0, "sensor width to store in the header (0 = unknown)").range(0.0, 65535.0))
-    .param(ParamSpec::int("height", 0, "sensor height to store in the header (0 = unknown)").range(0.0, 65535.0))
+    .param(ParamSpec::path(
+        "path",
+        "output file (.fgr); replaced if it exists",
+    ))
+    .param(
+        ParamSpec::int(
+            "width",
+            0,
+            "sensor width to store in the header (0 = unknown)",
+        )
+        .range(0.0, 65535.0),
+    )
+    .param(
+        ParamSpec::int(
+            "height",
+            0,
+            "sensor height to store in the header (0 = unknown)",
+        )
+        .range(0.0, 65535.0),
+    )
     .exchange(Exchange::Single)
     .ordered()
 }
@@ -136,13 +179,28 @@ struct RecordParams {
 impl RecordSink {
     fn new(ctx: &BuildContext) -> Result<Self, OpError> {
         let p: RecordParams = ctx.params()?;
-        let resolution = (p.width > 0 && p.height > 0).then_some(Resolution { width: p.width, height: p.height });
-        Ok(RecordSink { path: PathBuf::from(p.path), resolution, graph_hash: ctx.graph_hash, writer: None, kind: None })
+        let resolution = (p.width > 0 && p.height > 0).then_some(Resolution {
+            width: p.width,
+            height: p.height,
+        });
+        Ok(RecordSink {
+            path: PathBuf::from(p.path),
+            resolution,
+            graph_hash: ctx.graph_hash,
+            writer: None,
+            kind: None,
+        })
     }
 }
 
 impl Operator for RecordSink {
-    fn on_data(&mut self, _: usize, time: u64, data: Payload, _: &mut Output) -> Result<(), OpError> {
+    fn on_data(
+        &mut self,
+        _: usize,
+        time: u64,
+        data: Payload,
+        _: &mut Output,
+    ) -> Result<(), OpError> {
         let kind = data.kind();
         if self.kind.is_some_and(|k| k != kind) {
             return Err(OpError::new(format!(
@@ -166,7 +224,10 @@ impl Operator for RecordSink {
         if frontier.is_none() {
             if self.writer.is_none() {
                 // No record arrived: still leave a valid, empty recording.
-                self.writer = Some(RecordingWriter::create(&self.path, &Header::new("events", self.resolution, self.graph_hash))?);
+                self.writer = Some(RecordingWriter::create(
+                    &self.path,
+                    &Header::new("events", self.resolution, self.graph_hash),
+                )?);
             }
             if let Some(writer) = self.writer.as_mut() {
                 writer.finish()?;
@@ -175,4 +236,3 @@ impl Operator for RecordSink {
         Ok(())
     }
 }
-
