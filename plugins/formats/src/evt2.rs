@@ -12,7 +12,7 @@
 
 use crate::format::{Format, Options};
 use crate::prophesee_header::{self, Encoding};
-use crate::word_stream::{Fault, OnError, WordDecoder, WordStreamReader};
+use crate::word_stream::{Fault, OnError, WordDecoder};
 use flowgrasp_engine::replay::EventReader;
 use flowgrasp_engine::{Event, OpError, Resolution};
 use std::fs::File;
@@ -43,36 +43,11 @@ fn open(path: &Path, options: &Options) -> Result<Box<dyn EventReader>, OpError>
 
 /// A reader of a RAW stream from any input (`name` is used in errors).
 pub fn open_reader<R: std::io::Read + 'static>(
-    mut file: R,
+    file: R,
     name: &str,
     options: &Options,
 ) -> Result<Box<dyn EventReader>, OpError> {
-    let (header, rest) = prophesee_header::read(&mut file, name)?;
-    match header.encoding {
-        Some(Encoding::Evt2) => {}
-        Some(Encoding::Evt3) => {
-            return Err(OpError::new(format!(
-                "{name}: this is an EVT 3.0 file: use format evt3"
-            )));
-        }
-        None if header.len == 0 => {
-            return Err(OpError::new(format!(
-                "{name}: bad magic: no `%` header lines, not a Prophesee RAW file"
-            )));
-        }
-        None => {}
-    }
-    let on_error = OnError::from_options(options)?;
-    let decoder = Evt2Decoder::new(header.resolution);
-    Ok(Box::new(WordStreamReader::new(
-        file,
-        name,
-        decoder,
-        header.resolution,
-        rest,
-        header.len as u64,
-        on_error,
-    )))
+    prophesee_header::open_raw(file, name, options, Encoding::Evt2, Evt2Decoder::new)
 }
 
 /// The EVT 2.0 decoder state.

@@ -223,3 +223,47 @@ mod tests {
         assert_eq!(rest, b"%\x80");
     }
 }
+
+/// Opens a RAW stream whose header must not name another encoding than `expected`, and
+/// reads its words with `decoder` (shared by the EVT 2.0 and EVT 3.0 readers). A header
+/// that names no encoding is read as `expected`.
+pub fn open_raw<R, D>(
+    mut file: R,
+    name: &str,
+    options: &crate::format::Options,
+    expected: Encoding,
+    decoder: impl FnOnce(Option<Resolution>) -> D,
+) -> Result<Box<dyn flowgrasp_engine::replay::EventReader>, OpError>
+where
+    R: std::io::Read + 'static,
+    D: crate::word_stream::WordDecoder + 'static,
+{
+    let (header, rest) = read(&mut file, name)?;
+    match header.encoding {
+        Some(found) if found != expected => {
+            let (what, format) = match found {
+                Encoding::Evt2 => ("EVT 2.0", "evt2"),
+                Encoding::Evt3 => ("EVT 3.0", "evt3"),
+            };
+            return Err(OpError::new(format!(
+                "{name}: this is an {what} file: use format {format}"
+            )));
+        }
+        None if header.len == 0 => {
+            return Err(OpError::new(format!(
+                "{name}: bad magic: no `%` header lines, not a Prophesee RAW file"
+            )));
+        }
+        _ => {}
+    }
+    let on_error = crate::word_stream::OnError::from_options(options)?;
+    Ok(Box::new(crate::word_stream::WordStreamReader::new(
+        file,
+        name,
+        decoder(header.resolution),
+        header.resolution,
+        rest,
+        header.len as u64,
+        on_error,
+    )))
+}
