@@ -52,8 +52,7 @@ pub fn format() -> Format {
 }
 
 pub fn open(path: &Path, options: &Options) -> Result<EsReader<File>, OpError> {
-    let file = File::open(path)
-        .map_err(|e| OpError::new(format!("{}: cannot open: {e}", path.display())))?;
+    let file = crate::format::open_file(path)?;
     let flip_y = options
         .get("flip_y")
         .and_then(|v| v.as_bool())

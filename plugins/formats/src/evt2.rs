@@ -15,7 +15,6 @@ use crate::prophesee_header::{self, Encoding};
 use crate::word_stream::{Fault, OnError, WordDecoder};
 use flowgrasp_engine::replay::EventReader;
 use flowgrasp_engine::{Event, OpError, Resolution};
-use std::fs::File;
 use std::path::Path;
 
 pub fn format() -> Format {
@@ -33,7 +32,7 @@ pub fn format() -> Format {
 
 fn open(path: &Path, options: &Options) -> Result<Box<dyn EventReader>, OpError> {
     let name = path.display().to_string();
-    let file = File::open(path).map_err(|e| OpError::new(format!("{name}: cannot open: {e}")))?;
+    let file = crate::format::open_file(path)?;
     open_reader(
         std::io::BufReader::with_capacity(1 << 16, file),
         &name,

@@ -33,6 +33,12 @@ pub fn no_params() -> Vec<ParamSpec> {
     Vec::new()
 }
 
+/// Opens a file for reading; the error names it.
+pub fn open_file(path: &Path) -> Result<std::fs::File, OpError> {
+    std::fs::File::open(path)
+        .map_err(|e| OpError::new(format!("{}: cannot open: {e}", path.display())))
+}
+
 /// Every format, in detection order (magic bytes first, then extensions).
 pub fn all() -> Vec<Format> {
     vec![
@@ -58,8 +64,7 @@ pub fn detect(path: &Path) -> Result<Format, OpError> {
         return by_name("rosbag2").ok_or_else(|| OpError::new("rosbag2 format missing"));
     }
     let mut head = Vec::new();
-    let mut file = std::fs::File::open(path)
-        .map_err(|e| OpError::new(format!("{}: cannot open: {e}", path.display())))?;
+    let mut file = crate::format::open_file(path)?;
     (&mut file)
         .take(4096)
         .read_to_end(&mut head)

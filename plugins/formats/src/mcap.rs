@@ -104,8 +104,7 @@ fn record_in(bytes: &[u8], at: &mut usize) -> Result<(u8, std::ops::Range<usize>
 impl Mcap {
     pub fn open(path: &Path) -> Result<Mcap, OpError> {
         let name = path.display().to_string();
-        let file =
-            File::open(path).map_err(|e| OpError::new(format!("{name}: cannot open: {e}")))?;
+        let file = crate::format::open_file(path)?;
         let file_len = file
             .metadata()
             .map(|m| m.len())

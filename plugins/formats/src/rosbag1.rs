@@ -133,8 +133,7 @@ fn record_in(bytes: &[u8], at: &mut usize) -> Result<(Record, std::ops::Range<us
 impl Bag1 {
     pub fn open(path: &Path) -> Result<Bag1, OpError> {
         let name = path.display().to_string();
-        let file =
-            File::open(path).map_err(|e| OpError::new(format!("{name}: cannot open: {e}")))?;
+        let file = crate::format::open_file(path)?;
         let file_len = file
             .metadata()
             .map(|m| m.len())

@@ -30,8 +30,7 @@ pub struct PoseReader<R: Read> {
 
 impl PoseReader<File> {
     pub fn open(path: &Path) -> Result<Self, OpError> {
-        let file = File::open(path)
-            .map_err(|e| OpError::new(format!("{}: cannot open: {e}", path.display())))?;
+        let file = crate::format::open_file(path)?;
         Ok(PoseReader::new(file, &path.display().to_string()))
     }
 }

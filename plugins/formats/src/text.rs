@@ -38,8 +38,7 @@ pub fn csv_format() -> Format {
 }
 
 fn open_text(path: &Path, _: &Options) -> Result<Box<dyn EventReader>, OpError> {
-    let file = File::open(path)
-        .map_err(|e| OpError::new(format!("{}: cannot open: {e}", path.display())))?;
+    let file = crate::format::open_file(path)?;
     Ok(Box::new(TextReader::new(file, &path.display().to_string())))
 }
 

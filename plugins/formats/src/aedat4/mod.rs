@@ -71,8 +71,7 @@ fn params() -> Vec<ParamSpec> {
 }
 
 pub fn open(path: &Path, options: &Options) -> Result<Aedat4Reader<File>, OpError> {
-    let file = File::open(path)
-        .map_err(|e| OpError::new(format!("{}: cannot open: {e}", path.display())))?;
+    let file = crate::format::open_file(path)?;
     let stream = options
         .get("stream")
         .and_then(|v| v.as_i64())
