@@ -4,6 +4,20 @@ mod common;
 use common::*;
 use std::time::Instant;
 
+/// Writes `text` as `e.txt` in a new directory and replays it into `out.jsonl` and a count.
+fn replay_text(
+    text: &str,
+    extra: &str,
+) -> (tempfile::TempDir, std::path::PathBuf, std::process::Output) {
+    let dir = tempfile::tempdir().unwrap();
+    let e = write(dir.path(), "e.txt", text);
+    let out = run_graph(
+        dir.path(),
+        &replay_graph("replay.text", "e.txt", extra, "out.jsonl"),
+    );
+    (dir, e, out)
+}
+
 fn run_graph(dir: &std::path::Path, graph: &str) -> std::process::Output {
     let g = write(dir, "g.yaml", graph);
     flowgrasp(&["run", arg(&g)])
@@ -11,15 +25,9 @@ fn run_graph(dir: &std::path::Path, graph: &str) -> std::process::Output {
 
 #[test]
 fn events_keep_their_recorded_microseconds() {
-    let dir = tempfile::tempdir().unwrap();
-    write(
-        dir.path(),
-        "e.txt",
+    let (dir, _e, out) = replay_text(
         "0.000001000 5 6 1\n0.0000015 7 8 0\n0.25 9 10 1\n1.999999 1 2 0\n",
-    );
-    let out = run_graph(
-        dir.path(),
-        &replay_graph("replay.text", "e.txt", ", batch_events: 2", "out.jsonl"),
+        ", batch_events: 2",
     );
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let lines = std::fs::read_to_string(dir.path().join("out.jsonl")).unwrap();
@@ -83,15 +91,9 @@ fn csv_with_header_in_microseconds() {
 
 #[test]
 fn backwards_timestamp_is_an_error_naming_the_line_after_delivering_what_came_before() {
-    let dir = tempfile::tempdir().unwrap();
-    let e = write(
-        dir.path(),
-        "e.txt",
+    let (_dir, e, out) = replay_text(
         "0.000010 1 1 1\n0.000020 2 2 1\n0.000015 3 3 1\n0.000030 4 4 1\n",
-    );
-    let out = run_graph(
-        dir.path(),
-        &replay_graph("replay.text", "e.txt", "", "out.jsonl"),
+        "",
     );
     assert_eq!(out.status.code(), Some(1));
     assert_eq!(
@@ -110,15 +112,9 @@ fn backwards_timestamp_is_an_error_naming_the_line_after_delivering_what_came_be
 
 #[test]
 fn reorder_buffer_sorts_within_its_bound_and_refuses_beyond() {
-    let dir = tempfile::tempdir().unwrap();
-    write(
-        dir.path(),
-        "e.txt",
+    let (dir, _e, out) = replay_text(
         "0.000010 1 1 1\n0.000020 2 2 1\n0.000015 3 3 1\n0.000030 4 4 1\n",
-    );
-    let out = run_graph(
-        dir.path(),
-        &replay_graph("replay.text", "e.txt", ", reorder_us: 10", "out.jsonl"),
+        ", reorder_us: 10",
     );
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let text = std::fs::read_to_string(dir.path().join("out.jsonl")).unwrap();
@@ -163,16 +159,7 @@ fn reorder_buffer_sorts_within_its_bound_and_refuses_beyond() {
 
 #[test]
 fn malformed_line_reports_line_and_content_and_keeps_earlier_events() {
-    let dir = tempfile::tempdir().unwrap();
-    let e = write(
-        dir.path(),
-        "e.txt",
-        "0.000010 1 1 1\n0.000020 2 2 0\n0.000030 three 3 1\n",
-    );
-    let out = run_graph(
-        dir.path(),
-        &replay_graph("replay.text", "e.txt", "", "out.jsonl"),
-    );
+    let (_dir, e, out) = replay_text("0.000010 1 1 1\n0.000020 2 2 0\n0.000030 three 3 1\n", "");
     assert_eq!(out.status.code(), Some(1));
     assert_eq!(
         stdout(&out),
