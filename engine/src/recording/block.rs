@@ -15,30 +15,42 @@ pub(crate) const BODY_PREFIX: usize = 13;
 /// Appends the body of an events block. Every `events[i].t - base` must fit in u32.
 pub(crate) fn encode_events(time: u64, base: u64, events: &[Event], body: &mut Vec<u8>) {
     let n = events.len();
+    let data_len = n * 8 + n.div_ceil(8);
+    body.reserve(BODY_PREFIX + 8 + data_len);
     body.push(ENCODING_EVENTS);
     body.extend_from_slice(&time.to_le_bytes());
     body.extend_from_slice(&(n as u32).to_le_bytes());
     body.extend_from_slice(&base.to_le_bytes());
     let start = body.len();
-    body.resize(start + n * 8 + n.div_ceil(8), 0);
-    // Column by column into the pre-sized buffer: simple loops the compiler vectorises.
-    let (dts, rest) = body[start..].split_at_mut(n * 4);
+    // One pass over the events writes all columns straight into the reserved capacity:
+    // no zero-fill first, and each event is read once (the writer's hot loop).
+    let data = &mut body.spare_capacity_mut()[..data_len];
+    let (dts, rest) = data.split_at_mut(n * 4);
     let (xs, rest) = rest.split_at_mut(n * 2);
     let (ys, bits) = rest.split_at_mut(n * 2);
-    for (out, e) in dts.chunks_exact_mut(4).zip(events) {
-        out.copy_from_slice(&((e.t - base) as u32).to_le_bytes());
+    for (k, chunk) in events.chunks(8).enumerate() {
+        let mut byte = 0u8;
+        for (j, e) in chunk.iter().enumerate() {
+            let i = k * 8 + j;
+            put(
+                &mut dts[i * 4..i * 4 + 4],
+                &((e.t - base) as u32).to_le_bytes(),
+            );
+            put(&mut xs[i * 2..i * 2 + 2], &e.x.to_le_bytes());
+            put(&mut ys[i * 2..i * 2 + 2], &e.y.to_le_bytes());
+            byte |= (e.polarity as u8) << j;
+        }
+        bits[k].write(byte);
     }
-    for (out, e) in xs.chunks_exact_mut(2).zip(events) {
-        out.copy_from_slice(&e.x.to_le_bytes());
-    }
-    for (out, e) in ys.chunks_exact_mut(2).zip(events) {
-        out.copy_from_slice(&e.y.to_le_bytes());
-    }
-    for (byte, chunk) in bits.iter_mut().zip(events.chunks(8)) {
-        *byte = chunk
-            .iter()
-            .enumerate()
-            .fold(0u8, |b, (i, e)| b | (e.polarity as u8) << i);
+    // SAFETY: the loop above wrote every byte of `data` (4 + 2 + 2 bytes per event and one
+    // polarity byte per started group of 8), which is `body`'s capacity from `start` on.
+    unsafe { body.set_len(start + data_len) };
+}
+
+#[inline(always)]
+fn put(out: &mut [std::mem::MaybeUninit<u8>], bytes: &[u8]) {
+    for (o, b) in out.iter_mut().zip(bytes) {
+        o.write(*b);
     }
 }
 

@@ -19,6 +19,21 @@ pub struct RecordingWriter<W: Write> {
     body: Vec<u8>,
 }
 
+/// How many leading events (at least one, at most `MAX_BLOCK_EVENTS`) go in one block with
+/// `base`: up to the first event before `base` (a later one starts its own block) or more than
+/// u32::MAX µs after it.
+fn block_len(events: &[Event], base: u64) -> usize {
+    let candidates = &events[..events.len().min(MAX_BLOCK_EVENTS)];
+    // `wrapping_sub` maps an event before `base` above u32::MAX too, so one branch-free
+    // maximum (which the compiler vectorises) settles the common case of a sorted batch.
+    let offset = |e: &Event| e.t.wrapping_sub(base);
+    if candidates.iter().map(offset).max().unwrap_or(0) <= u32::MAX as u64 {
+        return candidates.len();
+    }
+    let fits = candidates.iter().position(|e| offset(e) > u32::MAX as u64);
+    fits.unwrap_or(candidates.len()).max(1)
+}
+
 impl RecordingWriter<BufWriter<File>> {
     /// Creates (or truncates) a recording file.
     pub fn create(path: &Path, header: &Header) -> Result<Self, OpError> {
@@ -62,18 +77,7 @@ impl<W: Write> RecordingWriter<W> {
         let mut rest = events;
         while let Some(first) = rest.first() {
             let base = first.t;
-            let fits = rest
-                .iter()
-                .take(MAX_BLOCK_EVENTS)
-                .position(|e| e.t < base || e.t - base > u32::MAX as u64)
-                .unwrap_or(rest.len().min(MAX_BLOCK_EVENTS));
-            let (head, tail) = rest.split_at(fits.max(1));
-            if head.iter().any(|e| e.t < base) {
-                return Err(OpError::new(format!(
-                    "{}: events out of time order at t = {} µs",
-                    self.name, head[0].t
-                )));
-            }
+            let (head, tail) = rest.split_at(block_len(rest, base));
             self.body.clear();
             block::encode_events(time.unwrap_or(base), base, head, &mut self.body);
             self.write_body()?;
@@ -125,5 +129,27 @@ impl<W: Write> RecordingWriter<W> {
 
     pub fn into_inner(self) -> W {
         self.out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::block_len;
+    use crate::event::Event;
+
+    fn at(times: &[u64]) -> Vec<Event> {
+        times.iter().map(|&t| Event::new(t, 0, 0, true)).collect()
+    }
+
+    #[test]
+    fn a_block_ends_before_a_step_back_or_a_gap_beyond_u32() {
+        let max = u32::MAX as u64;
+        assert_eq!(block_len(&at(&[5, 5, 9, 100]), 5), 4);
+        // A step back ends the block; the earlier event starts the next one.
+        assert_eq!(block_len(&at(&[5, 9, 4, 100]), 5), 2);
+        // The last offset that fits is u32::MAX exactly.
+        assert_eq!(block_len(&at(&[10, 10 + max, 11 + max]), 10), 2);
+        // Never empty, even when the next event already cannot share the base.
+        assert_eq!(block_len(&at(&[7]), 7), 1);
     }
 }
