@@ -431,25 +431,3 @@ mod round_trip {
         }
     }
 }
-
-/// Writes files for a cross-check with the reference readers (dv-processing, faery):
-/// `FLOWGRASP_AEDAT4_OUT=dir cargo test -p flowgrasp-formats --test aedat4 -- --ignored`.
-#[test]
-#[ignore]
-fn write_files_for_reference_readers() {
-    let Ok(dir) = std::env::var("FLOWGRASP_AEDAT4_OUT") else {
-        return;
-    };
-    let events = sample_events(20_000);
-    for (name, compression) in [
-        ("lz4", Compression::Lz4),
-        ("zstd", Compression::Zstd),
-        ("none", Compression::None),
-    ] {
-        let path = PathBuf::from(&dir).join(format!("flowgrasp_{name}.aedat4"));
-        let mut writer = Aedat4Writer::create(&path, None, compression).unwrap();
-        writer.write(&events).unwrap();
-        writer.finish().unwrap();
-    }
-    println!("sha256 {}", sha256(&events));
-}
