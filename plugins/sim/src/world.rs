@@ -3,7 +3,7 @@
 
 use crate::arm::{ArmSim, TICK_US};
 use crate::events::{EventConfig, EventSim};
-use crate::hand::{BarrettHand, GraspOutcome, HandAction, grasp_outcome};
+use crate::hand::{BarrettHand, CollisionMonitor, GraspOutcome, HandAction, grasp_outcome};
 use crate::kinematics::{Joints, Ur10, Workspace};
 use crate::metrics::{GraspMetrics, summary};
 use crate::render::{Frame, MountingErrors, Renderer, SimCamera};
@@ -94,6 +94,8 @@ struct PendingGrasp {
     tcp: Isometry3<f64>,
     before: Isometry3<f64>,
     done_us: u64,
+    /// Hand-object collisions during this attempt's approach.
+    collisions: u64,
 }
 
 pub struct World {
@@ -111,6 +113,7 @@ pub struct World {
     next_render_us: u64,
     pending: Option<PendingGrasp>,
     grasps: Vec<GraspMetrics>,
+    collisions: CollisionMonitor,
     now_us: u64,
     /// Renders done so far (for benchmarks).
     pub renders: u64,
@@ -178,6 +181,7 @@ impl World {
             next_render_us: 0,
             pending: None,
             grasps: Vec::new(),
+            collisions: CollisionMonitor::default(),
             now_us: 0,
             renders: 0,
         })
@@ -204,7 +208,11 @@ impl World {
     }
 
     pub fn summary(&self) -> Record {
-        Record::new(summary(&self.grasps))
+        let mut json = summary(&self.grasps);
+        if let Some(map) = json.as_object_mut() {
+            map.insert("collisions".into(), self.collisions.total().into());
+        }
+        Record::new(json)
     }
 
     /// Applies a command now; a refusal comes back as a record.
@@ -248,6 +256,7 @@ impl World {
             .filter(|(d, o)| *d < self.hand.aperture() / 2.0 + o.size[0].max(o.size[1]))
             .min_by(|a, b| a.0.total_cmp(&b.0))
             .map(|(_, o)| o);
+        let collisions = self.collisions.start_attempt(target.map(|o| o.id));
         let Some(object) = target else {
             self.pending = None;
             return;
@@ -263,6 +272,7 @@ impl World {
             outcome,
             tcp,
             done_us,
+            collisions,
         });
     }
 
@@ -303,6 +313,7 @@ impl World {
             let lighting =
                 serde_json::to_value(self.scene.lighting).unwrap_or(serde_json::Value::Null);
             map.insert("lighting".into(), lighting);
+            map.insert("collisions".into(), grasp.collisions.into());
         }
         out.records.push(Record::new(json));
         self.grasps.push(metrics);
@@ -311,6 +322,7 @@ impl World {
     /// Opening: a held object drops; inside the drop box's footprint it is placed.
     fn release(&mut self) {
         self.pending = None;
+        self.collisions.release();
         let Some(id) = self.hand.holding.take() else {
             return;
         };
@@ -401,6 +413,10 @@ impl World {
             }
             let tcp_b = self.arm.tcp();
             self.carry_held(&tcp_b);
+            let hits = self
+                .collisions
+                .check(tb, &tcp_b, &self.hand, &self.scene.objects);
+            out.records.extend(hits.into_iter().map(Record::new));
             // Renders due in (t, tb], camera interpolated between the two ticks.
             while self.next_render_us <= tb {
                 let tr = self.next_render_us.max(t + 1);
@@ -645,6 +661,47 @@ mod tests {
             10,
         );
         assert!(w.all_placed());
+        // The hand passed beside the box, closed on it and carried it: no collision.
+        assert_eq!(grasp.0["collisions"], 0, "{grasp:?}");
+        assert_eq!(w.summary().0["collisions"], 0);
+    }
+
+    #[test]
+    fn descending_beside_the_box_pushes_the_thumb_through_it() {
+        let mut w = world_with("single", Trajectory::None, false);
+        let o = w.scene.objects[0].clone();
+        let (_, _, yaw) = o.pose.rotation.euler_angles();
+        // Closing axis across the box, the hand 15 cm off along it: the open thumb's tip
+        // (15 cm out along the closing axis) comes down onto the box's centre.
+        let grasp_yaw = yaw + FRAC_PI_2;
+        let closing = Vector3::new(grasp_yaw.cos(), grasp_yaw.sin(), 0.0);
+        let at = o.pose.translation.vector - closing * 0.15;
+        let mut records = Vec::new();
+        for z in [0.3, o.size[2] * 0.5] {
+            let mv = Command::Arm {
+                t: 0,
+                command: ArmCommand::MoveL {
+                    pose: tcp_down(at.x, at.y, z, grasp_yaw),
+                    speed: 0.5,
+                    acceleration: 2.0,
+                },
+            };
+            assert!(w.apply(&mv).is_none());
+            for _ in 0..150 {
+                records.extend(w.step(10_000).records);
+            }
+        }
+        let hits: Vec<_> = records
+            .iter()
+            .filter(|r| r.0["type"] == "collision")
+            .collect();
+        assert_eq!(hits.len(), 1, "{hits:?}");
+        assert_eq!(hits[0].0["object"], o.id);
+        assert_eq!(hits[0].0["part"], "finger3");
+        // It started on the way down, before the hand arrived (1.5 s + the descent).
+        let t = hits[0].0["t"].as_u64().unwrap_or(0);
+        assert!((1_500_000..3_000_000).contains(&t), "{t}");
+        assert_eq!(w.summary().0["collisions"], 1);
     }
 
     #[test]

@@ -100,7 +100,6 @@ impl EventSim {
 
     /// Advances to the render `log` at time `t` and appends the events of [last_t, t), sorted
     /// by time (then row, column, polarity), with their labels from `object`.
-    #[allow(clippy::needless_range_loop)] // one index into several per-pixel arrays
     pub fn step(
         &mut self,
         log: &[f32],
@@ -128,13 +127,26 @@ impl EventSim {
         let refractory = self.config.refractory_us;
         let start = events.len();
         let mut max_change = 0.0f32;
-        for i in 0..self.level.len() {
-            let l0 = self.level[i];
-            let l1 = l0 + alpha * (log[i] - l0);
+        let w = self.width;
+        let pixels = self
+            .level
+            .iter_mut()
+            .zip(&mut self.reference)
+            .zip(self.on.iter().zip(&self.off))
+            .zip(log.iter().zip(&mut self.last_event));
+        for (i, (((level, reference_slot), (&c_on, &c_off)), (&target, last_event))) in
+            pixels.enumerate()
+        {
+            let l0 = *level;
+            let l1 = l0 + alpha * (target - l0);
             max_change = max_change.max((l1 - l0).abs());
-            let (c_on, c_off) = (self.on[i], self.off[i]);
-            let mut reference = self.reference[i] - leak * c_on;
-            let (x, y) = ((i % self.width) as u16, (i / self.width) as u16);
+            let mut reference = *reference_slot - leak * c_on;
+            // Most pixels do not fire: test that before the crossing loop.
+            if l1 - reference < c_on && l1 - reference > -c_off {
+                *reference_slot = reference;
+                *level = l1;
+                continue;
+            }
             // A pixel fires at most a few dozen events per step; the cap guards odd inputs.
             for _ in 0..256 {
                 let diff = l1 - reference;
@@ -153,18 +165,17 @@ impl EventSim {
                     1.0
                 };
                 let te = (t0 + (tau as f64 * span) as u64).min(t1 - 1);
-                let last = self.last_event[i];
+                let last = *last_event;
                 if last == 0 || te + 1 >= last + refractory {
-                    self.last_event[i] = te + 1;
-                    events.push(Event::new(te, x, y, polarity));
+                    *last_event = te + 1;
+                    events.push(Event::new(te, (i % w) as u16, (i / w) as u16, polarity));
                 }
             }
-            self.reference[i] = reference;
-            self.level[i] = l1;
+            *reference_slot = reference;
+            *level = l1;
         }
         self.add_shot_noise(t0, t1, events);
         events[start..].sort_unstable_by_key(|e| (e.t, e.y, e.x, e.polarity));
-        let w = self.width;
         labels.extend(events[start..].iter().map(|e| {
             LabeledEvent {
                 event: *e,

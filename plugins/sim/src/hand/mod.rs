@@ -1,9 +1,14 @@
 //! The Barrett hand (BH8): one spread joint (0..pi) and three fingers that open and close
 //! together in `closing_time`. Closing computes the grasp outcome from contact geometry
-//! (`grasp`); the world applies it when the fingers reach the object.
+//! (`grasp`); the world applies it when the fingers reach the object. Palm and finger volumes
+//! (`collision`) tell when the hand runs into an object (`contacts`).
 
+mod collision;
+mod contacts;
 mod grasp;
 
+pub use collision::{FINGER_LENGTH, FINGER_RADIUS, HandPart, HandVolumes, PALM_HALF};
+pub use contacts::CollisionMonitor;
 pub use grasp::{FINGER_OFFSET, FRICTION, GraspOutcome, MAX_ALIGN_DEG, finger_ray, grasp_outcome};
 
 use flowgrasp_engine::payload::{GripperCommand, GripperState};

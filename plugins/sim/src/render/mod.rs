@@ -2,6 +2,9 @@
 
 mod camera;
 mod raster;
+mod rows;
+mod trace;
 
 pub use camera::{MountingErrors, NOMINAL_HAND_EYE, SimCamera};
 pub use raster::{Frame, Renderer, SURFACE_DROP_BOX, SURFACE_FLOOR};
+pub use rows::THREADS_ENV;

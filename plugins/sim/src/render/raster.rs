@@ -6,23 +6,20 @@
 //! boundary get four rotated-grid sub-samples, so that edges move smoothly across pixels and
 //! the event generator sees continuous intensity instead of jumps.
 
+use super::rows;
+use super::trace::{AMBIENT, Hit, PreparedObject, TraceEnv};
 use crate::scene::Scene;
 use flowgrasp_engine::{Intrinsics, Resolution};
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::{Isometry3, Rotation3, Vector3};
+
+pub use super::trace::{SURFACE_DROP_BOX, SURFACE_FLOOR};
 
 /// ESIM's offset inside the logarithm.
 pub const LOG_EPS: f64 = 1e-3;
-/// Surface keys besides objects (object keys are id * 16 + face).
-pub const SURFACE_FLOOR: u16 = u16::MAX;
-pub const SURFACE_DROP_BOX: u16 = u16::MAX - 1;
-const SURFACE_TABLE: u16 = 0;
-
-/// Radiance of whatever lies outside the table (the floor far below).
-const FLOOR_RADIANCE: f64 = 0.05;
-const DROP_BOX_ALBEDO: f64 = 0.12;
-const AMBIENT: f64 = 0.35;
 
 /// One render: log intensity, linear intensity and the object id per pixel (row-major).
+/// `log` is always ln(intensity + LOG_EPS) of the same pixel: a render recomputes the
+/// logarithm only where the intensity changed.
 #[derive(Clone, Debug, Default)]
 pub struct Frame {
     pub log: Vec<f32>,
@@ -31,16 +28,16 @@ pub struct Frame {
     pub object: Vec<u16>,
     /// Smallest depth seen (metres), for the adaptive time step.
     pub min_depth: f64,
+    /// What the ray through each pixel centre met (scratch of the render).
+    centres: Vec<Sample>,
 }
 
-/// An object prepared for one render: world planes relative to the camera centre.
-struct PreparedObject {
-    id: u16,
-    albedo: f64,
-    /// (normal, offset relative to the camera centre, shading factor)
-    planes: Vec<(Vector3<f64>, f64, f64)>,
-    /// Pixel bounding box [u0, u1] x [v0, v1] (inclusive).
-    bbox: [i32; 4],
+/// The surface key, object and radiance at a pixel centre.
+#[derive(Clone, Copy, Debug, Default)]
+struct Sample {
+    key: u16,
+    object: u16,
+    radiance: f32,
 }
 
 pub struct Renderer {
@@ -48,16 +45,20 @@ pub struct Renderer {
     pub intrinsics: Intrinsics,
     /// Bearing of each pixel centre at depth 1 in the camera frame.
     bearings: Vec<Vector3<f64>>,
+    /// Threads a render uses (the frame does not depend on it).
+    threads: usize,
 }
 
-struct Hit {
-    key: u16,
-    object: u16,
-    radiance: f64,
-    depth: f64,
-}
+/// Rotated-grid super-sampling pattern (4 samples) of edge pixels.
+const OFFSETS: [(f64, f64); 4] = [
+    (-0.125, -0.375),
+    (0.375, -0.125),
+    (0.125, 0.375),
+    (-0.375, 0.125),
+];
 
 impl Renderer {
+    /// A renderer using `rows::default_threads()` threads (`FLOWGRASP_SIM_THREADS`).
     pub fn new(resolution: Resolution, intrinsics: Intrinsics) -> Self {
         let mut bearings = Vec::with_capacity(resolution.pixels());
         for v in 0..resolution.height {
@@ -69,7 +70,18 @@ impl Renderer {
             resolution,
             intrinsics,
             bearings,
+            threads: rows::default_threads(),
         }
+    }
+
+    /// The same renderer on `threads` threads (at least 1).
+    pub fn with_threads(mut self, threads: usize) -> Self {
+        self.threads = threads.max(1);
+        self
+    }
+
+    pub fn threads(&self) -> usize {
+        self.threads
     }
 
     /// Renders the scene seen from `camera` (camera-to-world; z forward, x right, y down).
@@ -79,76 +91,129 @@ impl Renderer {
             self.resolution.width as usize,
             self.resolution.height as usize,
         );
-        frame.log.resize(n, 0.0);
-        frame.intensity.resize(n, 0.0);
+        if frame.intensity.len() != n || frame.log.len() != n {
+            // NaN matches no intensity, so every logarithm is computed on the first render.
+            frame.intensity = vec![f32::NAN; n];
+            frame.log = vec![0.0; n];
+        }
         frame.object.resize(n, 0);
+        frame.centres.resize(n, Sample::default());
         let objects = self.prepare(scene, camera);
         let rotation = camera.rotation.to_rotation_matrix();
         let env = TraceEnv {
+            scene,
+            objects: &objects,
             origin: camera.translation.vector,
             scale: scene.lighting.scale(),
             table_shade: AMBIENT + (1.0 - AMBIENT) * scene.light_dir.z.max(0.0),
         };
-        let mut keys = vec![0u16; n];
+        let blocks = rows::blocks(h, self.threads);
+        // Pass 1: the ray through every pixel centre.
+        let (env, rotation) = (&env, &rotation);
+        let jobs: Vec<_> = blocks
+            .iter()
+            .zip(rows::split(&mut frame.centres, w, &blocks))
+            .map(|(rows, out)| {
+                let rows = rows.clone();
+                move || self.trace_centres(env, rotation, rows, out)
+            })
+            .collect();
+        frame.min_depth = rows::run(jobs).into_iter().fold(f64::INFINITY, f64::min);
+        // Pass 2: anti-aliasing of edge pixels, intensity, logarithm and object id.
+        let centres = &frame.centres;
+        let outputs = rows::split(&mut frame.intensity, w, &blocks)
+            .into_iter()
+            .zip(rows::split(&mut frame.log, w, &blocks))
+            .zip(rows::split(&mut frame.object, w, &blocks));
+        let jobs: Vec<_> = blocks
+            .iter()
+            .zip(outputs)
+            .map(|(rows, ((intensity, log), object))| {
+                let rows = rows.clone();
+                move || self.resolve(env, rotation, centres, rows, intensity, log, object)
+            })
+            .collect();
+        rows::run(jobs);
+    }
+
+    /// Pass 1 over `rows`: key, object and radiance at each pixel centre; the smallest depth.
+    fn trace_centres(
+        &self,
+        env: &TraceEnv,
+        rotation: &Rotation3<f64>,
+        rows: std::ops::Range<usize>,
+        out: &mut [Sample],
+    ) -> f64 {
+        let w = self.resolution.width as usize;
         let mut min_depth = f64::INFINITY;
-        let (mut row, mut candidates) = (Vec::new(), Vec::new());
-        for v in 0..h {
-            objects_in_row(&objects, v as i32, &mut row);
-            for u in 0..w {
-                let i = v * w + u;
-                let dir = rotation * self.bearings[i];
-                candidates_at(&objects, &row, u as i32, &mut candidates);
-                let hit = self.trace(scene, &env, &objects, &candidates, &dir);
-                keys[i] = hit.key;
-                frame.object[i] = hit.object;
-                frame.intensity[i] = hit.radiance as f32;
+        let mut spans = Vec::new();
+        for (r, v) in rows.enumerate() {
+            env.spans_in_row(v as i32, &mut spans);
+            let bearings = &self.bearings[v * w..(v + 1) * w];
+            let out = &mut out[r * w..(r + 1) * w];
+            for (u, (bearing, sample)) in bearings.iter().zip(out).enumerate() {
+                let hit: Hit = env.trace(&spans, u as i32, &(rotation * bearing));
+                *sample = Sample {
+                    key: hit.key,
+                    object: hit.object,
+                    radiance: hit.radiance as f32,
+                };
                 min_depth = min_depth.min(hit.depth);
             }
         }
-        // Anti-alias pixels whose right or lower neighbour shows another surface.
-        let mut edge = vec![false; n];
-        for v in 0..h {
+        min_depth
+    }
+
+    /// Pass 2 over `rows`: a pixel whose neighbour (left, right, up or down) shows another
+    /// surface gets four sub-samples; the logarithm is recomputed where the intensity changed.
+    #[allow(clippy::too_many_arguments)] // the pass's inputs and its three output rows
+    fn resolve(
+        &self,
+        env: &TraceEnv,
+        rotation: &Rotation3<f64>,
+        centres: &[Sample],
+        rows: std::ops::Range<usize>,
+        intensity: &mut [f32],
+        log: &mut [f32],
+        object: &mut [u16],
+    ) {
+        let (w, h) = (
+            self.resolution.width as usize,
+            self.resolution.height as usize,
+        );
+        let first = rows.start;
+        let mut spans = Vec::new();
+        let mut spans_row = usize::MAX;
+        for v in rows {
             for u in 0..w {
                 let i = v * w + u;
-                if u + 1 < w && keys[i] != keys[i + 1] {
-                    edge[i] = true;
-                    edge[i + 1] = true;
-                }
-                if v + 1 < h && keys[i] != keys[i + w] {
-                    edge[i] = true;
-                    edge[i + w] = true;
+                let local = i - first * w;
+                let key = centres[i].key;
+                let edge = (u + 1 < w && centres[i + 1].key != key)
+                    || (u > 0 && centres[i - 1].key != key)
+                    || (v + 1 < h && centres[i + w].key != key)
+                    || (v > 0 && centres[i - w].key != key);
+                let value = if edge {
+                    if spans_row != v {
+                        env.spans_in_row(v as i32, &mut spans);
+                        spans_row = v;
+                    }
+                    let mut sum = 0.0;
+                    for (du, dv) in OFFSETS {
+                        let b = self.intrinsics.back_project(u as f64 + du, v as f64 + dv);
+                        sum += env.trace(&spans, u as i32, &(rotation * b)).radiance;
+                    }
+                    (sum / 4.0) as f32
+                } else {
+                    centres[i].radiance
+                };
+                object[local] = centres[i].object;
+                if intensity[local].to_bits() != value.to_bits() {
+                    intensity[local] = value;
+                    log[local] = (value + LOG_EPS as f32).ln();
                 }
             }
         }
-        // Rotated-grid super-sampling pattern (4 samples).
-        const OFFSETS: [(f64, f64); 4] = [
-            (-0.125, -0.375),
-            (0.375, -0.125),
-            (0.125, 0.375),
-            (-0.375, 0.125),
-        ];
-        for v in 0..h {
-            objects_in_row(&objects, v as i32, &mut row);
-            for u in 0..w {
-                let i = v * w + u;
-                if !edge[i] {
-                    continue;
-                }
-                candidates_at(&objects, &row, u as i32, &mut candidates);
-                let mut sum = 0.0;
-                for (du, dv) in OFFSETS {
-                    let b = self.intrinsics.back_project(u as f64 + du, v as f64 + dv);
-                    sum += self
-                        .trace(scene, &env, &objects, &candidates, &(rotation * b))
-                        .radiance;
-                }
-                frame.intensity[i] = (sum / 4.0) as f32;
-            }
-        }
-        for i in 0..n {
-            frame.log[i] = (frame.intensity[i] + LOG_EPS as f32).ln();
-        }
-        frame.min_depth = min_depth;
     }
 
     fn prepare(&self, scene: &Scene, camera: &Isometry3<f64>) -> Vec<PreparedObject> {
@@ -202,120 +267,6 @@ impl Renderer {
             })
             .collect()
     }
-
-    /// The surface a world-frame ray from the camera centre meets first. `candidates` are
-    /// the objects whose image bounding box holds the pixel.
-    #[inline]
-    fn trace(
-        &self,
-        scene: &Scene,
-        env: &TraceEnv,
-        objects: &[PreparedObject],
-        candidates: &[usize],
-        dir: &Vector3<f64>,
-    ) -> Hit {
-        let mut best = Hit {
-            key: SURFACE_FLOOR,
-            object: 0,
-            radiance: env.scale * FLOOR_RADIANCE,
-            depth: f64::INFINITY,
-        };
-        for &index in candidates {
-            let o = &objects[index];
-            let (mut enter, mut exit, mut face) = (0.0f64, f64::INFINITY, usize::MAX);
-            for (k, (normal, offset, _)) in o.planes.iter().enumerate() {
-                let nb = normal.dot(dir);
-                if nb.abs() < 1e-12 {
-                    if *offset < 0.0 {
-                        face = usize::MAX;
-                        break;
-                    }
-                    continue;
-                }
-                let t = offset / nb;
-                if nb < 0.0 {
-                    if t > enter {
-                        enter = t;
-                        face = k;
-                    }
-                } else if t < exit {
-                    exit = t;
-                }
-                if enter > exit {
-                    face = usize::MAX;
-                    break;
-                }
-            }
-            // Depth along the optical axis: the bearing has z = 1 in the camera frame, and
-            // `dir` is that bearing rotated, so the ray parameter is the depth.
-            if face != usize::MAX && enter < best.depth {
-                best = Hit {
-                    key: o.id * 16 + face as u16,
-                    object: o.id,
-                    radiance: env.scale * o.albedo * o.planes[face].2,
-                    depth: enter,
-                };
-            }
-        }
-        // The table plane z = 0, if the ray goes down towards it before any object hit.
-        if dir.z < -1e-12 {
-            let s = -env.origin.z / dir.z;
-            if s > 0.0 && s < best.depth {
-                let (x, y) = (env.origin.x + s * dir.x, env.origin.y + s * dir.y);
-                let table = &scene.table;
-                return if scene.drop_box.contains(x, y) {
-                    Hit {
-                        key: SURFACE_DROP_BOX,
-                        object: 0,
-                        radiance: env.scale * DROP_BOX_ALBEDO * env.table_shade,
-                        depth: s,
-                    }
-                } else if table.contains(x, y) {
-                    let albedo = table.albedo * table.texture.sample(x, y) as f64;
-                    Hit {
-                        key: SURFACE_TABLE,
-                        object: 0,
-                        radiance: env.scale * albedo * env.table_shade,
-                        depth: s,
-                    }
-                } else {
-                    Hit {
-                        key: SURFACE_FLOOR,
-                        object: 0,
-                        radiance: env.scale * FLOOR_RADIANCE,
-                        depth: s,
-                    }
-                };
-            }
-        }
-        best
-    }
-}
-
-/// Per-render constants of `trace`.
-struct TraceEnv {
-    origin: Vector3<f64>,
-    scale: f64,
-    table_shade: f64,
-}
-
-/// Objects whose bounding box spans row `v`.
-fn objects_in_row(objects: &[PreparedObject], v: i32, out: &mut Vec<usize>) {
-    out.clear();
-    out.extend(
-        (0..objects.len()).filter(|&k| (objects[k].bbox[2]..=objects[k].bbox[3]).contains(&v)),
-    );
-}
-
-/// Of those, the ones whose bounding box holds column `u`.
-#[inline]
-fn candidates_at(objects: &[PreparedObject], row: &[usize], u: i32, out: &mut Vec<usize>) {
-    out.clear();
-    out.extend(
-        row.iter()
-            .copied()
-            .filter(|&i| (objects[i].bbox[0]..=objects[i].bbox[1]).contains(&u)),
-    );
 }
 
 #[cfg(test)]
@@ -355,5 +306,41 @@ mod tests {
         assert!((8000..11000).contains(&count), "{count}");
         // Every log value is finite.
         assert!(frame.log.iter().all(|l| l.is_finite()));
+    }
+
+    #[test]
+    fn frames_do_not_depend_on_threads_or_on_the_frame_reused() {
+        let spec = SceneSpec::preset("three_boxes").expect("preset");
+        let scene = build_scene(&spec, 7, Lighting::Normal, Reach::default()).expect("scene");
+        let geometry = flowgrasp_engine::CameraGeometry::davis346_ideal();
+        let renderer = |threads| {
+            Renderer::new(Resolution::DAVIS346, geometry.intrinsics).with_threads(threads)
+        };
+        let (a, b) = (looking_down(0.7, 0.08, 0.5), looking_down(0.71, 0.09, 0.48));
+        let mut one = Frame::default();
+        renderer(1).render(&scene, &a, &mut one);
+        // Three threads, and a frame that held another view before (its logarithms are
+        // recomputed only where the intensity changed).
+        let mut three = Frame::default();
+        renderer(3).render(&scene, &b, &mut three);
+        renderer(3).render(&scene, &a, &mut three);
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&one.log), bits(&three.log));
+        assert_eq!(bits(&one.intensity), bits(&three.intensity));
+        assert_eq!(one.object, three.object);
+        assert_eq!(one.min_depth, three.min_depth);
+        for (l, i) in one.log.iter().zip(&one.intensity) {
+            assert_eq!(*l, (i + LOG_EPS as f32).ln());
+        }
+        // The two views differ (else the reuse would prove nothing).
+        let mut other = Frame::default();
+        renderer(2).render(&scene, &b, &mut other);
+        let changed = other
+            .log
+            .iter()
+            .zip(&one.log)
+            .filter(|(x, y)| x != y)
+            .count();
+        assert!(changed > 10_000, "{changed} pixels changed");
     }
 }
