@@ -39,7 +39,9 @@ impl NoiseTexture {
     pub fn sample(&self, x: f64, y: f64) -> f32 {
         let fx = ((x - self.origin.0) * self.inv_cell).clamp(0.0, (self.width - 2) as f64);
         let fy = ((y - self.origin.1) * self.inv_cell).clamp(0.0, (self.height - 2) as f64);
-        let (ix, iy) = (fx as usize, fy as usize);
+        // Through i64: fx, fy are clamped to >= 0 (NaN gives 0 either way), and the signed
+        // conversion is one instruction where the unsigned one is a dozen.
+        let (ix, iy) = (fx as i64 as usize, fy as i64 as usize);
         let (tx, ty) = ((fx - ix as f64) as f32, (fy - iy as f64) as f32);
         let i = iy * self.width + ix;
         let v = &self.values;
