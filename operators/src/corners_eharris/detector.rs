@@ -127,31 +127,18 @@ impl EHarris {
         // Candidates: arrivals at or above the last cut (never-fired locations are 0 and only
         // count while no cut exists yet, as the `max(1)` excludes them).
         let floor = self.cuts[p][y * w + x].max(1);
-        let mut candidates = [0u64; PATCH * PATCH];
-        let mut m = 0usize;
-        for &v in &values {
-            candidates[m] = v;
-            m += (v >= floor) as usize;
-        }
-        if m < n {
-            return None;
-        }
-        let candidates = &mut candidates[..m];
-        let drop = m - n;
-        let cut = if drop <= 4 {
-            // Drop the oldest few: repeated minimum, cheap for the usual handful.
-            for _ in 0..drop {
-                let (i, _) = candidates
-                    .iter()
-                    .enumerate()
-                    .min_by_key(|(_, v)| **v)
-                    .unwrap_or((0, &0));
-                candidates[i] = u64::MAX;
-            }
-            candidates.iter().copied().min().unwrap_or(u64::MAX)
+        let now = self.counter[p];
+        // Ages (events of this polarity since the arrival) of the candidates in the narrowest
+        // lanes that hold the span: twice the lanes per vector for each halving.
+        let span = now - floor;
+        let cut_age = if span <= u16::MAX as u64 {
+            nth_newest::<u16>(&values, now, floor, n)
+        } else if span <= u32::MAX as u64 {
+            nth_newest::<u32>(&values, now, floor, n)
         } else {
-            *candidates.select_nth_unstable(drop).1
-        };
+            nth_newest::<u64>(&values, now, floor, n)
+        }?;
+        let cut = now - cut_age;
         self.cuts[p][y * w + x] = cut;
         let mut rows = [0u16; PATCH];
         for (r, mask) in rows.iter_mut().enumerate() {
@@ -193,6 +180,71 @@ impl EHarris {
         let (a, b, c): (f64, f64, f64) = (a.iter().sum(), b.iter().sum(), c.iter().sum());
         a * b - c * c - self.config.k * (a + b) * (a + b)
     }
+}
+
+/// An unsigned lane type for ages: `u16`, `u32` or `u64`.
+trait Age: Copy + PartialOrd {
+    const MAX: Self;
+    /// `v` truncated to the lane (callers pass values that fit).
+    fn truncate(v: u64) -> Self;
+    /// How many of `ages` (whole chunks of 8) lie below `probe`, summed in the lane type so
+    /// that the compiler keeps the lanes narrow.
+    fn count_below(ages: &[Self], probe: Self) -> u64;
+}
+
+macro_rules! age_lane {
+    ($($t:ty),*) => {$(
+        impl Age for $t {
+            const MAX: Self = <$t>::MAX;
+            fn truncate(v: u64) -> Self {
+                v as $t
+            }
+            fn count_below(ages: &[Self], probe: Self) -> u64 {
+                let mut counts = [0 as $t; 8];
+                for chunk in ages.chunks_exact(8) {
+                    for (count, &age) in counts.iter_mut().zip(chunk) {
+                        *count += (age < probe) as $t;
+                    }
+                }
+                counts.iter().map(|&c| c as u64).sum()
+            }
+        }
+    )*};
+}
+age_lane!(u16, u32, u64);
+
+/// The age `now - arrival` of the `n`-th most recent arrival at or above `floor` among
+/// `values`, `None` when fewer than `n` arrivals are. `now - floor` must fit `T`.
+///
+/// Arrivals are distinct, so the answer is found bit by bit from the top: a bit is set when
+/// fewer than `n` ages lie below the prefix with that bit clear. These branch-free counting
+/// passes beat a quickselect on the 30 to 80 candidates of a patch, whose comparisons the
+/// branch predictor cannot guess.
+fn nth_newest<T: Age>(
+    values: &[u64; PATCH * PATCH],
+    now: u64,
+    floor: u64,
+    n: usize,
+) -> Option<u64> {
+    let mut ages = [T::MAX; PATCH * PATCH + 7];
+    let mut m = 0usize;
+    for &v in values {
+        ages[m] = T::truncate(now.wrapping_sub(v));
+        m += (v >= floor) as usize;
+    }
+    if m < n {
+        return None;
+    }
+    // Whole chunks of 8 lanes, the padding above every probe.
+    let lanes = m.next_multiple_of(8);
+    ages[m..lanes].fill(T::MAX);
+    let ages = &ages[..lanes];
+    let mut prefix = 0u64;
+    for bit in (0..u64::BITS - (now - floor).leading_zeros()).rev() {
+        let probe = T::truncate(prefix | (1 << bit));
+        prefix |= ((T::count_below(ages, probe) < n as u64) as u64) << bit;
+    }
+    Some(prefix)
 }
 
 /// For every 9-bit patch row (bit j = column j), the dot products of `kernel` with its five
