@@ -169,6 +169,7 @@ struct Params {
     max_pose_gap_us: u64,
     missing_poses: String,
     window_us: u64,
+    max_windows: u64,
 }
 
 struct EmvsOperator {
@@ -176,6 +177,10 @@ struct EmvsOperator {
     share: (usize, usize),
     windowed: bool,
     windows: TumblingWindows,
+    /// Windows to reconstruct before later events are dropped unvoted (0 = no limit).
+    max_windows: u64,
+    /// Windows reconstructed so far (not those skipped for missing poses).
+    windows_done: u64,
     trajectory: Trajectory,
     camera: Option<(CameraGeometry, Vec<[f64; 2]>)>,
     /// The whole stream's events when not windowed: (first batch time, events).
@@ -184,6 +189,11 @@ struct EmvsOperator {
 }
 
 impl EmvsOperator {
+    /// Whether `max_windows` windows are done, so that events need no longer be kept.
+    fn exhausted(&self) -> bool {
+        self.max_windows > 0 && self.windows_done >= self.max_windows
+    }
+
     fn close(&mut self, frontier: Option<u64>, out: &mut Output) -> Result<(), OpError> {
         let ready: Vec<(u64, Vec<Event>)> = if self.windowed {
             // A window is ready when the frontier passed its end and the poses cover it.
@@ -202,6 +212,9 @@ impl EmvsOperator {
             Vec::new()
         };
         for (time, mut events) in ready {
+            if self.exhausted() {
+                break;
+            }
             if events.is_empty() {
                 continue;
             }
@@ -221,6 +234,7 @@ impl EmvsOperator {
                 self.share.1,
             ) {
                 Ok(partial) => {
+                    self.windows_done += 1;
                     let value = serde_json::to_value(&partial)
                         .map_err(|e| OpError::new(format!("emvs: {e}")))?;
                     out.emit(0, time, Payload::Records(vec![Record::new(value)]));
@@ -232,6 +246,10 @@ impl EmvsOperator {
                     )));
                 }
             }
+        }
+        if self.exhausted() {
+            // Drop what later windows hold, so that they hold back no frontier.
+            self.windows.close(None);
         }
         Ok(())
     }
@@ -246,6 +264,8 @@ impl Operator for EmvsOperator {
         _out: &mut Output,
     ) -> Result<(), OpError> {
         match data {
+            // After the last window the events pass by unvoted (and unbuffered).
+            Payload::Events(_) if self.exhausted() => {}
             Payload::Events(events) => {
                 self.latest = self
                     .latest
@@ -312,6 +332,8 @@ fn build(ctx: &mut BuildContext) -> Result<Box<dyn Operator>, OpError> {
         share: plane_share(p.planes, ctx.worker, ctx.peers),
         windowed: p.window_us > 0,
         windows: TumblingWindows::new(p.window_us.max(1)),
+        max_windows: p.max_windows,
+        windows_done: 0,
         trajectory: Trajectory::default(),
         camera: None,
         whole: None,
@@ -336,6 +358,7 @@ pub fn spec() -> OperatorSpec {
     .param(ParamSpec::int("max_pose_gap_us", 100_000, "bracketing poses further apart than this are a gap, µs").range(1.0, 1e12))
     .param(ParamSpec::choice("missing_poses", &["error", "skip"], "error", "events without a pose: stop with an error naming the gap, or skip them"))
     .param(ParamSpec::int("window_us", 0, "reconstruct every window of this length, µs (0 = once, from the whole stream)").range(0.0, 1e12))
+    .param(ParamSpec::int("max_windows", 0, "windows to reconstruct; later events are dropped without voting (0 = every window; e.g. 1 when only the first cloud is used)").range(0.0, 1e12))
     .exchange(Exchange::Broadcast)
     .ordered()
 }

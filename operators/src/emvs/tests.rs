@@ -242,3 +242,42 @@ fn operators_vote_and_merge() {
     let (median, _) = depth_error(map, &camera, &box_edges());
     assert!(median <= 0.02);
 }
+
+/// Runs the voting operator (one worker) over the scan in batches and returns its records.
+fn run_windows(params: serde_json::Value) -> (Vec<(usize, u64, Payload)>, Option<u64>) {
+    let camera = CameraGeometry::davis346_ideal();
+    let (events, poses) = scan_events(&camera, &box_edges());
+    let mut op = build(&mut context_with_defaults(&spec(), params)).unwrap();
+    let mut out = Output::default();
+    op.on_data(2, 0, Payload::Camera(camera.clone()), &mut out)
+        .unwrap();
+    op.on_data(1, 0, Payload::Poses(poses), &mut out).unwrap();
+    for chunk in events.chunks(5000) {
+        let time = chunk[0].t;
+        op.on_data(0, time, Payload::Events(chunk.to_vec()), &mut out)
+            .unwrap();
+        op.on_frontier(Some(time), &mut out).unwrap();
+    }
+    let hold = op.hold();
+    op.on_frontier(None, &mut out).unwrap();
+    (out.take(), hold)
+}
+
+#[test]
+fn max_windows_stops_voting_after_the_first_windows() {
+    let camera = CameraGeometry::davis346_ideal();
+    let (events, _) = scan_events(&camera, &box_edges());
+    let span = events.last().unwrap().t - events[0].t;
+    let window_us = span / 4 + 1;
+    let base = serde_json::json!({"min_depth": 0.4, "max_depth": 1.5, "window_us": window_us});
+    let (all, _) = run_windows(base.clone());
+    assert!(all.len() >= 4, "{} windows", all.len());
+    let mut limited = base;
+    limited["max_windows"] = 1.into();
+    let (first, hold) = run_windows(limited);
+    // Only the first window, equal to the unlimited run's first, and nothing held back.
+    assert_eq!(first.len(), 1);
+    assert_eq!(first[0].1, all[0].1);
+    assert_eq!(first[0].2, all[0].2);
+    assert_eq!(hold, None);
+}

@@ -150,36 +150,3 @@ fn operator_emits_each_window_at_its_end() {
     }
     assert!(op.hold().is_none());
 }
-
-#[test]
-#[ignore]
-fn bandwidth_survey() {
-    let all = scene(1);
-    let win = window(&all, 30_000, 60_000);
-    let events: Vec<Event> = win.iter().map(|l| l.event).collect();
-    let truth: Vec<u32> = win.iter().map(|l| l.label).collect();
-    for bw in [24.0, 28.0, 32.0] {
-        for merge in [1.0, 1.5, 2.0] {
-            for kr in [1.5, 2.0, 2.5] {
-                let config = MemsConfig {
-                    bandwidth: bw,
-                    cell_size: bw,
-                    merge_distance: merge,
-                    kernel_radius: kr,
-                    ..MemsConfig::default()
-                };
-                let t = std::time::Instant::now();
-                let seg = segment(&events, &config);
-                let el = t.elapsed();
-                let acc = accuracy(&truth, &seg.labels);
-                eprintln!(
-                    "bw {bw} merge {merge} kr {kr}: modes {} F1 {:.3} iters {} {:?}",
-                    seg.modes.len(),
-                    acc.f1,
-                    seg.iterations,
-                    el
-                );
-            }
-        }
-    }
-}
