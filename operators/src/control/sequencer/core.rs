@@ -507,6 +507,7 @@ impl Sequencer {
         for c in seen {
             let Candidate {
                 centroid,
+                major,
                 minor,
                 hist,
                 ..
@@ -548,7 +549,11 @@ impl Sequencer {
                 continue;
             }
             self.record(serde_json::json!({"type": "target", "t": self.now, "object": self.started, "pixel": centroid, "xy": xy, "top": top, "short_cm": short_m * 100.0}));
-            self.track = Some(Track::new(centroid, self.now, self.p.corner_span_us));
+            // The target's reach in the image: half its diagonal, with a margin (the spans
+            // are 5..95 percentiles), never under the gate.
+            let radius = (0.55 * major.hypot(minor)).max(self.p.gate_px);
+            self.track =
+                Some(Track::new(centroid, self.now, self.p.corner_span_us).with_radius(radius));
             self.hist = hist;
             self.evs.reset();
             self.enter(Phase::Servo);

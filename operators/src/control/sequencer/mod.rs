@@ -99,3 +99,6 @@ pub fn spec() -> OperatorSpec {
         .exchange(Exchange::Single)
         .ordered()
 }
+
+#[cfg(test)]
+mod tests;

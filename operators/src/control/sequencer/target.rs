@@ -182,6 +182,10 @@ impl OrientationHistogram {
     }
 }
 
+/// Events up to this many target radii from the track are the target's (the track lags a
+/// little behind the object while the camera moves).
+const EVENT_RADIUS: f64 = 1.25;
+
 /// The target while servoing: its last position in the image and the corners that fell in
 /// its mask lately.
 #[derive(Clone, Debug)]
@@ -191,6 +195,9 @@ pub struct Track {
     pub mask: Option<[f64; 4]>,
     corners: Vec<Event>,
     pub span_us: u64,
+    /// The target's half diagonal in the image, pixels (from its extent when selected):
+    /// clusters and events farther from the track belong to other objects.
+    pub radius_px: Option<f64>,
 }
 
 impl Track {
@@ -201,7 +208,14 @@ impl Track {
             mask: None,
             corners: Vec::new(),
             span_us,
+            radius_px: None,
         }
+    }
+
+    /// Bounds the target to `radius_px` around the track (its size seen when selected).
+    pub fn with_radius(mut self, radius_px: f64) -> Self {
+        self.radius_px = (radius_px.is_finite() && radius_px > 0.0).then_some(radius_px);
+        self
     }
 
     /// Gathers the clusters of the target: the one nearest to the track within `gate_px`
@@ -229,20 +243,35 @@ impl Track {
         if d > gate_px {
             return None;
         }
-        let inside = |c: &Cluster| match self.mask {
-            Some([x0, y0, x1, y1]) => {
+        // Without a size, the last mask says what belongs to the target; with one, the
+        // distance from the track does: a mask that takes in a neighbour's cluster once grows
+        // over it for good (its events widen the next mask), biasing centroid and axis.
+        let pixel = self.pixel;
+        let within = |p: [f64; 2], r: f64| (p[0] - pixel[0]).hypot(p[1] - pixel[1]) <= r;
+        let inside = |c: &Cluster| match (self.radius_px, self.mask) {
+            (Some(r), _) => within(c.centroid, r),
+            (None, Some([x0, y0, x1, y1])) => {
                 c.centroid[0] >= x0
                     && c.centroid[0] <= x1
                     && c.centroid[1] >= y0
                     && c.centroid[1] <= y1
             }
-            None => false,
+            (None, None) => false,
+        };
+        // Events of a cluster straddling two objects: only those near the target count.
+        let keep = |e: &Event| {
+            self.radius_px
+                .is_none_or(|r| within([e.x as f64, e.y as f64], r * EVENT_RADIUS))
         };
         let events: Vec<Event> = clusters
             .iter()
             .filter(|c| std::ptr::eq(*c, nearest) || (c.events.len() >= 10 && inside(c)))
             .flat_map(|c| c.events.iter().copied())
+            .filter(keep)
             .collect();
+        if events.len() < 10 {
+            return None;
+        }
         let pct = |mut v: Vec<f64>| {
             v.sort_by(f64::total_cmp);
             let lo = v[(v.len() as f64 * 0.03) as usize];
@@ -268,26 +297,75 @@ impl Track {
         self.corners.retain(|e| e.t >= keep_from);
     }
 
-    /// The robust centroid (SAVE): the median of the target's recent corners (SALE) when
-    /// there are at least `min_corners`, averaged with the events' box centre; else that.
+    /// The robust centroid (SAVE) from the heat map of the target's recent corners (SALE),
+    /// averaged with the events' box centre; the box centre alone while there are fewer than
+    /// `min_corners` corners or fewer than 4 hot spots. (A median of the corners is no
+    /// centre: a box's corners lie on two x and two y values, the median jumps between them
+    /// as one corner fires more than its opposite.)
     pub fn robust_centroid(&self, box_centre: [f64; 2], min_corners: usize) -> [f64; 2] {
         if self.corners.len() < min_corners {
             return box_centre;
         }
-        let median = |mut v: Vec<f64>| {
-            v.sort_by(f64::total_cmp);
-            v[v.len() / 2]
-        };
-        let m = [
-            median(self.corners.iter().map(|e| e.x as f64).collect()),
-            median(self.corners.iter().map(|e| e.y as f64).collect()),
-        ];
-        [(m[0] + box_centre[0]) / 2.0, (m[1] + box_centre[1]) / 2.0]
+        match hot_spots_centre(&self.corners) {
+            Some(c) => [(c[0] + box_centre[0]) / 2.0, (c[1] + box_centre[1]) / 2.0],
+            None => box_centre,
+        }
     }
 
     pub fn corner_count(&self) -> usize {
         self.corners.len()
     }
+}
+
+/// Heat-map cell side, pixels.
+const HEAT_CELL: f64 = 4.0;
+/// A cell is hot with at least this fraction of the hottest cell's corners.
+const HOT_FRACTION: f64 = 0.1;
+
+/// The mean of the centres of the hot spots of a corner heat map (8-connected hot cells,
+/// each spot's centre the mean of its corners), every spot counted once; `None` below 4
+/// spots (a corner unseen would pull the mean). Spurious corners along the edges are sparse
+/// and stay below the threshold.
+pub fn hot_spots_centre(corners: &[Event]) -> Option<[f64; 2]> {
+    use std::collections::BTreeMap;
+    let mut cells: BTreeMap<(i32, i32), (u32, f64, f64)> = BTreeMap::new();
+    for e in corners {
+        let (x, y) = (e.x as f64, e.y as f64);
+        let key = ((x / HEAT_CELL) as i32, (y / HEAT_CELL) as i32);
+        let c = cells.entry(key).or_insert((0, 0.0, 0.0));
+        *c = (c.0 + 1, c.1 + x, c.2 + y);
+    }
+    let hottest = cells.values().map(|c| c.0).max()?;
+    let threshold = (hottest as f64 * HOT_FRACTION).max(1.0);
+    let mut hot: BTreeMap<(i32, i32), (u32, f64, f64)> = cells
+        .into_iter()
+        .filter(|(_, c)| c.0 as f64 >= threshold)
+        .collect();
+    let mut spots: Vec<[f64; 2]> = Vec::new();
+    while let Some((&start, _)) = hot.iter().next() {
+        let (mut n, mut sx, mut sy) = (0u32, 0.0, 0.0);
+        let mut stack = vec![start];
+        while let Some(k) = stack.pop() {
+            let Some((cn, cx, cy)) = hot.remove(&k) else {
+                continue;
+            };
+            (n, sx, sy) = (n + cn, sx + cx, sy + cy);
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    stack.push((k.0 + dx, k.1 + dy));
+                }
+            }
+        }
+        spots.push([sx / n as f64, sy / n as f64]);
+    }
+    if spots.len() < 4 {
+        return None;
+    }
+    let k = spots.len() as f64;
+    Some([
+        spots.iter().map(|p| p[0]).sum::<f64>() / k,
+        spots.iter().map(|p| p[1]).sum::<f64>() / k,
+    ])
 }
 
 #[cfg(test)]
@@ -368,7 +446,62 @@ mod tests {
     }
 
     #[test]
-    fn track_follows_the_nearest_cluster_and_medians_its_corners() {
+    fn hot_spots_centre_is_the_box_centre_however_often_each_corner_fires() {
+        // A 60 x 40 box centred on (150, 100); the left corners fire 5 times as often as the
+        // right ones (a median of x would sit on the left edge), plus sparse edge corners.
+        let mut corners = Vec::new();
+        let mut push = |x: u16, y: u16, n: usize| {
+            for i in 0..n {
+                corners.push(Event::new(i as u64, x + (i % 2) as u16, y, true));
+            }
+        };
+        push(120, 80, 50);
+        push(120, 120, 50);
+        push(180, 80, 10);
+        push(180, 120, 10);
+        for x in (124..178).step_by(9) {
+            push(x, 80, 1);
+        }
+        let c = hot_spots_centre(&corners).expect("four spots");
+        assert!(
+            (c[0] - 150.5).abs() < 1e-9 && (c[1] - 100.0).abs() < 1e-9,
+            "{c:?}"
+        );
+        // Two corners only: no centre.
+        assert_eq!(hot_spots_centre(&corners[..100]), None);
+        assert_eq!(hot_spots_centre(&[]), None);
+    }
+
+    #[test]
+    fn track_ignores_a_neighbour_beyond_the_target_radius() {
+        let target = Cluster {
+            id: 1,
+            centroid: [100.0, 100.0],
+            size: 404,
+            orientation_deg: None,
+            events: rect_outline(100.0, 100.0, 60.0, 40.0, 0.0),
+        };
+        // A neighbour 70 px away, inside the first mask's reach once the mask grew.
+        let neighbour = Cluster {
+            id: 2,
+            centroid: [100.0, 170.0],
+            size: 404,
+            orientation_deg: None,
+            events: rect_outline(100.0, 170.0, 40.0, 60.0, 0.0),
+        };
+        let mut t = Track::new([100.0, 100.0], 0, 50_000).with_radius(40.0);
+        t.mask = Some([0.0, 0.0, 300.0, 300.0]);
+        let (centre, events) = t
+            .update(&[target.clone(), neighbour], 30.0, 3.0, 10)
+            .expect("tracked");
+        assert_eq!(events.len(), target.events.len());
+        assert!((centre[0] - 100.0).abs() < 1.0 && (centre[1] - 100.0).abs() < 1.0);
+        let x = extent(&events).expect("extent");
+        assert!(x.angle.abs() < 0.05, "principal axis {}", x.angle);
+    }
+
+    #[test]
+    fn track_follows_the_nearest_cluster_and_centres_its_corners() {
         let c = Cluster {
             id: 3,
             centroid: [100.0, 100.0],
@@ -394,7 +527,11 @@ mod tests {
             10,
         );
         assert_eq!(t.corner_count(), 3);
-        assert_eq!(t.robust_centroid([1.0, 0.0], 3), [41.0, 60.0]);
+        // Three corners only: the box centre.
+        assert_eq!(t.robust_centroid([1.0, 0.0], 3), [1.0, 0.0]);
+        t.add_corners(&[corner(120, 80, 9)], 10);
+        // Four corners: the mean of the spots (100.25, 100), averaged with the box centre.
+        assert_eq!(t.robust_centroid([102.0, 98.0], 3), [101.125, 99.0]);
         assert_eq!(t.robust_centroid([1.0, 2.0], 5), [1.0, 2.0]);
         let mut far = Track::new([300.0, 200.0], 0, 50_000);
         assert!(far.update(&[c], 30.0, 3.0, 10).is_none());
