@@ -1,6 +1,8 @@
 //! Real-time factor of the simulated cell: one second of camera motion at 0.1 m/s over the
-//! `three_boxes` scene (events included), on one core. RTF = simulated time / wall time;
-//! the target is RTF >= 1. Run: `cargo bench -p flowgrasp-sim --bench realtime`.
+//! `three_boxes` scene (events included). RTF = simulated time / wall time; the issue's
+//! target is RTF >= 1. The renderer uses `FLOWGRASP_SIM_THREADS` threads (default: the
+//! cores, at most 4); CPU time is the whole process's. The single-render benchmarks compare
+//! one thread with the default. Run: `cargo bench -p flowgrasp-sim --bench realtime`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use flowgrasp_sim::events::{EventConfig, EventSim};
@@ -22,10 +24,10 @@ fn one_second(lighting: Lighting) -> (usize, u64) {
     (events, world.renders)
 }
 
-/// CPU time of this thread (user + system), seconds, from /proc (Linux; 10 ms ticks). The
-/// machine is shared, so wall time overstates the cost; both are reported.
-fn thread_cpu_seconds() -> Option<f64> {
-    let stat = std::fs::read_to_string("/proc/thread-self/stat").ok()?;
+/// CPU time of this process, all threads (user + system), seconds, from /proc (Linux; 10 ms
+/// ticks). The machine is shared, so wall time overstates the cost; both are reported.
+fn process_cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
     // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
     let rest = stat.rsplit_once(')')?.1;
     let fields: Vec<&str> = rest.split_whitespace().collect();
@@ -37,11 +39,11 @@ fn bench(c: &mut Criterion) {
     // One timed run first, for the figures the note reports.
     for lighting in [Lighting::Normal, Lighting::Low] {
         let start = Instant::now();
-        let cpu0 = thread_cpu_seconds();
+        let cpu0 = process_cpu_seconds();
         let (events, renders) = one_second(lighting);
         let wall = start.elapsed().as_secs_f64();
         let cpu = cpu0
-            .zip(thread_cpu_seconds())
+            .zip(process_cpu_seconds())
             .map(|(a, b)| b - a)
             .unwrap_or(f64::NAN);
         println!(
@@ -66,15 +68,31 @@ fn bench(c: &mut Criterion) {
     let camera = world.camera.true_pose(&world.arm.tcp());
     let mut frame = Frame::default();
     let mut parts = c.benchmark_group("sim_parts");
-    parts.bench_function("render_346x260_three_boxes", |b| {
-        b.iter(|| renderer.render(&world.scene, &camera, &mut frame))
-    });
+    // Two views in turn, so that every render changes most pixels (as a moving camera does).
+    let nudged = camera * nalgebra::Isometry3::translation(0.0003, 0.0, 0.0);
+    let views = [camera, nudged];
+    let threads = renderer.threads();
+    let single = Renderer::new(geometry.resolution, geometry.intrinsics).with_threads(1);
+    for (name, r) in [
+        ("render_346x260_three_boxes_1_thread".to_string(), &single),
+        (
+            format!("render_346x260_three_boxes_{threads}_threads"),
+            &renderer,
+        ),
+    ] {
+        let mut k = 0;
+        parts.bench_function(&name, |b| {
+            b.iter(|| {
+                k += 1;
+                r.render(&world.scene, &views[k % 2], &mut frame)
+            })
+        });
+    }
     let config = EventConfig::for_lighting(Lighting::Normal);
     let mut sim = EventSim::new(config, 346, 260, 7).expect("event model");
     let mut moved = Frame::default();
-    let shifted = camera * nalgebra::Isometry3::translation(0.0003, 0.0, 0.0);
     renderer.render(&world.scene, &camera, &mut frame);
-    renderer.render(&world.scene, &shifted, &mut moved);
+    renderer.render(&world.scene, &nudged, &mut moved);
     let (mut events, mut labels) = (Vec::new(), Vec::new());
     let mut t = 0u64;
     parts.bench_function("event_step_346x260", |b| {

@@ -13,6 +13,9 @@ pub struct NoiseTexture {
     inv_cell: f64,
     width: usize,
     height: usize,
+    /// Largest cell coordinates a lookup clamps to: width - 2 and height - 2.
+    max_fx: f64,
+    max_fy: f64,
     values: Vec<f32>,
 }
 
@@ -30,6 +33,8 @@ impl NoiseTexture {
             inv_cell: 1.0 / cell,
             width,
             height,
+            max_fx: (width - 2) as f64,
+            max_fy: (height - 2) as f64,
             values,
         }
     }
@@ -37,12 +42,13 @@ impl NoiseTexture {
     /// Bilinear lookup; clamps at the border.
     #[inline]
     pub fn sample(&self, x: f64, y: f64) -> f32 {
-        let fx = ((x - self.origin.0) * self.inv_cell).clamp(0.0, (self.width - 2) as f64);
-        let fy = ((y - self.origin.1) * self.inv_cell).clamp(0.0, (self.height - 2) as f64);
+        let fx = ((x - self.origin.0) * self.inv_cell).clamp(0.0, self.max_fx);
+        let fy = ((y - self.origin.1) * self.inv_cell).clamp(0.0, self.max_fy);
         // Through i64: fx, fy are clamped to >= 0 (NaN gives 0 either way), and the signed
-        // conversion is one instruction where the unsigned one is a dozen.
-        let (ix, iy) = (fx as i64 as usize, fy as i64 as usize);
-        let (tx, ty) = ((fx - ix as f64) as f32, (fy - iy as f64) as f32);
+        // conversions are one instruction each where the unsigned ones take a dozen.
+        let (jx, jy) = (fx as i64, fy as i64);
+        let (tx, ty) = ((fx - jx as f64) as f32, (fy - jy as f64) as f32);
+        let (ix, iy) = (jx as usize, jy as usize);
         let i = iy * self.width + ix;
         let v = &self.values;
         let top = v[i] + (v[i + 1] - v[i]) * tx;
