@@ -1,12 +1,13 @@
 //! Collision volumes of the Barrett hand and their test against the objects.
 //!
 //! The hand is approximated by a box for the palm and one capsule per finger, in the TCP
-//! frame (tool z along the approach, the TCP at the fingertips' centre, as in `grasp`):
-//! each finger runs from its knuckle on the palm's lower face down to its tip in the closing
-//! plane z = 0, where `finger_ray` puts it for the current spread and aperture. The sizes are
-//! rough BH8 proportions (palm about 9 cm across, fingers about 2.5 cm wide and 10 cm from
-//! knuckle to tip), not a CAD model: enough to tell an approach that passes beside an object
-//! from one that pushes through it.
+//! frame (tool z along the approach, the TCP at the fingertips' centre, as in `grasp`).
+//! Each finger stands parallel to the approach axis, from its tip in the closing plane z = 0
+//! (where `finger_ray` puts it for the current spread and aperture) up by the finger length:
+//! `grasp` sweeps whole fingers in that plane, so the finger is where its tip is. The sizes
+//! are rough BH8 proportions (palm about 9 cm across, fingers about 2.5 cm wide and 10 cm
+//! long), not a CAD model: enough to tell an approach that passes beside an object from one
+//! that lands on or pushes through it.
 
 use super::grasp::finger_ray;
 use crate::scene::SceneObject;
@@ -16,12 +17,10 @@ use parry3d_f64::shape::{Capsule, Cuboid};
 
 /// Half extents of the palm box (x, y: across; z: height), metres.
 pub const PALM_HALF: [f64; 3] = [0.045, 0.045, 0.04];
-/// Height of the knuckles (the palm's lower face) above the closing plane, metres.
+/// Height of the palm's lower face above the closing plane (the fingers' length), metres.
 pub const FINGER_LENGTH: f64 = 0.10;
 /// Finger capsule radius, metres.
 pub const FINGER_RADIUS: f64 = 0.0125;
-/// Distance of the knuckles from the palm's centre along the closing axis, metres.
-pub const KNUCKLE_OFFSET: f64 = 0.025;
 
 /// A part of the hand.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -62,10 +61,9 @@ impl HandVolumes {
             Cuboid::new(PALM_HALF.into()),
         );
         let fingers = std::array::from_fn(|i| {
-            let (knuckle, _) = finger_ray(i, spread, 2.0 * KNUCKLE_OFFSET);
             let (tip, _) = finger_ray(i, spread, aperture);
             Capsule::new(
-                Point3::new(knuckle.x, knuckle.y, -FINGER_LENGTH),
+                Point3::new(tip.x, tip.y, -FINGER_LENGTH),
                 Point3::new(tip.x, tip.y, 0.0),
                 FINGER_RADIUS,
             )
@@ -158,11 +156,22 @@ mod tests {
     #[test]
     fn lowering_the_palm_into_the_box_is_a_palm_collision() {
         let volumes = HandVolumes::new(0.0, 0.30);
-        // Palm's lower face 1 cm under the box top (0.10 m): the knuckles are in the box too.
+        // Palm's lower face 1 cm under the box top (0.10 m); the open fingers stand beside it.
         let tcp = hand(0.7, 0.0, 0.10 - FINGER_LENGTH - 0.01, 90.0);
         assert_eq!(
             volumes.parts_touching(&tcp, 0.30, &boxed()),
-            HandPart::ALL.to_vec()
+            vec![HandPart::Palm]
+        );
+        // Closed to 8 cm around the 10 cm side, the fingers are in the box too.
+        let closed = HandVolumes::new(0.0, 0.08);
+        let tcp = hand(0.7, 0.0, 0.05, 90.0);
+        assert_eq!(
+            closed.parts_touching(&tcp, 0.08, &boxed()),
+            vec![
+                HandPart::Finger(1),
+                HandPart::Finger(2),
+                HandPart::Finger(3)
+            ]
         );
         // Fingertips 2 cm above the box's top face: clear.
         let tcp = hand(0.7, 0.0, 0.12, 90.0);
