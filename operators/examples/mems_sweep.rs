@@ -142,6 +142,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             row.sweep, row.value, row.time_per_event_us, row.iterations, row.f1, e
         );
     }
+    explain_alpha(&labeled, &MemsConfig::default());
     plot(&rows, &out_dir.join("mems_sweep.png"))?;
     println!(
         "wrote {} and {}",
@@ -149,6 +150,45 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         out_dir.join("mems_sweep.png").display()
     );
     Ok(())
+}
+
+/// Why the alpha of fewest iterations is the scene's, not the paper's 0.35. Near a mode
+/// whose events spread with variance s^2 along an axis, a Gaussian kernel of bandwidth h moves
+/// the error e to e (1 - (1 + alpha) h^2 / (s^2 + h^2)): one step converges at
+/// alpha* = s^2 / h^2, and the iteration diverges from alpha = 1 + 2 s^2 / h^2 on. The
+/// slowest axis sets the iterations, the narrowest the divergence. Prints both from the
+/// labelled events of the first 30 ms window (per object and axis, in the segmenter's units).
+fn explain_alpha(labeled: &[flowgrasp_engine::payload::LabeledEvent], config: &MemsConfig) {
+    let h2 = config.bandwidth * config.bandwidth;
+    let scale = config.time_scale * 1e-3;
+    let mut labels: Vec<u32> = labeled.iter().map(|l| l.label).filter(|&l| l > 0).collect();
+    labels.sort_unstable();
+    labels.dedup();
+    println!(
+        "alpha* = s^2/h^2 per axis (x, y, t) of each object, h = {}:",
+        config.bandwidth
+    );
+    for label in labels {
+        let points: Vec<[f64; 3]> = labeled
+            .iter()
+            .filter(|l| l.label == label && l.event.t < 30_000)
+            .map(|l| [l.event.x as f64, l.event.y as f64, l.event.t as f64 * scale])
+            .collect();
+        let n = points.len().max(1) as f64;
+        let ratio: Vec<f64> = (0..3)
+            .map(|k| {
+                let mean = points.iter().map(|p| p[k]).sum::<f64>() / n;
+                points.iter().map(|p| (p[k] - mean).powi(2)).sum::<f64>() / n / h2
+            })
+            .collect();
+        println!(
+            "  object {label}: alpha* {:.2} {:.2} {:.2}, diverges from {:.2}",
+            ratio[0],
+            ratio[1],
+            ratio[2],
+            1.0 + 2.0 * ratio.iter().cloned().fold(f64::INFINITY, f64::min)
+        );
+    }
 }
 
 /// Two panels, 400 x 300 each: time per event (blue, scaled to the panel's maximum) and F1

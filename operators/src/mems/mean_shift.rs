@@ -3,6 +3,14 @@
 //! paper's two speed-ups: strategy 1 moves each point by `(1 + alpha)` times the mean-shift
 //! vector (`x' = mean + alpha m`), strategy 2 keeps every `beta`-th event.
 //!
+//! `alpha` is the paper's (its equation for x'), but its best value belongs to the data, not
+//! the method: near a mode whose events spread with variance s^2 along an axis, each step
+//! scales the error by 1 - (1 + alpha) h^2 / (s^2 + h^2) (h the bandwidth), so the fewest
+//! iterations come near alpha = s^2 / h^2 of the widest axes, and divergence from
+//! 1 + 2 s^2 / h^2 of the narrowest (time here, so just above 1). The simulated three-object
+//! scene needs fewest iterations at 0.55-0.6 where the paper's recordings had 0.35; the
+//! `mems_sweep` example prints the sweep and these ratios.
+//!
 //! Seeds and kernel sums use a grid of cells (side = `cell_size`): seeds start at the
 //! centroids of the cells holding at least `min_seed_count` events (scikit-learn's bin
 //! seeding), and each kernel sum runs over the cells within `kernel_radius` bandwidths,

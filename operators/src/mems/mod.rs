@@ -160,7 +160,7 @@ pub fn spec() -> OperatorSpec {
     .output(PortSpec::new("labels", PortKind::Labels, "every event of each window with its cluster id (0 = noise)"))
     .param(ParamSpec::float("bandwidth", 32.0, "Gaussian kernel sigma, pixels (about half an object's size: event clouds of boxes are hollow outlines)").range(0.5, 500.0))
     .param(ParamSpec::float("time_scale", 1.0, "pixels per millisecond of event time").range(0.0, 1000.0))
-    .param(ParamSpec::float("alpha", 0.35, "strategy 1: x' = mean + alpha * shift (paper best 0.35; diverges near 1)").range(0.0, 1.0))
+    .param(ParamSpec::float("alpha", 0.35, "strategy 1: x' = mean + alpha * shift, as in the paper (its best 0.35 is its data's: the fewest iterations come near s^2/h^2, the objects' spread s against the bandwidth h, 0.55-0.6 on the simulated three-object scene; diverges near 1; see the mems_sweep example)").range(0.0, 1.0))
     .param(ParamSpec::int("beta", 2, "strategy 2: keep every beta-th event").range(1.0, 1000.0))
     .param(ParamSpec::float("tolerance", 0.1, "converged when the shift is below this, pixels").range(1e-6, 100.0))
     .param(ParamSpec::int("max_iterations", 100, "mean-shift iterations per seed at most").range(1.0, 10000.0))
