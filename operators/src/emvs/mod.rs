@@ -94,6 +94,7 @@ pub fn vote_window(
         config.max_depth,
     );
     let w = camera.resolution.width as usize;
+    let mut pixels: Vec<u32> = Vec::with_capacity(config.packet_size.max(1));
     for packet in events.chunks(config.packet_size.max(1)) {
         let middle = packet[packet.len() / 2].t;
         let pose = match trajectory.at(middle, config.max_pose_gap_us) {
@@ -101,11 +102,17 @@ pub fn vote_window(
             Err(_) if config.skip_missing_poses => continue,
             Err(gap) => return Err(gap),
         };
-        let rays = packet
-            .iter()
-            .filter(|e| camera.resolution.contains(e.x, e.y))
-            .map(|e| bearings[e.y as usize * w + e.x as usize]);
-        dsi.vote_packet(&pose, rays);
+        // In pixel order: neighbouring pixels' rays vote into neighbouring voxels, so that
+        // consecutive rays find their voxels in cache (the DSI is far larger than it).
+        pixels.clear();
+        pixels.extend(
+            packet
+                .iter()
+                .filter(|e| camera.resolution.contains(e.x, e.y))
+                .map(|e| e.y as u32 * w as u32 + e.x as u32),
+        );
+        pixels.sort_unstable();
+        dsi.vote_packet(&pose, pixels.iter().map(|&i| bearings[i as usize]));
     }
     let (confidence, plane) = dsi.maxima();
     Ok(PartialMaxima {
