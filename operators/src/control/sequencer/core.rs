@@ -125,6 +125,9 @@ pub struct Sequencer {
     out: Emitted,
 }
 
+/// Orientation samples are taken while the target is this close to the image centre, pixels.
+const CENTRAL_PX: f64 = 25.0;
+
 fn near(a: [f64; 2], b: [f64; 2], r: f64) -> bool {
     (a[0] - b[0]).hypot(a[1] - b[1]) < r
 }
@@ -394,8 +397,12 @@ impl Sequencer {
         track.pixel = pixel;
         // Orientation samples only while the motion is mostly the circular dither (a straight
         // motion hides the edges parallel to it and biases the PCA).
+        // And only near the image centre: off-centre, the camera sees the object's side
+        // faces, whose edges skew the PCA by a few degrees.
         let (tw, _) = self.servo_twist;
-        if let Some(a) = angle.filter(|_| tw[0].hypot(tw[1]) < self.p.dither_speed) {
+        let k = camera.intrinsics;
+        let central = (pixel[0] - k.cx).hypot(pixel[1] - k.cy) <= CENTRAL_PX;
+        if let Some(a) = angle.filter(|_| central && tw[0].hypot(tw[1]) < self.p.dither_speed) {
             self.hist.add(image_angle_to_world_yaw(&cam, a));
         }
         let axis = self.hist.robust().filter(|_| self.hist.count() >= 5);

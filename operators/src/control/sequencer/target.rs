@@ -144,15 +144,26 @@ impl Candidates {
 }
 
 /// The 61-bin, 3-degree orientation histogram over [-90, 90] degrees (paper, "Grasping Plan").
+/// Each bin also sums its samples' offsets from its centre, so that the robust orientation
+/// (the fullest bin) is refined to its samples' mean instead of the bin centre: the bins
+/// alone quantise the grasp angle by up to 1.5 degrees.
 #[derive(Clone, Debug)]
 pub struct OrientationHistogram {
     bins: [u32; 61],
+    offsets: [f64; 61],
 }
 
 impl Default for OrientationHistogram {
     fn default() -> Self {
-        OrientationHistogram { bins: [0; 61] }
+        OrientationHistogram {
+            bins: [0; 61],
+            offsets: [0.0; 61],
+        }
     }
+}
+
+fn bin_centre(i: usize) -> f64 {
+    (i as f64 * 3.0 - 90.0).to_radians()
 }
 
 impl OrientationHistogram {
@@ -161,24 +172,27 @@ impl OrientationHistogram {
             return;
         }
         let deg = wrap_half_pi(yaw).to_degrees();
-        let i = ((deg + 90.0) / 3.0).round().clamp(0.0, 60.0) as usize;
+        // +90 folds onto -90 (the same axis).
+        let i = match ((deg + 90.0) / 3.0).round().clamp(0.0, 60.0) as usize {
+            60 => 0,
+            i => i,
+        };
         self.bins[i] += 1;
+        self.offsets[i] += wrap_half_pi(yaw - bin_centre(i));
     }
 
     pub fn count(&self) -> u32 {
         self.bins.iter().sum()
     }
 
-    /// The fullest bin's centre, radians (ties: the lower bin), folding +90 onto -90.
+    /// The fullest bin (ties: the lower bin), refined to the mean of its samples, radians.
     pub fn robust(&self) -> Option<f64> {
-        let mut folded = self.bins;
-        folded[0] += folded[60];
-        folded[60] = 0;
-        let (i, &n) = folded
+        let (i, &n) = self
+            .bins
             .iter()
             .enumerate()
             .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(&a.0)))?;
-        (n > 0).then(|| (i as f64 * 3.0 - 90.0).to_radians())
+        (n > 0).then(|| wrap_half_pi(bin_centre(i) + self.offsets[i] / n as f64))
     }
 }
 
@@ -438,11 +452,15 @@ mod tests {
         for a in [10.0, 10.5, 11.0, 40.0, f64::NAN] {
             h.add(f64::to_radians(a));
         }
-        assert!((h.robust().expect("bin").to_degrees() - 12.0).abs() < 1e-9);
+        // The 12-degree bin, refined to its samples' mean.
+        assert!((h.robust().expect("bin").to_degrees() - 10.75).abs() < 1e-9);
         let mut h = OrientationHistogram::default();
         h.add(89.9f64.to_radians());
         h.add(-89.9f64.to_radians());
-        assert!((h.robust().expect("bin").to_degrees() + 90.0).abs() < 1e-9);
+        h.add(-89.0f64.to_radians());
+        // The same axis either side of +-90: the mean of -90.1, -89.9 and -89 degrees.
+        let a = h.robust().expect("bin").to_degrees();
+        assert!((a + 89.666_666_666_666_67).abs() < 1e-9, "{a}");
     }
 
     #[test]
