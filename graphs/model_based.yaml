@@ -7,14 +7,15 @@ name: model_based
 nodes:
   - id: cell
     op: sim.cell
-    # Start 8 cm off-axis in y so the camera (8 cm beside the hand) looks at the region's
-    # centre. Mounting errors: the paper's sources ("the camera is not installed exactly
+    # The scan (a 10 cm square, see the sequencer) starts here so that its middle, EMVS's
+    # reference view, puts the camera (8 cm beside the hand) 85 cm above the region's centre:
+    # high enough to see the whole region in that one view. Mounting errors: the paper's sources ("the camera is not installed exactly
     # parallel to the work plane", camera-gripper offset), at a fraction of a degree / mm.
     params:
       scene: three_boxes
       seed: 7
       lighting: normal
-      start_pose: [0.70, 0.08, 0.50, 0.0]
+      start_pose: [0.60, 0.18, 0.70, 0.0]
       tilt_deg: [0.4, -0.3]
       offset_m: [0.002, -0.0015, 0.0]
       duration_s: 100
@@ -22,16 +23,17 @@ nodes:
     op: noise.background_activity
     inputs: { events: cell.events }
     params: { dt_us: 2000 }
-  # Scan stage: the sequencer moves the camera in a line; e-Harris corners of the scan go
-  # into EMVS (one window = the scan), then outlier removal, Euclidean clustering and the
-  # inexact-model (unit cube) registration per cluster.
-  - id: corners
-    op: corners.eharris
-    inputs: { events: denoise.events }
+  # Scan stage: the sequencer moves the camera along a square of straight legs; EMVS over one
+  # window = the scan, then outlier removal, Euclidean clustering and the inexact-model
+  # registration per cluster. EMVS votes all (denoised) events, not only e-Harris corner
+  # events as the paper does: in the simulated cell e-Harris fires along the whole of each
+  # moving edge, and those sparse rays leave the DSI ambiguous (on the single box, kept
+  # top-face pixels had a median depth error of -16 mm with corner events against 1.4 mm
+  # with all events).
   - id: emvs
     op: emvs
-    inputs: { events: corners.corners, poses: cell.poses, camera: cell.camera }
-    params: { window_us: 2000000, min_depth: 0.3, max_depth: 1.2, planes: 100, missing_poses: skip }
+    inputs: { events: denoise.events, poses: cell.poses, camera: cell.camera }
+    params: { window_us: 4000000, min_depth: 0.4, max_depth: 1.1, planes: 150, missing_poses: skip }
   - id: depth
     op: emvs.merge
     inputs: { partial: emvs.partial }
@@ -42,7 +44,7 @@ nodes:
   - id: clusters
     op: cloud.cluster
     inputs: { cloud: outliers.cloud }
-    params: { tolerance: 0.03, min_size: 4 }
+    params: { tolerance: 0.03, min_size: 20 }
   - id: register
     op: register.inexact_model
     inputs: { clusters: clusters.clusters }
@@ -52,7 +54,7 @@ nodes:
       robot_state: cell.robot_state
       camera: cell.camera
       objects: register.objects
-    params: { mode: model_based }
+    params: { mode: model_based, explore_s: 4.0, explore_speed: 0.1 }
   - id: arm
     op: sim.robot
     inputs: { commands: sequencer.commands }

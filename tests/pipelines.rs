@@ -75,7 +75,10 @@ fn model_free_grasps_and_places_the_single_box() {
 }
 
 #[test]
-#[ignore = "the scan's EMVS corner cloud registers as small cubes off the box (see the pipelines report); PBVS, retries and skips work"]
+#[cfg_attr(
+    debug_assertions,
+    ignore = "closed-loop simulation: run with --release"
+)]
 fn model_based_grasps_and_places_the_single_box() {
     let dir = tempfile::tempdir().expect("tempdir");
     let records = run(
@@ -83,5 +86,8 @@ fn model_based_grasps_and_places_the_single_box() {
         dir.path(),
         &["cell.scene=single", "cell.duration_s=60"],
     );
-    assert_placed_within(&records, 1.5, 12.0);
+    // Measured 0.90 cm and 0.14 deg (seed 7); most of e_gp is the cell's stated camera
+    // mounting error (tilt and offset against the nominal hand-eye transform, about 8 mm at
+    // the scan's 72 cm depth), which no step of the pipeline calibrates.
+    assert_placed_within(&records, 1.5, 2.0);
 }

@@ -125,6 +125,28 @@ pub struct Sequencer {
     out: Emitted,
 }
 
+/// Direction of the exploration move (tool frame) at `fraction` of it. Model-free: along x
+/// and back (depth of the scene). Model-based: a square, x, y, -x, -y, so that every edge
+/// of the objects moves across its own direction during one leg: edges parallel to a single
+/// linear move fire no events, a corner there looks like an edge to e-Harris, and its rays
+/// have no parallax for EMVS.
+fn scan_direction(model_based: bool, fraction: f64) -> nalgebra::Vector3<f64> {
+    use nalgebra::Vector3;
+    if !model_based {
+        return if fraction < 0.5 {
+            Vector3::x()
+        } else {
+            -Vector3::x()
+        };
+    }
+    match (fraction * 4.0).floor() as i64 {
+        ..=0 => Vector3::x(),
+        1 => Vector3::y(),
+        2 => -Vector3::x(),
+        _ => -Vector3::y(),
+    }
+}
+
 fn near(a: [f64; 2], b: [f64; 2], r: f64) -> bool {
     (a[0] - b[0]).hypot(a[1] - b[1]) < r
 }
@@ -671,8 +693,9 @@ impl Sequencer {
                     };
                     return self.go_home(next);
                 }
-                let sign = if e < p.explore_s / 2.0 { 1.0 } else { -1.0 };
-                let x = tcp.rotation * nalgebra::Vector3::x() * (sign * p.explore_speed);
+                let x = tcp.rotation
+                    * scan_direction(self.model_based, e / p.explore_s)
+                    * p.explore_speed;
                 self.out
                     .commands
                     .push(speedl(self.now, [x.x, x.y, 0.0, 0.0, 0.0, 0.0], p.hold_s));
