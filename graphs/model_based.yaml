@@ -1,7 +1,7 @@
 # The paper's model-based pipeline (Algorithm "Model-based Grasping Framework")
 # in the simulated cell. Run: flowgrasp run graphs/model_based.yaml
 # Experiments: --set cell.scene=sizes, --set cell.lighting=low, --set cell.seed=N
-# (scripts/experiments.sh runs the set for 5 seeds and writes the summary table).
+# (`flowgrasp experiments` runs graphs/experiments.yaml for 5 seeds and writes the summary).
 version: 1
 name: model_based
 nodes:
@@ -56,10 +56,12 @@ nodes:
   - id: arm
     op: sim.robot
     inputs: { commands: sequencer.commands }
+  # One readable line per phase, target, attempt and skip on stderr (servo debug records
+  # left out); the metrics stay JSON lines on stdout.
   - id: progress
-    op: sink.jsonl
+    op: sink.log
     inputs: { in: sequencer.progress }
-    params: { path: "-" }
+    params: { path: "-", skip: servo }
   - id: estimates
     op: sink.jsonl
     inputs: { in: register.objects }

@@ -1,7 +1,7 @@
 # The paper's model-free pipeline (Algorithm "Purely Event-based Multiple-object Grasping")
 # in the simulated cell. Run: flowgrasp run graphs/model_free.yaml
 # Experiments: --set cell.scene=sizes|shapes, --set cell.lighting=low, --set cell.seed=N
-# (scripts/experiments.sh runs the set for 5 seeds and writes the summary table).
+# (`flowgrasp experiments` runs graphs/experiments.yaml for 5 seeds and writes the summary).
 version: 1
 name: model_free
 nodes:
@@ -54,10 +54,12 @@ nodes:
   - id: arm
     op: sim.robot
     inputs: { commands: sequencer.commands }
+  # One readable line per phase, target, attempt and skip on stderr (servo debug records
+  # left out); the metrics stay JSON lines on stdout.
   - id: progress
-    op: sink.jsonl
+    op: sink.log
     inputs: { in: sequencer.progress }
-    params: { path: "-" }
+    params: { path: "-", skip: servo }
   - id: metrics
     op: sink.jsonl
     inputs: { in: cell.metrics }

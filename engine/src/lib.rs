@@ -12,6 +12,7 @@ pub mod plugin;
 pub mod recording;
 pub mod registry;
 pub mod replay;
+pub mod results;
 pub mod runtime;
 pub mod spec;
 
@@ -22,4 +23,5 @@ pub use operator::{Operator, Output, Source, SourceOutput, SourceStatus};
 pub use payload::{Payload, PortKind};
 pub use plugin::BuildContext;
 pub use registry::Registry;
+pub use results::Results;
 pub use spec::{Delivery, Exchange, OperatorSpec, ParamSpec, PortSpec};

@@ -1,6 +1,7 @@
 //! What a plugin's constructor sees when the engine builds its node on a worker.
 
 use crate::OpError;
+use crate::results::Results;
 use serde::de::DeserializeOwned;
 use std::any::Any;
 use std::cell::RefCell;
@@ -56,6 +57,8 @@ pub struct BuildContext {
     /// Hash of the graph (after `--set` overrides), recorded in native recordings.
     pub graph_hash: u64,
     pub shared: SharedState,
+    /// Where the node publishes its contribution to the run's result (see `results`).
+    pub results: Results,
 }
 
 impl BuildContext {
@@ -79,6 +82,7 @@ impl BuildContext {
             base_dir: PathBuf::from("."),
             graph_hash: 0,
             shared: SharedState::default(),
+            results: Results::detached(node),
         }
     }
 }

@@ -5,6 +5,7 @@
 use crate::dataflow::{self, Monitor, NodeStats, WorkerRun};
 use crate::graph::ValidatedGraph;
 use crate::registry::Registry;
+use crate::results::{self, Section, TextBlock};
 use std::rc::Rc;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -65,11 +66,23 @@ pub struct RunSummary {
     pub wall: Duration,
     /// Node errors, in worker order; the run failed when this is not empty.
     pub errors: Vec<String>,
+    /// Named JSON sections and text blocks the nodes published (merged as `results`
+    /// describes: graph order, then worker, first publisher of a section name wins).
+    pub sections: Vec<Section>,
+    pub texts: Vec<TextBlock>,
 }
 
 impl RunSummary {
     pub fn ok(&self) -> bool {
         self.errors.is_empty()
+    }
+
+    /// The section `name`, if a node published it.
+    pub fn section(&self, name: &str) -> Option<&serde_json::Value> {
+        self.sections
+            .iter()
+            .find(|s| s.name == name)
+            .map(|s| &s.value)
     }
 }
 
@@ -115,18 +128,19 @@ pub fn run(
             dataflow::build(scope, &shared_graph, &registry, &run, &monitor, &probe);
         });
         while worker.step_or_park(None) {}
-        let run = Rc::try_unwrap(run).unwrap_or_default();
-        run.into_parts()
+        run.take_parts()
     })?;
     let mut errors = Vec::new();
     let mut stats = vec![NodeStats::default(); graph.nodes.len()];
+    let mut contributions = Vec::new();
     for result in guards.join() {
         match result {
-            Ok((worker_errors, worker_stats)) => {
-                errors.extend(worker_errors);
-                for (total, s) in stats.iter_mut().zip(&worker_stats) {
+            Ok(parts) => {
+                errors.extend(parts.errors);
+                for (total, s) in stats.iter_mut().zip(&parts.stats) {
                     total.merge(s);
                 }
+                contributions.extend(parts.results);
             }
             Err(e) => errors.push(format!("a worker stopped: {e}")),
         }
@@ -137,6 +151,7 @@ pub fn run(
         started.elapsed().as_secs_f64(),
         errors.len()
     );
+    let (sections, texts) = results::merge(contributions);
     Ok(RunSummary {
         nodes: graph
             .nodes
@@ -152,5 +167,7 @@ pub fn run(
         event_time: options.monitor.event_time(),
         wall: started.elapsed(),
         errors,
+        sections,
+        texts,
     })
 }

@@ -18,6 +18,7 @@ pub mod per_batch;
 pub mod register_inexact_model;
 pub mod sae;
 pub mod sink_count;
+pub mod sink_log;
 pub mod spatial;
 pub mod synthetic;
 #[cfg(test)]
@@ -31,6 +32,7 @@ pub fn register(registry: &mut Registry) {
     registry.register(window::tumbling_spec());
     registry.register(window::sliding_spec());
     registry.register(sink_count::spec());
+    registry.register(sink_log::spec());
     registry.register(noise_background_activity::spec());
     registry.register(corners_eharris::spec());
     registry.register(mems::spec());

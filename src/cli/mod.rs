@@ -2,12 +2,14 @@
 //! bad graph.
 
 mod catalogue;
+mod experiments;
 mod files;
 pub mod logging;
 mod progress;
 mod report;
 mod run;
 mod sim;
+mod summary_table;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -52,6 +54,8 @@ pub struct Cli {
 enum Command {
     /// Run a graph file.
     Run(run::RunArgs),
+    /// Run an experiment set (graphs + overrides) for several seeds and summarise the reports.
+    Experiments(experiments::ExperimentsArgs),
     /// Check graph files and report every problem.
     Check {
         /// Graph files (YAML).
@@ -97,6 +101,7 @@ enum Command {
 pub fn dispatch(cli: Cli) -> Result<(), Failure> {
     match cli.command {
         Command::Run(args) => run::run(args),
+        Command::Experiments(args) => experiments::run(args),
         Command::Check { graphs, set } => run::check(&graphs, &set),
         Command::Operators => catalogue::list(),
         Command::Describe { name } => catalogue::describe(&name),

@@ -1,6 +1,6 @@
 //! `flowgrasp run` and `flowgrasp check`.
 
-use super::{Failure, progress, report};
+use super::{Failure, experiments, progress, report};
 use clap::Args;
 use flowgrasp_engine::graph;
 use flowgrasp_engine::runtime::{self, Cluster, RunOptions};
@@ -42,10 +42,18 @@ fn load(
     graph::load(path, registry, set).map_err(|diags| Failure::usage(diags.to_string()))
 }
 
+/// Checks graph files, and experiment sets (every experiment's graph with its overrides).
 pub fn check(graphs: &[PathBuf], set: &[String]) -> Result<(), Failure> {
     let registry = flowgrasp::registry();
     let mut problems = String::new();
     for path in graphs {
+        if experiments::is_set_file(path) {
+            match experiments::check_set(path, &registry, set) {
+                Ok(n) => println!("{}: ok ({n} experiments)", path.display()),
+                Err(e) => problems.push_str(&e.message),
+            }
+            continue;
+        }
         match graph::load(path, &registry, set) {
             Ok(g) => println!("{}: ok ({} nodes)", path.display(), g.nodes.len()),
             Err(diags) => problems.push_str(&diags.to_string()),
@@ -108,6 +116,7 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
     let summary =
         result.map_err(|e| Failure::runtime(format!("error: cannot start the workers: {e}")))?;
     eprintln!("{}", report::summary_line(&summary));
+    eprint!("{}", report::text_blocks(&summary));
     if args.stats {
         eprint!("{}", report::stats_table(&summary));
     }

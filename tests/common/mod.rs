@@ -46,3 +46,13 @@ pub fn replay_graph(source_op: &str, input: &str, extra: &str, out: &str) -> Str
         "version: 1\nname: t\nnodes:\n  - id: src\n    op: {source_op}\n    params: {{ path: {input}{extra} }}\n  - id: log\n    op: sink.jsonl\n    inputs: {{ in: src.events }}\n    params: {{ path: {out} }}\n  - id: n\n    op: sink.count\n    inputs: {{ in: src.events }}\n"
     )
 }
+
+/// A closed loop that grasps from ground truth: the cell's true object poses go straight
+/// into the model-based sequencer (no perception), on a coarse 8x binned camera, so a whole
+/// pick and place of `scene` takes about a second. Progress lines go to stderr and the
+/// cell's metrics to `metrics.jsonl` beside the graph.
+pub fn ground_truth_graph(scene: &str) -> String {
+    format!(
+        "version: 1\nname: ground_truth\nnodes:\n  - id: cell\n    op: sim.cell\n    params: {{ scene: {scene}, binning: 8, duration_s: 30, labels: false }}\n  - id: sequencer\n    op: task.sequencer\n    inputs: {{ robot_state: cell.robot_state, camera: cell.camera, objects: cell.objects }}\n    params: {{ mode: model_based }}\n  - id: arm\n    op: sim.robot\n    inputs: {{ commands: sequencer.commands }}\n  - id: progress\n    op: sink.log\n    inputs: {{ in: sequencer.progress }}\n    params: {{ skip: servo }}\n  - id: metrics\n    op: sink.jsonl\n    inputs: {{ in: cell.metrics }}\n    params: {{ path: metrics.jsonl }}\n"
+    )
+}

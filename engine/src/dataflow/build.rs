@@ -51,6 +51,7 @@ pub fn build<'s>(
             base_dir: graph.base_dir.clone(),
             graph_hash: graph.hash,
             shared: shared.clone(),
+            results: run.results_for(index, &node.id, scope.index()),
         };
         let outputs = node.output_kinds.len();
         let tagged: TaggedStream<'s> = match &spec.constructor {

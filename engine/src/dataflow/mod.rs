@@ -9,7 +9,7 @@ mod source_node;
 mod stats;
 
 pub use build::build;
-pub use stats::{Monitor, NodeStats, WorkerRun};
+pub use stats::{Monitor, NodeStats, WorkerParts, WorkerRun};
 
 use crate::payload::Payload;
 use timely::dataflow::Stream;

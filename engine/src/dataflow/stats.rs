@@ -1,7 +1,9 @@
 //! What a run measures: per-node counts and processing time, and the process-wide progress
 //! counters the CLI's progress bar reads.
 
+use crate::results::{Contribution, Results};
 use std::cell::RefCell;
+use std::rc::Rc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 
@@ -59,11 +61,20 @@ impl NodeStats {
     }
 }
 
-/// State of one worker's run: node errors and node statistics.
+/// State of one worker's run: node errors, node statistics and what nodes published.
 #[derive(Debug, Default)]
 pub struct WorkerRun {
     pub(crate) errors: RefCell<Vec<String>>,
     pub(crate) stats: RefCell<Vec<NodeStats>>,
+    results: Rc<RefCell<Vec<Contribution>>>,
+}
+
+/// What one worker hands back at the end of a run.
+#[derive(Debug, Default)]
+pub struct WorkerParts {
+    pub errors: Vec<String>,
+    pub stats: Vec<NodeStats>,
+    pub results: Vec<Contribution>,
 }
 
 impl WorkerRun {
@@ -71,6 +82,7 @@ impl WorkerRun {
         WorkerRun {
             errors: RefCell::new(Vec::new()),
             stats: RefCell::new(vec![NodeStats::default(); nodes]),
+            results: Rc::default(),
         }
     }
 
@@ -87,7 +99,18 @@ impl WorkerRun {
         }
     }
 
-    pub fn into_parts(self) -> (Vec<String>, Vec<NodeStats>) {
-        (self.errors.into_inner(), self.stats.into_inner())
+    /// The handle node `index` (id `node`) publishes its results through on `worker`.
+    pub(crate) fn results_for(&self, index: usize, node: &str, worker: usize) -> Results {
+        Results::new(index, node, worker, self.results.clone())
+    }
+
+    /// Takes the errors, statistics and contributions (the nodes' handles may still be
+    /// alive: what they published is taken, not copied).
+    pub fn take_parts(&self) -> WorkerParts {
+        WorkerParts {
+            errors: self.errors.take(),
+            stats: self.stats.take(),
+            results: self.results.take(),
+        }
     }
 }

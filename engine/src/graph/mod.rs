@@ -48,6 +48,12 @@ impl ValidatedGraph {
     }
 }
 
+/// Parses YAML text into JSON the way graph parameters are read (for the CLI's other YAML
+/// files, such as experiment sets).
+pub fn yaml_to_json(text: &str) -> Result<serde_json::Value, String> {
+    parse::parse_override_value(text)
+}
+
 /// Parses and checks graph text. `file` names it in diagnostics; relative paths in
 /// parameters resolve against `base_dir`.
 pub fn load_str(

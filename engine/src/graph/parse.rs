@@ -290,7 +290,7 @@ pub(crate) fn to_json(value: &MarkedYaml) -> Result<serde_json::Value, String> {
 }
 
 /// Parses the value of a `--set` override as a YAML scalar or flow value (`2000`, `true`,
-/// `[1, 2]`, `text`).
+/// `[1, 2]`, `text`); also any YAML document (`yaml_to_json`).
 pub(crate) fn parse_override_value(text: &str) -> Result<serde_json::Value, String> {
     let docs = MarkedYaml::load_from_str(text).map_err(|e| format!("YAML syntax: {}", e.info()))?;
     match docs.first() {

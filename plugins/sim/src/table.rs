@@ -1,69 +1,117 @@
 //! The paper's results table (e.g. "Model-free experimental results of grasping
 //! different-size objects"): one row per object kind, means of e_gp, e_gr, SS, D_P, D_R and
-//! Q_G, and an Average/Overall row. Built from the `grasp` records of `sim.cell.metrics`, so
-//! a report file or a live run can print it.
+//! Q_G, and an Average/Overall row. Built from `grasp` records (as `sim.cell.metrics` emits
+//! them and the run report lists them), so a report file or a live run can print it.
 
+use serde_json::Value;
 use std::collections::BTreeMap;
 
-/// Formats grasp records (JSON objects with `type: grasp`; others are skipped) as a table.
-pub fn paper_table(records: &[serde_json::Value]) -> String {
-    let grasps: Vec<&serde_json::Value> = records.iter().filter(|r| r["type"] == "grasp").collect();
-    let label = |g: &serde_json::Value| {
-        let shape = g["shape"].as_str().unwrap_or("object");
-        let size: Vec<String> = g["size_cm"]
-            .as_array()
-            .map(|a| {
-                a.iter()
-                    .filter_map(|v| v.as_f64())
-                    .map(|v| format!("{v:.0}"))
-                    .collect()
-            })
-            .unwrap_or_default();
-        let dims = size.join("x");
-        // The paper's size study names its hexahedra small, medium and large.
-        let name = match (shape, dims.as_str()) {
-            ("box", "10x7x8") => "small box",
-            ("box", "15x10x10") => "medium box",
-            ("box", "15x10x12") => "large box",
-            _ => shape,
-        };
-        if size.is_empty() {
-            name.to_owned()
-        } else {
-            format!("{name} {dims}")
-        }
+/// The name of an object kind: shape and size in cm; the paper's size study names its
+/// hexahedra small, medium and large.
+pub fn object_label(shape: &str, size_cm: &[f64]) -> String {
+    let dims = size_cm
+        .iter()
+        .map(|v| format!("{v:.0}"))
+        .collect::<Vec<_>>()
+        .join("x");
+    let name = match (shape, dims.as_str()) {
+        ("box", "10x7x8") => "small box",
+        ("box", "15x10x10") => "medium box",
+        ("box", "15x10x12") => "large box",
+        _ => shape,
     };
-    // BTreeMap: rows in a fixed order whatever the order of the grasps.
-    let mut rows: BTreeMap<String, Vec<&serde_json::Value>> = BTreeMap::new();
-    for g in &grasps {
-        rows.entry(label(g)).or_default().push(g);
+    if dims.is_empty() {
+        name.to_owned()
+    } else {
+        format!("{name} {dims}")
     }
-    let mut out = String::new();
-    out.push_str(&format!(
-        "{:<22} {:>9} {:>10} {:>6} {:>8} {:>9} {:>6} {:>4}\n",
-        "object", "e_gp (cm)", "e_gr (deg)", "SS", "D_P (cm)", "D_R (deg)", "Q_G", "N"
-    ));
-    let mut line = |name: &str, group: &[&serde_json::Value]| {
+}
+
+/// The label of a grasp record (its `shape` and `size_cm`).
+pub fn record_label(g: &Value) -> String {
+    let size: Vec<f64> = g["size_cm"]
+        .as_array()
+        .map(|a| a.iter().filter_map(Value::as_f64).collect())
+        .unwrap_or_default();
+    object_label(g["shape"].as_str().unwrap_or("object"), &size)
+}
+
+/// One row of the table: the means over a group of grasp attempts.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    pub name: String,
+    pub grasps: usize,
+    pub e_gp_cm: f64,
+    pub e_gr_deg: f64,
+    /// Success rate: successful attempts / attempts.
+    pub ss: f64,
+    pub d_p_cm: f64,
+    pub d_r_deg: f64,
+    pub q_g: f64,
+}
+
+impl Row {
+    /// The means of a non-empty group.
+    fn of(name: &str, group: &[&Value]) -> Row {
         let n = group.len() as f64;
         let mean = |key: &str| group.iter().filter_map(|g| g[key].as_f64()).sum::<f64>() / n;
-        let ss = group.iter().filter(|g| g["success"] == true).count() as f64 / n;
+        Row {
+            name: name.to_owned(),
+            grasps: group.len(),
+            e_gp_cm: mean("e_gp_cm"),
+            e_gr_deg: mean("e_gr_deg"),
+            ss: group.iter().filter(|g| g["success"] == true).count() as f64 / n,
+            d_p_cm: mean("d_p_cm"),
+            d_r_deg: mean("d_r_deg"),
+            q_g: mean("q_g"),
+        }
+    }
+
+    pub fn to_json(&self) -> Value {
+        serde_json::json!({
+            "object": self.name,
+            "grasps": self.grasps,
+            "e_gp_cm": self.e_gp_cm,
+            "e_gr_deg": self.e_gr_deg,
+            "ss": self.ss,
+            "d_p_cm": self.d_p_cm,
+            "d_r_deg": self.d_r_deg,
+            "q_g": self.q_g,
+        })
+    }
+}
+
+/// Rows per object kind (in name order, whatever the order of the grasps) and the overall
+/// row (`None` without grasps), from records with `type: grasp` or no type (others skipped).
+pub fn rows(records: &[Value]) -> (Vec<Row>, Option<Row>) {
+    let grasps: Vec<&Value> = records
+        .iter()
+        .filter(|r| r["type"] == "grasp" || r.get("type").is_none())
+        .collect();
+    let mut groups: BTreeMap<String, Vec<&Value>> = BTreeMap::new();
+    for g in &grasps {
+        groups.entry(record_label(g)).or_default().push(g);
+    }
+    let rows = groups
+        .iter()
+        .map(|(name, group)| Row::of(name, group))
+        .collect();
+    let overall = (!grasps.is_empty()).then(|| Row::of("Average/Overall", &grasps));
+    (rows, overall)
+}
+
+/// Formats grasp records as the paper's table.
+pub fn paper_table(records: &[Value]) -> String {
+    let (rows, overall) = rows(records);
+    let mut out = format!(
+        "{:<22} {:>9} {:>10} {:>6} {:>8} {:>9} {:>6} {:>4}\n",
+        "object", "e_gp (cm)", "e_gr (deg)", "SS", "D_P (cm)", "D_R (deg)", "Q_G", "N"
+    );
+    for r in rows.iter().chain(&overall) {
         out.push_str(&format!(
             "{:<22} {:>9.3} {:>10.2} {:>6.3} {:>8.3} {:>9.2} {:>6.3} {:>4}\n",
-            name,
-            mean("e_gp_cm"),
-            mean("e_gr_deg"),
-            ss,
-            mean("d_p_cm"),
-            mean("d_r_deg"),
-            mean("q_g"),
-            group.len()
+            r.name, r.e_gp_cm, r.e_gr_deg, r.ss, r.d_p_cm, r.d_r_deg, r.q_g, r.grasps
         ));
-    };
-    for (name, group) in &rows {
-        line(name, group);
-    }
-    if !grasps.is_empty() {
-        line("Average/Overall", &grasps);
     }
     out
 }
@@ -73,12 +121,13 @@ mod tests {
     use super::*;
     use serde_json::json;
 
+    fn g(shape: &str, e_gp: f64, success: bool, q_g: f64) -> Value {
+        json!({"type": "grasp", "shape": shape, "size_cm": [15.0, 10.0, 12.0], "e_gp_cm": e_gp,
+               "e_gr_deg": 2.0, "success": success, "d_p_cm": 1.0, "d_r_deg": 2.0, "q_g": q_g})
+    }
+
     #[test]
     fn rows_per_object_kind_and_an_overall_row() {
-        let g = |shape: &str, e_gp: f64, success: bool, q_g: f64| {
-            json!({"type": "grasp", "shape": shape, "size_cm": [15.0, 10.0, 12.0], "e_gp_cm": e_gp,
-                   "e_gr_deg": 2.0, "success": success, "d_p_cm": 1.0, "d_r_deg": 2.0, "q_g": q_g})
-        };
         let records = vec![
             g("box", 1.0, true, 0.6),
             json!({"type": "refused"}),
@@ -106,5 +155,24 @@ mod tests {
             "{table}"
         );
         assert_eq!(paper_table(&[]).lines().count(), 1);
+    }
+
+    #[test]
+    fn rows_as_numbers() {
+        let (rows, overall) = rows(&[g("box", 1.0, true, 0.6), g("box", 2.0, false, 0.4)]);
+        assert_eq!(rows.len(), 1);
+        let r = &rows[0];
+        assert_eq!(r.name, "large box 15x10x12");
+        assert_eq!((r.grasps, r.e_gp_cm, r.ss, r.q_g), (2, 1.5, 0.5, 0.5));
+        assert_eq!(
+            overall.expect("overall").to_json()["object"],
+            "Average/Overall"
+        );
+        assert_eq!(super::rows(&[]), (Vec::new(), None));
+        assert_eq!(
+            object_label("octahedron_6", &[15.0, 10.0, 10.0]),
+            "octahedron_6 15x10x10"
+        );
+        assert_eq!(object_label("box", &[10.0, 7.0, 8.0]), "small box 10x7x8");
     }
 }

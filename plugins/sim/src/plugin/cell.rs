@@ -2,16 +2,19 @@
 //! [t, t + slice) after applying every command `sim.robot` received (all stamped before t, as
 //! the engine polls again only when the sinks have consumed everything before t), emits the
 //! slice's outputs at time t, advances to t + slice and waits for the sinks (lock-step).
+//! When it finishes it publishes the run's grasps, summary and timing (`results`).
 
 use super::link::{LINK_KEY, SimLink};
 use super::params::{CellParams, cell_params};
+use super::results::RunLog;
 use crate::world::World;
 use flowgrasp_engine::payload::Record;
 use flowgrasp_engine::spec::{OperatorSpec, PortSpec};
 use flowgrasp_engine::{
-    BuildContext, OpError, Payload, PortKind, Source, SourceOutput, SourceStatus,
+    BuildContext, OpError, Payload, PortKind, Results, Source, SourceOutput, SourceStatus,
 };
 use std::rc::Rc;
+use std::time::Instant;
 
 pub const EVENTS: usize = 0;
 pub const LABELS: usize = 1;
@@ -29,10 +32,12 @@ pub struct CellSource {
     stop_when_done: bool,
     labels: bool,
     started: bool,
+    log: RunLog,
+    results: Results,
 }
 
 impl CellSource {
-    pub fn new(world: World, link: Rc<SimLink>, params: &CellParams) -> Self {
+    pub fn new(world: World, link: Rc<SimLink>, params: &CellParams, results: Results) -> Self {
         CellSource {
             world,
             link,
@@ -41,6 +46,8 @@ impl CellSource {
             stop_when_done: params.stop_when_done,
             labels: params.labels,
             started: false,
+            log: RunLog::default(),
+            results,
         }
     }
 
@@ -54,6 +61,7 @@ impl Source for CellSource {
         let t = self.world.now_us();
         if !self.started {
             self.started = true;
+            self.log.start();
             out.emit(CAMERA, t, Payload::Camera(self.world.geometry()));
         }
         let mut records: Vec<Record> = Vec::new();
@@ -62,12 +70,17 @@ impl Source for CellSource {
         }
         let done = t >= self.end_us || (self.stop_when_done && self.world.all_placed());
         if done {
+            self.log.observe(&mut records);
             records.push(self.world.summary());
             out.emit(METRICS, t, Payload::Records(records));
+            let latency = self.link.latency.borrow_mut().stats();
+            self.log.publish(&self.results, &self.world, latency);
             return Ok(SourceStatus::Done);
         }
         let slice = self.world.step(self.slice_us);
         records.extend(slice.records);
+        self.log.observe(&mut records);
+        self.log.slice(slice.events.len());
         let emit = |out: &mut SourceOutput, port, payload: Payload| {
             if !payload.is_empty() {
                 out.emit(port, t, payload);
@@ -82,6 +95,11 @@ impl Source for CellSource {
         emit(out, OBJECTS, Payload::Objects(slice.objects));
         emit(out, METRICS, Payload::Records(records));
         out.advance_to(t + self.slice_us);
+        // The slice is out: its commands' latency is counted from here.
+        self.link
+            .latency
+            .borrow_mut()
+            .emitted(t, t + self.slice_us, Instant::now());
         Ok(SourceStatus::WaitForSinks)
     }
 }
@@ -94,7 +112,12 @@ fn build(ctx: &mut BuildContext) -> Result<Box<dyn Source>, OpError> {
     let world =
         World::new(config).map_err(|e| OpError::new(format!("node '{}': {e}", ctx.node)))?;
     let link = ctx.shared.get_or_init(LINK_KEY, SimLink::default)?;
-    Ok(Box::new(CellSource::new(world, link, &params)))
+    Ok(Box::new(CellSource::new(
+        world,
+        link,
+        &params,
+        ctx.results.clone(),
+    )))
 }
 
 pub fn cell_spec() -> OperatorSpec {

@@ -2,8 +2,10 @@
 //! the worker's shared state (`link`).
 
 pub mod cell;
+mod latency;
 mod link;
 mod params;
+mod results;
 mod robot;
 
 pub use cell::{CellSource, cell_spec};

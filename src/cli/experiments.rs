@@ -1,0 +1,266 @@
+//! `flowgrasp experiments`: runs an experiment set (graphs/experiments.yaml: each experiment
+//! a graph plus `--set` overrides) for seeds 1..=N, each run a `flowgrasp run` subprocess of
+//! this binary with `--report`, then summarises the reports (`summary`) as DIR/summary.md and
+//! DIR/summary.csv. A run that fails is recorded in the summary; the others go on.
+
+use super::Failure;
+use super::summary_table::{self, RunOutcome};
+use clap::Args;
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+#[derive(Args)]
+pub struct ExperimentsArgs {
+    /// Experiment set file (YAML; see graphs/experiments.yaml).
+    #[arg(default_value = "graphs/experiments.yaml")]
+    set_file: PathBuf,
+    /// Seeds per experiment: runs seeds 1..=N through the set's seed parameter.
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..))]
+    seeds: u32,
+    /// Output directory: summary.md, summary.csv, runs.csv and runs/ (reports and logs).
+    #[arg(long, default_value = "out/experiments")]
+    out: PathBuf,
+    /// Runs at a time.
+    #[arg(short = 'j', long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..))]
+    jobs: u16,
+    /// Run only this experiment (repeatable).
+    #[arg(long, value_name = "NAME")]
+    only: Vec<String>,
+    /// An override for every run, NODE.PARAM=VALUE (repeatable; after the experiment's own).
+    #[arg(long = "set", value_name = "NODE.PARAM=VALUE")]
+    set: Vec<String>,
+}
+
+/// An experiment set file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SetFile {
+    version: u32,
+    /// The parameter that takes the seed, NODE.PARAM.
+    #[serde(default = "default_seed_param")]
+    seed_param: String,
+    experiments: Vec<Experiment>,
+}
+
+fn default_seed_param() -> String {
+    "cell.seed".into()
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Experiment {
+    pub name: String,
+    /// Graph file, relative to the set file.
+    pub graph: PathBuf,
+    #[serde(default)]
+    pub set: Vec<String>,
+}
+
+fn read_set(path: &Path) -> Result<SetFile, Failure> {
+    let bad = |e: String| Failure::usage(format!("error: {}: {e}", path.display()));
+    let text = std::fs::read_to_string(path).map_err(|e| bad(format!("cannot read: {e}")))?;
+    let json = flowgrasp_engine::graph::yaml_to_json(&text).map_err(bad)?;
+    let mut set: SetFile = serde_json::from_value(json).map_err(|e| bad(e.to_string()))?;
+    if set.version != 1 {
+        return Err(bad(format!("version {} (expected 1)", set.version)));
+    }
+    let base = path.parent().unwrap_or(Path::new(""));
+    let mut names = std::collections::BTreeSet::new();
+    for e in &mut set.experiments {
+        if e.name.is_empty()
+            || e.name
+                .contains(|c: char| !(c.is_alphanumeric() || "_-.".contains(c)))
+        {
+            return Err(bad(format!(
+                "experiment name '{}': use letters, digits, _ - . (it names files)",
+                e.name
+            )));
+        }
+        if !names.insert(e.name.clone()) {
+            return Err(bad(format!("experiment '{}' appears twice", e.name)));
+        }
+        e.graph = base.join(&e.graph);
+    }
+    Ok(set)
+}
+
+/// Whether `path` holds an experiment set (a mapping with `experiments`) rather than a graph.
+pub fn is_set_file(path: &Path) -> bool {
+    std::fs::read_to_string(path)
+        .ok()
+        .and_then(|t| flowgrasp_engine::graph::yaml_to_json(&t).ok())
+        .is_some_and(|v| v.get("experiments").is_some() && v.get("nodes").is_none())
+}
+
+/// Checks every experiment's graph with its overrides (and `extra`, and the seed parameter);
+/// returns the number of experiments.
+pub fn check_set(
+    path: &Path,
+    registry: &flowgrasp_engine::Registry,
+    extra: &[String],
+) -> Result<usize, Failure> {
+    let set = read_set(path)?;
+    let mut problems = String::new();
+    for e in &set.experiments {
+        let mut overrides = e.set.clone();
+        overrides.extend(extra.iter().cloned());
+        overrides.push(format!("{}=1", set.seed_param));
+        if let Err(diags) = flowgrasp_engine::graph::load(&e.graph, registry, &overrides) {
+            problems.push_str(&format!(
+                "{}: experiment '{}':\n{diags}",
+                path.display(),
+                e.name
+            ));
+        }
+    }
+    if problems.is_empty() {
+        Ok(set.experiments.len())
+    } else {
+        Err(Failure::usage(problems))
+    }
+}
+
+/// One run of one experiment.
+struct Job<'a> {
+    experiment: &'a Experiment,
+    seed: u32,
+}
+
+fn run_one(job: &Job, set: &SetFile, extra: &[String], runs: &Path) -> RunOutcome {
+    let stem = format!("{}_seed{}", job.experiment.name, job.seed);
+    let report = runs.join(format!("{stem}.report.json"));
+    let _ = std::fs::remove_file(&report);
+    let started = Instant::now();
+    let files = (
+        std::fs::File::create(runs.join(format!("{stem}.out"))),
+        std::fs::File::create(runs.join(format!("{stem}.log"))),
+    );
+    let status = match (std::env::current_exe(), files) {
+        (Ok(exe), (Ok(out), Ok(log))) => {
+            let mut command = Command::new(exe);
+            command.arg("run").arg(&job.experiment.graph);
+            for s in job.experiment.set.iter().chain(extra) {
+                command.arg("--set").arg(s);
+            }
+            command
+                .arg("--set")
+                .arg(format!("{}={}", set.seed_param, job.seed))
+                .arg("--report")
+                .arg(&report)
+                .stdin(Stdio::null())
+                .stdout(out)
+                .stderr(log)
+                .status()
+                .map_err(|e| format!("cannot start: {e}"))
+        }
+        (Err(e), _) => Err(format!("cannot find this program: {e}")),
+        (_, (Err(e), _) | (_, Err(e))) => Err(format!("{}: cannot create: {e}", runs.display())),
+    };
+    let log_tail = || {
+        std::fs::read_to_string(runs.join(format!("{stem}.log")))
+            .ok()
+            .and_then(|t| {
+                t.lines()
+                    .rev()
+                    .find(|l| !l.trim().is_empty())
+                    .map(String::from)
+            })
+            .unwrap_or_default()
+    };
+    let error = match &status {
+        Ok(s) if s.success() => None,
+        Ok(s) => Some(format!(
+            "exit {}: {}",
+            s.code().map_or("signal".into(), |c| c.to_string()),
+            log_tail()
+        )),
+        Err(e) => Some(e.clone()),
+    };
+    let report = std::fs::read_to_string(&report)
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok());
+    RunOutcome {
+        experiment: job.experiment.name.clone(),
+        seed: job.seed,
+        error,
+        report,
+        wall_s: started.elapsed().as_secs_f64(),
+    }
+}
+
+pub fn run(args: ExperimentsArgs) -> Result<(), Failure> {
+    let set = read_set(&args.set_file)?;
+    for name in &args.only {
+        if !set.experiments.iter().any(|e| &e.name == name) {
+            let known: Vec<&str> = set.experiments.iter().map(|e| e.name.as_str()).collect();
+            return Err(Failure::usage(format!(
+                "error: --only {name}: no such experiment in {} (experiments: {})",
+                args.set_file.display(),
+                known.join(", ")
+            )));
+        }
+    }
+    let experiments: Vec<&Experiment> = set
+        .experiments
+        .iter()
+        .filter(|e| args.only.is_empty() || args.only.contains(&e.name))
+        .collect();
+    let runs = args.out.join("runs");
+    std::fs::create_dir_all(&runs)
+        .map_err(|e| Failure::runtime(format!("error: {}: cannot create: {e}", runs.display())))?;
+    let jobs: Vec<Job> = experiments
+        .iter()
+        .flat_map(|e| {
+            (1..=args.seeds).map(move |seed| Job {
+                experiment: e,
+                seed,
+            })
+        })
+        .collect();
+    let next = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
+    let outcomes: Mutex<Vec<Option<RunOutcome>>> =
+        Mutex::new((0..jobs.len()).map(|_| None).collect());
+    std::thread::scope(|scope| {
+        for _ in 0..(args.jobs as usize).min(jobs.len()) {
+            scope.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::SeqCst);
+                    let Some(job) = jobs.get(i) else { break };
+                    let outcome = run_one(job, &set, &args.set, &runs);
+                    let n = done.fetch_add(1, Ordering::SeqCst) + 1;
+                    eprintln!("[{n}/{}] {}", jobs.len(), outcome.line());
+                    if let Ok(mut all) = outcomes.lock() {
+                        all[i] = Some(outcome);
+                    }
+                }
+            });
+        }
+    });
+    let outcomes: Vec<RunOutcome> = outcomes
+        .into_inner()
+        .unwrap_or_default()
+        .into_iter()
+        .flatten()
+        .collect();
+    let names: Vec<(String, String)> = experiments
+        .iter()
+        .map(|e| (e.name.clone(), e.graph.display().to_string()))
+        .collect();
+    let written = summary_table::write(&args.out, &names, &outcomes)?;
+    eprintln!("wrote {written}");
+    let failed = outcomes.iter().filter(|o| o.error.is_some()).count();
+    if failed == 0 {
+        Ok(())
+    } else {
+        Err(Failure::runtime(format!(
+            "error: {failed} of {} run(s) failed (see {})",
+            outcomes.len(),
+            args.out.join("summary.md").display()
+        )))
+    }
+}
