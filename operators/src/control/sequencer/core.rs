@@ -125,6 +125,31 @@ pub struct Sequencer {
     out: Emitted,
 }
 
+/// Orientation samples are taken while the target is this close to the image centre, pixels.
+const CENTRAL_PX: f64 = 25.0;
+
+/// Direction of the exploration move (tool frame) at `fraction` of it. Model-free: along x
+/// and back (depth of the scene). Model-based: a square, x, y, -x, -y, so that every edge
+/// of the objects moves across its own direction during one leg: edges parallel to a single
+/// linear move fire no events, a corner there looks like an edge to e-Harris, and its rays
+/// have no parallax for EMVS.
+fn scan_direction(model_based: bool, fraction: f64) -> nalgebra::Vector3<f64> {
+    use nalgebra::Vector3;
+    if !model_based {
+        return if fraction < 0.5 {
+            Vector3::x()
+        } else {
+            -Vector3::x()
+        };
+    }
+    match (fraction * 4.0).floor() as i64 {
+        ..=0 => Vector3::x(),
+        1 => Vector3::y(),
+        2 => -Vector3::x(),
+        _ => -Vector3::y(),
+    }
+}
+
 fn near(a: [f64; 2], b: [f64; 2], r: f64) -> bool {
     (a[0] - b[0]).hypot(a[1] - b[1]) < r
 }
@@ -394,8 +419,12 @@ impl Sequencer {
         track.pixel = pixel;
         // Orientation samples only while the motion is mostly the circular dither (a straight
         // motion hides the edges parallel to it and biases the PCA).
+        // And only near the image centre: off-centre, the camera sees the object's side
+        // faces, whose edges skew the PCA by a few degrees.
         let (tw, _) = self.servo_twist;
-        if let Some(a) = angle.filter(|_| tw[0].hypot(tw[1]) < self.p.dither_speed) {
+        let k = camera.intrinsics;
+        let central = (pixel[0] - k.cx).hypot(pixel[1] - k.cy) <= CENTRAL_PX;
+        if let Some(a) = angle.filter(|_| central && tw[0].hypot(tw[1]) < self.p.dither_speed) {
             self.hist.add(image_angle_to_world_yaw(&cam, a));
         }
         let axis = self.hist.robust().filter(|_| self.hist.count() >= 5);
@@ -507,6 +536,7 @@ impl Sequencer {
         for c in seen {
             let Candidate {
                 centroid,
+                major,
                 minor,
                 hist,
                 ..
@@ -548,7 +578,11 @@ impl Sequencer {
                 continue;
             }
             self.record(serde_json::json!({"type": "target", "t": self.now, "object": self.started, "pixel": centroid, "xy": xy, "top": top, "short_cm": short_m * 100.0}));
-            self.track = Some(Track::new(centroid, self.now, self.p.corner_span_us));
+            // The target's reach in the image: half its diagonal, with a margin (the spans
+            // are 5..95 percentiles), never under the gate.
+            let radius = (0.55 * major.hypot(minor)).max(self.p.gate_px);
+            self.track =
+                Some(Track::new(centroid, self.now, self.p.corner_span_us).with_radius(radius));
             self.hist = hist;
             self.evs.reset();
             self.enter(Phase::Servo);
@@ -671,8 +705,9 @@ impl Sequencer {
                     };
                     return self.go_home(next);
                 }
-                let sign = if e < p.explore_s / 2.0 { 1.0 } else { -1.0 };
-                let x = tcp.rotation * nalgebra::Vector3::x() * (sign * p.explore_speed);
+                let x = tcp.rotation
+                    * scan_direction(self.model_based, e / p.explore_s)
+                    * p.explore_speed;
                 self.out
                     .commands
                     .push(speedl(self.now, [x.x, x.y, 0.0, 0.0, 0.0, 0.0], p.hold_s));
