@@ -70,6 +70,7 @@ fn report_grasps_agree_with_the_metrics_records() {
         ("grasps", 1),
         ("refused", 0),
         ("protective_stops", 0),
+        ("collisions", 0),
     ] {
         assert_eq!(summary[key], value, "{key}: {summary:#}");
     }
