@@ -27,7 +27,7 @@ nodes:
   - id: emvs
     op: emvs
     inputs: { events: denoise.events, poses: cell.poses, camera: cell.camera }
-    params: { window_us: 2000000, min_depth: 0.3, max_depth: 1.2, planes: 100, missing_poses: skip }
+    params: { window_us: 2000000, max_windows: 1, min_depth: 0.3, max_depth: 1.2, planes: 100, missing_poses: skip }
   - id: depth
     op: emvs.merge
     inputs: { partial: emvs.partial }

@@ -588,6 +588,39 @@ mod tests {
         assert!(w.arm.tcp().translation.y > 0.01);
     }
 
+    /// A linear move from the start pose keeps the TCP on the segment at every tick (a
+    /// one-tick IK branch switch once threw it half a metre off the line).
+    #[test]
+    fn movel_from_the_start_pose_stays_on_the_line_every_tick() {
+        let mut w = world_with("single", Trajectory::None, false);
+        let o = w.scene.objects[0].clone();
+        let (_, _, yaw) = o.pose.rotation.euler_angles();
+        let from = w.arm.tcp().translation.vector;
+        let to = tcp_down(
+            o.pose.translation.x,
+            o.pose.translation.y,
+            0.3,
+            yaw + FRAC_PI_2,
+        );
+        let command = ArmCommand::MoveL {
+            pose: to,
+            speed: 0.5,
+            acceleration: 2.0,
+        };
+        w.arm.command(&command, 0).expect("accepted");
+        let line = to.translation.vector - from;
+        let mut worst: f64 = 0.0;
+        for tick in 1..=1000 {
+            w.arm.tick(tick * TICK_US);
+            let p = w.arm.tcp().translation.vector - from;
+            let along = (p.dot(&line) / line.norm_squared()).clamp(0.0, 1.0);
+            worst = worst.max((p - line * along).norm());
+        }
+        assert!(worst < 1e-4, "TCP {worst} m off the line");
+        assert!((w.arm.tcp().translation.vector - to.translation.vector).norm() < 1e-6);
+        assert!(w.arm.take_notices().is_empty());
+    }
+
     /// Grasps the single box with a scripted sequence: move above, descend, close, lift, go
     /// to the drop box, open.
     #[test]

@@ -113,10 +113,13 @@ impl Ur10 {
     }
 }
 
-/// Converts a rigid 4x4 matrix to an isometry (re-orthonormalising the rotation).
+/// Converts a rigid 4x4 matrix to an isometry (the unit quaternion re-orthonormalises the
+/// rotation). Not `Rotation3::from_matrix`: its iteration starts at the identity and, for a
+/// rotation near 180° from it (a tool pointing down), sometimes settled on another rotation,
+/// which threw the TCP up to 0.4 m off for single ticks.
 pub fn matrix_to_isometry(m: &Matrix4<f64>) -> Isometry3<f64> {
     let r = m.fixed_view::<3, 3>(0, 0).into_owned();
-    let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix(&r));
+    let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
     Isometry3::from_parts(
         Translation3::from(Vector3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)])),
         rotation,

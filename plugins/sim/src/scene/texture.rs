@@ -12,7 +12,6 @@ pub struct NoiseTexture {
     /// 1 / cell size (cells per metre).
     inv_cell: f64,
     width: usize,
-    height: usize,
     /// Largest cell coordinates a lookup clamps to: width - 2 and height - 2.
     max_fx: f64,
     max_fy: f64,
@@ -32,7 +31,6 @@ impl NoiseTexture {
             origin: (x0, y0),
             inv_cell: 1.0 / cell,
             width,
-            height,
             max_fx: (width - 2) as f64,
             max_fy: (height - 2) as f64,
             values,
