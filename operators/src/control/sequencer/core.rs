@@ -884,3 +884,25 @@ impl Sequencer {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::scan_direction;
+    use nalgebra::Vector3;
+
+    #[test]
+    fn the_model_based_scan_is_a_closed_square_and_the_model_free_one_a_line() {
+        // Sum the legs at 100 steps: both scans come back to where they started.
+        let walk = |model_based: bool| {
+            (0..100)
+                .map(|i| scan_direction(model_based, (i as f64 + 0.5) / 100.0))
+                .sum::<Vector3<f64>>()
+        };
+        assert!(walk(true).norm() < 1e-12 && walk(false).norm() < 1e-12);
+        assert_eq!(scan_direction(true, 0.3), Vector3::y());
+        assert_eq!(scan_direction(true, 0.6), -Vector3::x());
+        assert_eq!(scan_direction(true, 0.9), -Vector3::y());
+        assert_eq!(scan_direction(false, 0.3), Vector3::x());
+        assert_eq!(scan_direction(false, 0.6), -Vector3::x());
+    }
+}
