@@ -409,6 +409,17 @@ mod tests {
         v
     }
 
+    /// A cluster of the outline events of an axis-aligned w x h rectangle centred at (cx, cy).
+    fn outline_cluster(id: u32, cx: f64, cy: f64, w: f64, h: f64) -> Cluster {
+        Cluster {
+            id,
+            centroid: [cx, cy],
+            size: 404,
+            orientation_deg: None,
+            events: rect_outline(cx, cy, w, h, 0.0),
+        }
+    }
+
     #[test]
     fn extent_finds_the_principal_axis_and_spans() {
         let x = extent(&rect_outline(150.0, 120.0, 60.0, 30.0, 0.3)).expect("extent");
@@ -422,20 +433,8 @@ mod tests {
 
     #[test]
     fn candidates_merge_and_sort_by_size() {
-        let big = Cluster {
-            id: 1,
-            centroid: [100.0, 100.0],
-            size: 404,
-            orientation_deg: None,
-            events: rect_outline(100.0, 100.0, 60.0, 40.0, 0.0),
-        };
-        let small = Cluster {
-            id: 2,
-            centroid: [250.0, 100.0],
-            size: 404,
-            orientation_deg: None,
-            events: rect_outline(250.0, 100.0, 30.0, 20.0, 0.0),
-        };
+        let big = outline_cluster(1, 100.0, 100.0, 60.0, 40.0);
+        let small = outline_cluster(2, 250.0, 100.0, 30.0, 20.0);
         let mut c = Candidates::default();
         c.add(&[small.clone(), big.clone()], 30.0, 10, |a| a);
         c.add(&[small, big], 30.0, 10, |a| a);
@@ -492,21 +491,9 @@ mod tests {
 
     #[test]
     fn track_ignores_a_neighbour_beyond_the_target_radius() {
-        let target = Cluster {
-            id: 1,
-            centroid: [100.0, 100.0],
-            size: 404,
-            orientation_deg: None,
-            events: rect_outline(100.0, 100.0, 60.0, 40.0, 0.0),
-        };
+        let target = outline_cluster(1, 100.0, 100.0, 60.0, 40.0);
         // A neighbour 70 px away, inside the first mask's reach once the mask grew.
-        let neighbour = Cluster {
-            id: 2,
-            centroid: [100.0, 170.0],
-            size: 404,
-            orientation_deg: None,
-            events: rect_outline(100.0, 170.0, 40.0, 60.0, 0.0),
-        };
+        let neighbour = outline_cluster(2, 100.0, 170.0, 40.0, 60.0);
         let mut t = Track::new([100.0, 100.0], 0, 50_000).with_radius(40.0);
         t.mask = Some([0.0, 0.0, 300.0, 300.0]);
         let (centre, events) = t
@@ -520,13 +507,7 @@ mod tests {
 
     #[test]
     fn track_follows_the_nearest_cluster_and_centres_its_corners() {
-        let c = Cluster {
-            id: 3,
-            centroid: [100.0, 100.0],
-            size: 404,
-            orientation_deg: None,
-            events: rect_outline(100.0, 100.0, 40.0, 40.0, 0.0),
-        };
+        let c = outline_cluster(3, 100.0, 100.0, 40.0, 40.0);
         let mut t = Track::new([110.0, 95.0], 0, 50_000);
         assert!(t.update(std::slice::from_ref(&c), 30.0, 3.0, 10).is_some());
         let corner = |x, y, t| Event {
