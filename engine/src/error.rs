@@ -1,5 +1,7 @@
 //! The error an operator, source or reader reports; the engine adds the node id.
 
+use crate::payload::PortKind;
+
 /// An error with a message that says where and what (file, line/offset, port).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct OpError {
@@ -11,6 +13,12 @@ impl OpError {
         OpError {
             message: message.into(),
         }
+    }
+
+    /// A payload on an input that does not take it. The dataflow adapter checks port kinds,
+    /// so only direct callers of an operator (tests, embedders) meet this.
+    pub fn unexpected_input(op: &str, input: usize, got: PortKind) -> Self {
+        OpError::new(format!("{op}: unexpected {got} on input {input}"))
     }
 
     pub fn message(&self) -> &str {

@@ -84,16 +84,17 @@ struct OutlierOperator {
 impl Operator for OutlierOperator {
     fn on_data(
         &mut self,
-        _input: usize,
+        input: usize,
         time: u64,
         data: Payload,
         out: &mut Output,
     ) -> Result<(), OpError> {
         let Payload::PointCloud(cloud) = data else {
-            return Err(OpError::new(format!(
-                "cloud.outlier: expected point_cloud, got {}",
-                data.kind()
-            )));
+            return Err(OpError::unexpected_input(
+                "cloud.outlier",
+                input,
+                data.kind(),
+            ));
         };
         let p = &self.params;
         let points = match p.method.as_str() {

@@ -223,16 +223,17 @@ struct NoiseOperator {
 impl Operator for NoiseOperator {
     fn on_data(
         &mut self,
-        _input: usize,
+        input: usize,
         time: u64,
         data: Payload,
         out: &mut Output,
     ) -> Result<(), OpError> {
         let Payload::Events(events) = data else {
-            return Err(OpError::new(format!(
-                "noise.background_activity: expected events, got {}",
-                data.kind()
-            )));
+            return Err(OpError::unexpected_input(
+                "noise.background_activity",
+                input,
+                data.kind(),
+            ));
         };
         let mut kept = Vec::with_capacity(events.len());
         self.filter.filter_into(&events, &mut kept)?;

@@ -203,16 +203,17 @@ struct PcaOperator {
 impl Operator for PcaOperator {
     fn on_data(
         &mut self,
-        _input: usize,
+        input: usize,
         time: u64,
         data: Payload,
         out: &mut Output,
     ) -> Result<(), OpError> {
         let Payload::Clusters(mut clusters) = data else {
-            return Err(OpError::new(format!(
-                "orientation.pca: expected clusters, got {}",
-                data.kind()
-            )));
+            return Err(OpError::unexpected_input(
+                "orientation.pca",
+                input,
+                data.kind(),
+            ));
         };
         let mut records = Vec::with_capacity(clusters.len());
         for c in clusters.iter_mut() {

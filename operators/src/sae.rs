@@ -160,10 +160,7 @@ impl Operator for SaeOperator {
             (2, Payload::Events(e)) => self.layers.sale.add(&e),
             (3, Payload::Clusters(c)) => self.layers.save = c.first().map(|c: &Cluster| c.centroid),
             (_, other) => {
-                return Err(OpError::new(format!(
-                    "sae: unexpected {} on input {input}",
-                    other.kind()
-                )));
+                return Err(OpError::unexpected_input("sae", input, other.kind()));
             }
         }
         let due = *self.next_render.get_or_insert(self.now);

@@ -211,16 +211,17 @@ struct ClusterOperator {
 impl Operator for ClusterOperator {
     fn on_data(
         &mut self,
-        _input: usize,
+        input: usize,
         time: u64,
         data: Payload,
         _out: &mut Output,
     ) -> Result<(), OpError> {
         let Payload::PointCloud(cloud) = data else {
-            return Err(OpError::new(format!(
-                "cloud.cluster: expected point_cloud, got {}",
-                data.kind()
-            )));
+            return Err(OpError::unexpected_input(
+                "cloud.cluster",
+                input,
+                data.kind(),
+            ));
         };
         self.pending.entry(time).or_default().extend(cloud.points);
         Ok(())

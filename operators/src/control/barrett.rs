@@ -107,14 +107,6 @@ pub fn plan_object(
     plan(hand, o.id, [c.x, c.y], top, axis, short, current_yaw)
 }
 
-#[derive(Deserialize)]
-struct Params {
-    finger_distance: f64,
-    clearance: f64,
-    height_fraction: f64,
-    min_height: f64,
-}
-
 pub fn hand_params() -> Vec<ParamSpec> {
     let d = HandConfig::default();
     vec![
@@ -140,20 +132,6 @@ pub fn hand_params() -> Vec<ParamSpec> {
     ]
 }
 
-pub fn hand_config(
-    finger_distance: f64,
-    clearance: f64,
-    height_fraction: f64,
-    min_height: f64,
-) -> HandConfig {
-    HandConfig {
-        finger_distance,
-        clearance,
-        height_fraction,
-        min_height,
-    }
-}
-
 struct BarrettOperator {
     hand: HandConfig,
     opened: bool,
@@ -168,10 +146,11 @@ impl Operator for BarrettOperator {
         out: &mut Output,
     ) -> Result<(), OpError> {
         let Payload::Objects(objects) = data else {
-            return Err(OpError::new(format!(
-                "grasp.barrett: unexpected {} on input {input}",
-                data.kind()
-            )));
+            return Err(OpError::unexpected_input(
+                "grasp.barrett",
+                input,
+                data.kind(),
+            ));
         };
         let mut plans = Vec::new();
         let mut skipped = Vec::new();
@@ -207,14 +186,10 @@ impl Operator for BarrettOperator {
 }
 
 fn build(ctx: &mut BuildContext) -> Result<Box<dyn Operator>, OpError> {
-    let p: Params = ctx.params()?;
+    // The hand parameters are HandConfig's fields (hand_params), so they deserialize to it.
+    let hand: HandConfig = ctx.params()?;
     Ok(Box::new(BarrettOperator {
-        hand: hand_config(
-            p.finger_distance,
-            p.clearance,
-            p.height_fraction,
-            p.min_height,
-        ),
+        hand,
         opened: false,
     }))
 }

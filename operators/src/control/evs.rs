@@ -173,13 +173,9 @@ const IN_CAMERA: usize = 2;
 
 #[derive(Deserialize)]
 struct Params {
-    gain: f64,
-    max_speed: f64,
-    threshold_px: f64,
-    rot_gain: f64,
-    max_rot_speed: f64,
-    rot_threshold_deg: f64,
-    settle: u32,
+    /// evs_params(): EvsConfig's fields.
+    #[serde(flatten)]
+    servo: EvsConfig,
     depth_m: f64,
     hold_s: f64,
 }
@@ -240,10 +236,11 @@ impl Operator for EvsOperator {
                 }
             }
             (_, other) => {
-                return Err(OpError::new(format!(
-                    "control.evs: unexpected {} on input {input}",
-                    other.kind()
-                )));
+                return Err(OpError::unexpected_input(
+                    "control.evs",
+                    input,
+                    other.kind(),
+                ));
             }
         }
         Ok(())
@@ -252,17 +249,8 @@ impl Operator for EvsOperator {
 
 fn build(ctx: &mut BuildContext) -> Result<Box<dyn Operator>, OpError> {
     let p: Params = ctx.params()?;
-    let config = EvsConfig {
-        gain: p.gain,
-        max_speed: p.max_speed,
-        threshold_px: p.threshold_px,
-        rot_gain: p.rot_gain,
-        max_rot_speed: p.max_rot_speed,
-        rot_threshold_deg: p.rot_threshold_deg,
-        settle: p.settle,
-    };
     Ok(Box::new(EvsOperator {
-        core: EvsCore::new(config),
+        core: EvsCore::new(p.servo),
         camera: None,
         tcp: None,
         depth: p.depth_m,

@@ -204,14 +204,34 @@ pub fn pbvs_params() -> Vec<ParamSpec> {
     ]
 }
 
+/// The parameters of `pbvs_params()`, shared with `task.sequencer`.
+#[derive(Clone, Copy, Debug, Deserialize)]
+pub struct PbvsParams {
+    pub kp: f64,
+    pub ki: f64,
+    pub kd: f64,
+    pub max_joint_speed: f64,
+    pub joint_tolerance: f64,
+    pub tool_length: f64,
+}
+
+impl PbvsParams {
+    /// The controller for a UR10 with this tool.
+    pub fn core(&self) -> PbvsCore {
+        let gains = PidGains {
+            kp: self.kp,
+            ki: self.ki,
+            kd: self.kd,
+            max_speed: self.max_joint_speed,
+        };
+        PbvsCore::new(Arm::ur10(self.tool_length), gains, self.joint_tolerance)
+    }
+}
+
 #[derive(Deserialize)]
 struct Params {
-    kp: f64,
-    ki: f64,
-    kd: f64,
-    max_joint_speed: f64,
-    joint_tolerance: f64,
-    tool_length: f64,
+    #[serde(flatten)]
+    pbvs: PbvsParams,
     hold_s: f64,
 }
 
@@ -268,10 +288,11 @@ impl Operator for PbvsOperator {
                 }
             }
             other => {
-                return Err(OpError::new(format!(
-                    "control.pbvs: unexpected {} on input {input}",
-                    other.kind()
-                )));
+                return Err(OpError::unexpected_input(
+                    "control.pbvs",
+                    input,
+                    other.kind(),
+                ));
             }
         }
         Ok(())
@@ -280,14 +301,8 @@ impl Operator for PbvsOperator {
 
 fn build(ctx: &mut BuildContext) -> Result<Box<dyn Operator>, OpError> {
     let p: Params = ctx.params()?;
-    let gains = PidGains {
-        kp: p.kp,
-        ki: p.ki,
-        kd: p.kd,
-        max_speed: p.max_joint_speed,
-    };
     Ok(Box::new(PbvsOperator {
-        core: PbvsCore::new(Arm::ur10(p.tool_length), gains, p.joint_tolerance),
+        core: p.pbvs.core(),
         goal: None,
         planned: false,
         done: false,

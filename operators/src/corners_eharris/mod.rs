@@ -173,10 +173,11 @@ impl Operator for CornerOperator {
                 self.stage.set_clusters(&clusters);
                 Ok(())
             }
-            (_, other) => Err(OpError::new(format!(
-                "corners.eharris: unexpected {} on input {input}",
-                other.kind()
-            ))),
+            (_, other) => Err(OpError::unexpected_input(
+                "corners.eharris",
+                input,
+                other.kind(),
+            )),
         }
     }
 }

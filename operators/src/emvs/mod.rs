@@ -293,10 +293,7 @@ impl Operator for EmvsOperator {
                 self.camera = Some((camera, bearings));
             }
             other => {
-                return Err(OpError::new(format!(
-                    "emvs: unexpected {} on input {input}",
-                    other.kind()
-                )));
+                return Err(OpError::unexpected_input("emvs", input, other.kind()));
             }
         }
         Ok(())
@@ -387,16 +384,13 @@ struct MergeOperator {
 impl Operator for MergeOperator {
     fn on_data(
         &mut self,
-        _input: usize,
+        input: usize,
         time: u64,
         data: Payload,
         out: &mut Output,
     ) -> Result<(), OpError> {
         let Payload::Records(records) = data else {
-            return Err(OpError::new(format!(
-                "emvs.merge: expected records, got {}",
-                data.kind()
-            )));
+            return Err(OpError::unexpected_input("emvs.merge", input, data.kind()));
         };
         for record in records {
             let part: PartialMaxima = serde_json::from_value(record.0).map_err(|e| {

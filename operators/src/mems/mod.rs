@@ -102,16 +102,13 @@ impl MemsOperator {
 impl Operator for MemsOperator {
     fn on_data(
         &mut self,
-        _input: usize,
+        input: usize,
         time: u64,
         data: Payload,
         _out: &mut Output,
     ) -> Result<(), OpError> {
         let Payload::Events(events) = data else {
-            return Err(OpError::new(format!(
-                "mems: expected events, got {}",
-                data.kind()
-            )));
+            return Err(OpError::unexpected_input("mems", input, data.kind()));
         };
         self.windows.push(time, &events);
         Ok(())

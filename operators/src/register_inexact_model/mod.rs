@@ -97,16 +97,17 @@ struct RegistrationOperator {
 impl Operator for RegistrationOperator {
     fn on_data(
         &mut self,
-        _input: usize,
+        input: usize,
         time: u64,
         data: Payload,
         out: &mut Output,
     ) -> Result<(), OpError> {
         let Payload::PointCloud(cloud) = data else {
-            return Err(OpError::new(format!(
-                "register.inexact_model: expected point_cloud, got {}",
-                data.kind()
-            )));
+            return Err(OpError::unexpected_input(
+                "register.inexact_model",
+                input,
+                data.kind(),
+            ));
         };
         if self.time != Some(time) {
             self.time = Some(time);

@@ -13,10 +13,10 @@
 //! up; an object too wide for the hand is skipped with the reason.
 
 use super::super::barrett::{self, HandConfig};
-use super::super::evs::{EvsConfig, EvsCore, EvsStage, Measurement, speedl};
+use super::super::evs::{EvsCore, EvsStage, Measurement, speedl};
 use super::super::geometry::{camera_pose, image_angle_to_world_yaw, pixel_on_plane, tool_x_yaw};
-use super::super::kinematics::{Arm, Joints};
-use super::super::pbvs::{PbvsCore, PidGains, speedj};
+use super::super::kinematics::Joints;
+use super::super::pbvs::{PbvsCore, speedj};
 use super::params::Params;
 use super::target::{Candidate, Candidates, OrientationHistogram, Track, extent};
 use flowgrasp_engine::payload::{
@@ -156,28 +156,9 @@ fn near(a: [f64; 2], b: [f64; 2], r: f64) -> bool {
 
 impl Sequencer {
     pub fn new(p: Params) -> Self {
-        let evs = EvsCore::new(EvsConfig {
-            gain: p.gain,
-            max_speed: p.max_speed,
-            threshold_px: p.threshold_px,
-            rot_gain: p.rot_gain,
-            max_rot_speed: p.max_rot_speed,
-            rot_threshold_deg: p.rot_threshold_deg,
-            settle: p.settle,
-        });
-        let gains = PidGains {
-            kp: p.kp,
-            ki: p.ki,
-            kd: p.kd,
-            max_speed: p.max_joint_speed,
-        };
-        let pbvs = PbvsCore::new(Arm::ur10(p.tool_length), gains, p.joint_tolerance);
-        let hand = barrett::hand_config(
-            p.finger_distance,
-            p.clearance,
-            p.height_fraction,
-            p.min_height,
-        );
+        let evs = EvsCore::new(p.servo);
+        let pbvs = p.pbvs.core();
+        let hand = p.hand;
         Sequencer {
             model_based: p.mode == "model_based",
             p,

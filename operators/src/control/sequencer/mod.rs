@@ -60,10 +60,11 @@ impl Operator for SequencerOperator {
             (IN_DEPTH, Payload::PointCloud(c)) => self.core.on_cloud(&c.points),
             (IN_OBJECTS, Payload::Objects(o)) => self.core.on_objects(o),
             (_, other) => {
-                return Err(OpError::new(format!(
-                    "task.sequencer: unexpected {} on input {input}",
-                    other.kind()
-                )));
+                return Err(OpError::unexpected_input(
+                    "task.sequencer",
+                    input,
+                    other.kind(),
+                ));
             }
         }
         self.flush(time, out);

@@ -1,5 +1,8 @@
 //! Parameters of `task.sequencer`.
 
+use crate::control::barrett::HandConfig;
+use crate::control::evs::EvsConfig;
+use crate::control::pbvs::PbvsParams;
 use flowgrasp_engine::spec::{ParamDefault, ParamSpec, ParamType};
 use serde::Deserialize;
 
@@ -35,26 +38,15 @@ pub struct Params {
     pub max_searches: u32,
     pub max_objects: u32,
     pub max_residual_m: f64,
-    // Servo (control.evs).
-    pub gain: f64,
-    pub max_speed: f64,
-    pub threshold_px: f64,
-    pub rot_gain: f64,
-    pub max_rot_speed: f64,
-    pub rot_threshold_deg: f64,
-    pub settle: u32,
-    // Hand (grasp.barrett).
-    pub finger_distance: f64,
-    pub clearance: f64,
-    pub height_fraction: f64,
-    pub min_height: f64,
-    // PBVS (control.pbvs).
-    pub kp: f64,
-    pub ki: f64,
-    pub kd: f64,
-    pub max_joint_speed: f64,
-    pub joint_tolerance: f64,
-    pub tool_length: f64,
+    /// Servo (control.evs's parameters).
+    #[serde(flatten)]
+    pub servo: EvsConfig,
+    /// Hand (grasp.barrett's parameters).
+    #[serde(flatten)]
+    pub hand: HandConfig,
+    /// PBVS (control.pbvs's parameters).
+    #[serde(flatten)]
+    pub pbvs: PbvsParams,
 }
 
 pub fn params() -> Vec<ParamSpec> {
