@@ -92,18 +92,8 @@ fn bench<M: Measurement>(c: &mut Criterion<M>) {
 #[path = "support/thread_cpu.rs"]
 mod thread_cpu;
 
-/// CPU time of the benchmark thread (the machine is shared by several builds); wall-clock
-/// time with `FLOWGRASP_BENCH_WALL=1`.
+/// CPU time of the benchmark thread (the machine is shared); wall-clock time with
+/// `FLOWGRASP_BENCH_WALL=1`.
 fn main() {
-    if std::env::var_os("FLOWGRASP_BENCH_WALL").is_some() {
-        let mut c = Criterion::default().configure_from_args();
-        bench(&mut c);
-        c.final_summary();
-    } else {
-        let mut c = Criterion::default()
-            .with_measurement(thread_cpu::ThreadCpu)
-            .configure_from_args();
-        bench(&mut c);
-        c.final_summary();
-    }
+    thread_cpu::run(bench, bench);
 }

@@ -2,8 +2,24 @@
 //! shared by several builds, and wall-clock time would count the time spent waiting for a
 //! core. `FLOWGRASP_BENCH_WALL=1` measures wall-clock time instead.
 
-use criterion::Throughput;
-use criterion::measurement::{Measurement, ValueFormatter};
+use criterion::measurement::{Measurement, ValueFormatter, WallTime};
+use criterion::{Criterion, Throughput};
+
+/// A bench's `main`: runs `bench` measuring this thread's CPU time, or wall-clock time with
+/// `FLOWGRASP_BENCH_WALL=1`. Pass the same generic function twice (`run(bench, bench)`).
+pub fn run(wall: fn(&mut Criterion<WallTime>), cpu: fn(&mut Criterion<ThreadCpu>)) {
+    if std::env::var_os("FLOWGRASP_BENCH_WALL").is_some() {
+        let mut c = Criterion::default().configure_from_args();
+        wall(&mut c);
+        c.final_summary();
+    } else {
+        let mut c = Criterion::default()
+            .with_measurement(ThreadCpu)
+            .configure_from_args();
+        cpu(&mut c);
+        c.final_summary();
+    }
+}
 
 pub struct ThreadCpu;
 
