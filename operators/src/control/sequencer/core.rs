@@ -389,7 +389,6 @@ impl Sequencer {
             return;
         };
         let cam = camera_pose(&camera, &tcp);
-        let angle = extent(&events).map(|x| x.angle);
         let raw = track.robust_centroid(centre, self.p.min_corners);
         // Exponential smoothing of the centroid: the edges that fire change with the motion.
         let s = self.p.smoothing;
@@ -405,8 +404,12 @@ impl Sequencer {
         let (tw, _) = self.servo_twist;
         let k = camera.intrinsics;
         let central = (pixel[0] - k.cx).hypot(pixel[1] - k.cy) <= CENTRAL_PX;
-        if let Some(a) = angle.filter(|_| central && tw[0].hypot(tw[1]) < self.p.dither_speed) {
-            self.hist.add(image_angle_to_world_yaw(&cam, a));
+        // The principal axis (a PCA over the track's events) only when it is sampled.
+        if central
+            && tw[0].hypot(tw[1]) < self.p.dither_speed
+            && let Some(x) = extent(&events)
+        {
+            self.hist.add(image_angle_to_world_yaw(&cam, x.angle));
         }
         let axis = self.hist.robust().filter(|_| self.hist.count() >= 5);
         let desired_yaw = axis.map(|a| barrett::closing_yaw(a, tool_x_yaw(&tcp)));
