@@ -18,6 +18,9 @@ nodes:
       start_pose: [0.60, 0.18, 0.70, 0.0]
       tilt_deg: [0.4, -0.3]
       offset_m: [0.002, -0.0015, 0.0]
+      # The software's hand-eye transform, from `flowgrasp calibrate` (graphs/calibrate.yaml:
+      # six scans of the fixture box; rms error of its estimates 5.99 mm -> 0.15 mm).
+      hand_eye_calibration: [0.003196, 0.078869, -0.149440, 0.395587, -0.399508, 0.024532]
       duration_s: 100
   - id: denoise
     op: noise.background_activity

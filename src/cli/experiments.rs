@@ -3,12 +3,11 @@
 //! this binary with `--report`, then summarises the reports (`summary`) as DIR/summary.md and
 //! DIR/summary.csv. A run that fails is recorded in the summary; the others go on.
 
-use super::Failure;
 use super::summary_table::{self, RunOutcome};
+use super::{Failure, child_run};
 use clap::Args;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
@@ -135,51 +134,16 @@ fn run_one(job: &Job, set: &SetFile, extra: &[String], runs: &Path) -> RunOutcom
     let report = runs.join(format!("{stem}.report.json"));
     let _ = std::fs::remove_file(&report);
     let started = Instant::now();
-    let files = (
-        std::fs::File::create(runs.join(format!("{stem}.out"))),
-        std::fs::File::create(runs.join(format!("{stem}.log"))),
-    );
-    let status = match (std::env::current_exe(), files) {
-        (Ok(exe), (Ok(out), Ok(log))) => {
-            let mut command = Command::new(exe);
-            command.arg("run").arg(&job.experiment.graph);
-            for s in job.experiment.set.iter().chain(extra) {
-                command.arg("--set").arg(s);
-            }
-            command
-                .arg("--set")
-                .arg(format!("{}={}", set.seed_param, job.seed))
-                .arg("--report")
-                .arg(&report)
-                .stdin(Stdio::null())
-                .stdout(out)
-                .stderr(log)
-                .status()
-                .map_err(|e| format!("cannot start: {e}"))
-        }
-        (Err(e), _) => Err(format!("cannot find this program: {e}")),
-        (_, (Err(e), _) | (_, Err(e))) => Err(format!("{}: cannot create: {e}", runs.display())),
-    };
-    let log_tail = || {
-        std::fs::read_to_string(runs.join(format!("{stem}.log")))
-            .ok()
-            .and_then(|t| {
-                t.lines()
-                    .rev()
-                    .find(|l| !l.trim().is_empty())
-                    .map(String::from)
-            })
-            .unwrap_or_default()
-    };
-    let error = match &status {
-        Ok(s) if s.success() => None,
-        Ok(s) => Some(format!(
-            "exit {}: {}",
-            s.code().map_or("signal".into(), |c| c.to_string()),
-            log_tail()
-        )),
-        Err(e) => Some(e.clone()),
-    };
+    let mut sets: Vec<String> = job.experiment.set.iter().chain(extra).cloned().collect();
+    sets.push(format!("{}={}", set.seed_param, job.seed));
+    let error = child_run::run_graph(
+        &job.experiment.graph,
+        &sets,
+        Some(&report),
+        &runs.join(format!("{stem}.out")),
+        &runs.join(format!("{stem}.log")),
+    )
+    .err();
     let report = std::fs::read_to_string(&report)
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok());

@@ -1,7 +1,9 @@
 //! Subcommands of `flowgrasp`. Exit status: 0 success, 1 runtime failure, 2 bad usage or a
 //! bad graph.
 
+mod calibrate;
 mod catalogue;
+mod child_run;
 mod experiments;
 mod files;
 pub mod logging;
@@ -56,6 +58,9 @@ enum Command {
     Run(run::RunArgs),
     /// Run an experiment set (graphs + overrides) for several seeds and summarise the reports.
     Experiments(experiments::ExperimentsArgs),
+    /// Hand-eye calibration: scan a fixture at a known place from several heights and fit
+    /// the camera's mounting (writes the hand_eye_calibration parameter).
+    Calibrate(calibrate::CalibrateArgs),
     /// Check graph files and report every problem.
     Check {
         /// Graph files (YAML).
@@ -102,6 +107,7 @@ pub fn dispatch(cli: Cli) -> Result<(), Failure> {
     match cli.command {
         Command::Run(args) => run::run(args),
         Command::Experiments(args) => experiments::run(args),
+        Command::Calibrate(args) => calibrate::run(args),
         Command::Check { graphs, set } => run::check(&graphs, &set),
         Command::Operators => catalogue::list(),
         Command::Describe { name } => catalogue::describe(&name),

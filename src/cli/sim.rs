@@ -16,7 +16,7 @@ pub enum SimCommand {
 
 #[derive(Args)]
 pub struct Scene {
-    /// Scene preset (three_boxes, sizes, shapes, single, cluttered) or a YAML scene file.
+    /// Scene preset (three_boxes, sizes, shapes, single, cluttered, fixture) or a YAML scene file.
     #[arg(long, default_value = "three_boxes")]
     scene: String,
     /// Seed of the object poses and sensor noise.
@@ -46,7 +46,7 @@ pub struct RenderOptions {
 pub struct RecordOptions {
     #[command(flatten)]
     scene: Scene,
-    /// Camera trajectory: linear or slosh.
+    /// Camera trajectory: linear, slosh (along y) or circle (the sequencer's sloshing, at --speed).
     #[arg(long, default_value = "linear")]
     trajectory: String,
     /// Linear speed, m/s.

@@ -64,6 +64,6 @@ pub struct GraspPlan {
     pub pose: Pose,
     /// Finger spread angle, radians.
     pub spread: f64,
-    /// Distance between the moving fingers when open, metres.
+    /// Pre-grasp opening: distance between the finger sides while the hand descends, metres.
     pub aperture: f64,
 }

@@ -65,6 +65,9 @@ pub enum GripperCommand {
     Close,
     /// Spread angle of the moving fingers, radians.
     Spread(f64),
+    /// Move the fingers to an opening (distance between the finger sides, metres) without
+    /// grasping: the pre-grasp shape that clears the neighbours (Barrett `M pos`).
+    Preshape(f64),
 }
 
 /// An actuator command, stamped with the event time that caused it (µs).

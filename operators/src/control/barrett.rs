@@ -15,7 +15,9 @@ use serde::Deserialize;
 pub struct HandConfig {
     /// Distance between the moving fingers and the thumb when open, metres (BH8 opening).
     pub finger_distance: f64,
-    /// Clearance needed on each side of the object while the hand descends, metres.
+    /// Clearance on each side of the object while the hand descends, metres: the preshape
+    /// opens the fingers to the short side plus twice this, not wider, so that they pass
+    /// between the target and its neighbours.
     pub clearance: f64,
     /// Height of the grasp plane as a fraction of the object's height.
     pub height_fraction: f64,
@@ -27,7 +29,7 @@ impl Default for HandConfig {
     fn default() -> Self {
         HandConfig {
             finger_distance: 0.30,
-            clearance: 0.02,
+            clearance: 0.03,
             height_fraction: 0.5,
             min_height: 0.03,
         }
@@ -74,7 +76,7 @@ pub fn plan(
         object,
         pose: tcp_down(centre[0], centre[1], z, yaw),
         spread: 0.0,
-        aperture: hand.finger_distance,
+        aperture: needed,
     })
 }
 
@@ -119,7 +121,7 @@ pub fn hand_params() -> Vec<ParamSpec> {
         ParamSpec::float(
             "clearance",
             d.clearance,
-            "clearance on each side of the object, metres",
+            "clearance on each side of the object while the hand descends: the preshape opening is the short side plus twice this, metres",
         )
         .range(0.0, 0.2),
         ParamSpec::float(
@@ -236,6 +238,8 @@ mod tests {
         );
         assert!((p.pose.translation.z - 0.05).abs() < 1e-12);
         assert_eq!(p.object, 2);
+        // Preshape: the 10 cm side plus 3 cm on each side.
+        assert!((p.aperture - 0.16).abs() < 1e-12, "{}", p.aperture);
         // A box whose long side is y: the axis is y, the hand closes along x.
         let p = plan_object(
             &HandConfig::default(),

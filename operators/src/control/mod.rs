@@ -5,6 +5,7 @@
 pub mod barrett;
 pub mod evs;
 pub mod geometry;
+pub mod hand_eye;
 pub mod kinematics;
 pub mod pbvs;
 pub mod sequencer;

@@ -276,7 +276,9 @@ pub fn sibling(events: &Path, kind: &str) -> PathBuf {
 
 pub fn record(args: &RecordArgs) -> Result<RecordReport, String> {
     if Trajectory::parse(&args.trajectory, args.speed)? == Trajectory::None {
-        return Err("record: trajectory 'none' gives a static camera; use linear or slosh".into());
+        return Err(
+            "record: trajectory 'none' gives a static camera; use linear, slosh or circle".into(),
+        );
     }
     if !(args.duration_s > 0.0 && args.duration_s <= 3600.0) {
         return Err(format!(

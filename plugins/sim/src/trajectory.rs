@@ -11,6 +11,9 @@ pub enum Trajectory {
     Linear { speed: f64 },
     /// Side-to-side sinusoid along base y (amplitude m, frequency Hz) with a small yaw swing.
     Slosh { amplitude: f64, frequency: f64 },
+    /// A horizontal circle at `speed` (m/s), one turn per `period_s`: the sequencer's
+    /// sloshing and servo dither, for recordings of what the pipeline sees.
+    Circle { speed: f64, period_s: f64 },
 }
 
 impl Trajectory {
@@ -22,8 +25,12 @@ impl Trajectory {
                 amplitude: 0.03,
                 frequency: 1.0,
             }),
+            "circle" => Ok(Trajectory::Circle {
+                speed,
+                period_s: 0.3,
+            }),
             other => Err(format!(
-                "unknown trajectory '{other}' (known: none, linear, slosh)"
+                "unknown trajectory '{other}' (known: none, linear, slosh, circle)"
             )),
         }
     }
@@ -48,6 +55,17 @@ impl Trajectory {
                     0.0,
                     0.0,
                     5f64.to_radians() * w * c,
+                ])
+            }
+            Trajectory::Circle { speed, period_s } => {
+                let w = TAU / period_s;
+                Some([
+                    speed * (w * t).cos(),
+                    speed * (w * t).sin(),
+                    0.0,
+                    0.0,
+                    0.0,
+                    0.0,
                 ])
             }
         }

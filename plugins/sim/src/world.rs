@@ -27,6 +27,8 @@ pub struct WorldConfig {
     pub events: EventConfig,
     /// Nominal camera position in the TCP frame, metres.
     pub hand_eye: [f64; 3],
+    /// The software's hand-eye transform from a calibration (`hand_eye_pose`), if any.
+    pub calibration: Option<[f64; 6]>,
     pub mounting: MountingErrors,
     /// Initial TCP pose: x, y, z (m) and yaw (deg), pointing down.
     pub start_pose: [f64; 4],
@@ -59,6 +61,7 @@ impl WorldConfig {
             lighting,
             events: EventConfig::for_lighting(lighting),
             hand_eye: crate::render::NOMINAL_HAND_EYE,
+            calibration: None,
             mounting: MountingErrors::default(),
             start_pose: [0.7, 0.08, 0.5, 0.0],
             tcp_length: 0.25,
@@ -157,7 +160,8 @@ impl World {
         arm.q = arm
             .solve(&start)
             .map_err(|e| format!("start pose ({x}, {y}, {z}, {yaw} deg): {e}"))?;
-        let camera = SimCamera::binned(config.hand_eye, config.mounting, config.binning);
+        let camera = SimCamera::binned(config.hand_eye, config.mounting, config.binning)
+            .calibrated(config.calibration.map(crate::render::hand_eye_pose));
         let res = camera.geometry.resolution;
         let renderer = Renderer::new(res, camera.geometry.intrinsics);
         let events = EventSim::new(

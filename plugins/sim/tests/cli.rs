@@ -129,7 +129,7 @@ fn bad_arguments_are_clear_errors() {
     .unwrap_err();
     assert!(err.contains("unknown scene 'nope'"), "{err}");
     let err = record(&RecordArgs {
-        trajectory: "circle".into(),
+        trajectory: "spiral".into(),
         out: dir.path().join("x.fgr"),
         ..RecordArgs::default()
     })

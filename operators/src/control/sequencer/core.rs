@@ -331,25 +331,43 @@ impl Sequencer {
         }
     }
 
-    /// Object top height at world (x, y) from the frozen depth cloud (90th percentile of the
-    /// heights within the radius), or the default.
+    /// Object top height at world (x, y) from the frozen depth cloud, or the default: the
+    /// fullest 1 cm height bin of the points within the radius above the table (the top
+    /// face's edges agree on one height; its untextured inside has no points, and the few
+    /// there are scattered false depths that a median picks up), refined to the mean of that
+    /// bin and its neighbours.
     fn top_at(&self, xy: [f64; 2]) -> f64 {
-        let mut z: Vec<f64> = self
+        const BIN_M: f64 = 0.01;
+        const RANGE_M: (f64, f64) = (0.02, 0.3);
+        let z: Vec<f64> = self
             .cloud
             .iter()
             .filter(|p| near([p[0], p[1]], xy, self.p.depth_radius_m))
             .map(|p| p[2])
+            .filter(|z| (RANGE_M.0..RANGE_M.1).contains(z))
             .collect();
-        if z.len() < 5 {
+        let bin = |z: f64| ((z - RANGE_M.0) / BIN_M) as usize;
+        let mut counts = [0usize; 28];
+        for &v in &z {
+            if let Some(c) = counts.get_mut(bin(v)) {
+                *c += 1;
+            }
+        }
+        let Some((fullest, &n)) = counts
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(&a.0)))
+        else {
+            return self.p.default_top_m;
+        };
+        if n < 5 {
             return self.p.default_top_m;
         }
-        z.sort_by(f64::total_cmp);
-        let top = z[z.len() / 2];
-        if (0.02..0.3).contains(&top) {
-            top
-        } else {
-            self.p.default_top_m
-        }
+        let around: Vec<f64> = z
+            .into_iter()
+            .filter(|&v| bin(v).abs_diff(fullest) <= 1)
+            .collect();
+        around.iter().sum::<f64>() / around.len() as f64
     }
 
     pub fn on_corners(&mut self, corners: &[Event], time: u64) {
@@ -451,6 +469,7 @@ impl Sequencer {
                 Ok(plan) => {
                     self.record(serde_json::json!({"type": "aligned", "t": self.now, "object": target.number, "pixel": pixel, "xy": xy, "top": top, "axis_deg": axis.to_degrees(), "corners": self.track.as_ref().map(|t| t.corner_count())}));
                     self.out.plans.push(plan.clone());
+                    self.gripper(GripperCommand::Preshape(plan.aperture));
                     let mut pre = plan.pose;
                     pre.translation.vector.z += self.p.approach_height;
                     if let Some(t) = &mut self.target {
@@ -518,13 +537,8 @@ impl Sequencer {
         let seen = self.candidates.sorted(self.p.min_seen);
         self.candidates = Candidates::default();
         for c in seen {
-            let Candidate {
-                centroid,
-                major,
-                minor,
-                hist,
-                ..
-            } = c;
+            let (major, minor) = (c.major(), c.minor());
+            let Candidate { centroid, hist, .. } = c;
             let Some(p) = pixel_on_plane(
                 &camera,
                 &cam,
@@ -561,7 +575,7 @@ impl Sequencer {
                 self.target = None;
                 continue;
             }
-            self.record(serde_json::json!({"type": "target", "t": self.now, "object": self.started, "pixel": centroid, "xy": xy, "top": top, "short_cm": short_m * 100.0}));
+            self.record(serde_json::json!({"type": "target", "t": self.now, "object": self.started, "pixel": centroid, "xy": xy, "top": top, "short_cm": short_m * 100.0, "long_cm": major * depth / camera.intrinsics.fx * 100.0}));
             // The target's reach in the image: half its diagonal, with a margin (the spans
             // are 5..95 percentiles), never under the gate.
             let radius = (0.55 * major.hypot(minor)).max(self.p.gate_px);
@@ -614,6 +628,7 @@ impl Sequencer {
                     });
                     self.record(serde_json::json!({"type": "target", "t": self.now, "object": number, "xy": xy, "size": o.size, "residual": o.residual}));
                     self.out.plans.push(plan.clone());
+                    self.gripper(GripperCommand::Preshape(plan.aperture));
                     let mut pre = plan.pose;
                     pre.translation.vector.z += self.p.approach_height;
                     match self.pbvs.set_goal(self.now, &state.joints, &pre) {

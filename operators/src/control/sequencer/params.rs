@@ -153,8 +153,8 @@ pub fn params() -> Vec<ParamSpec> {
         .range(0.01, 1.0),
         ParamSpec::float(
             "depth_radius_m",
-            0.03,
-            "radius around the target's centre searched in the frozen depth cloud, m",
+            0.06,
+            "radius around the target's centre searched in the frozen depth cloud, m (the top's edges lie up to half the object's size away)",
         )
         .range(0.001, 0.5),
         ParamSpec::float(

@@ -63,20 +63,37 @@ pub fn extent(events: &[Event]) -> Option<Extent> {
     })
 }
 
-/// An object seen while sloshing: mean centroid and extent over the windows it was seen in.
+/// An object seen while sloshing: mean centroid over the windows it was seen in, and the
+/// spans of its extent in each window.
 #[derive(Clone, Debug)]
 pub struct Candidate {
     pub centroid: [f64; 2],
-    pub major: f64,
-    pub minor: f64,
+    /// Per-window (major, minor) spans, pixels.
+    spans: Vec<(f64, f64)>,
     pub seen: u32,
     /// World yaws of its principal axis while sloshing (all edges fire in a circle).
     pub hist: OrientationHistogram,
 }
 
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(0.0)
+}
+
 impl Candidate {
+    /// The median major span: a window in which mean shift merged the object with a
+    /// neighbour inflates a mean (and with it the track radius, which then takes in the
+    /// neighbour's edges and turns the servo's principal axis).
+    pub fn major(&self) -> f64 {
+        median(self.spans.iter().map(|s| s.0).collect())
+    }
+
+    pub fn minor(&self) -> f64 {
+        median(self.spans.iter().map(|s| s.1).collect())
+    }
+
     pub fn area(&self) -> f64 {
-        self.major * self.minor
+        self.major() * self.minor()
     }
 }
 
@@ -110,8 +127,7 @@ impl Candidates {
                         avg(k.centroid[0], x.centroid[0]),
                         avg(k.centroid[1], x.centroid[1]),
                     ];
-                    k.major = avg(k.major, x.major);
-                    k.minor = avg(k.minor, x.minor);
+                    k.spans.push((x.major, x.minor));
                     k.seen += 1;
                     k.hist.add(yaw);
                 }
@@ -120,8 +136,7 @@ impl Candidates {
                     hist.add(yaw);
                     self.list.push(Candidate {
                         centroid: x.centroid,
-                        major: x.major,
-                        minor: x.minor,
+                        spans: vec![(x.major, x.minor)],
                         seen: 1,
                         hist,
                     });

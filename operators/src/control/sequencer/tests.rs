@@ -183,7 +183,7 @@ impl Bench {
                     }
                 }
                 GripperCommand::Open => self.holding = None,
-                GripperCommand::Spread(_) => {}
+                GripperCommand::Spread(_) | GripperCommand::Preshape(_) => {}
             },
         }
     }
@@ -301,10 +301,10 @@ fn a_box_too_wide_for_the_hand_is_skipped_with_the_reason() {
         Block::new(0.72, 0.06, 0.0, [0.15, 0.10, 0.10]),
         Block::new(0.64, -0.12, 10.0, [0.10, 0.07, 0.08]),
     ];
-    // A hand opening 12 cm: the 10 cm side plus 2 x 2 cm clearance does not fit, 7 cm does.
+    // A hand opening 14 cm: the 10 cm side plus 2 x 3 cm clearance does not fit, 7 cm does.
     let mut b = Bench::new(
         blocks,
-        serde_json::json!({"dither_speed": 0.0, "finger_distance": 0.12}),
+        serde_json::json!({"dither_speed": 0.0, "finger_distance": 0.14}),
     );
     b.run(120.0);
     let skips = b.of_type("skip");

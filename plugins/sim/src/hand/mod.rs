@@ -29,6 +29,12 @@ pub enum FingerMotion {
         start_us: u64,
         from: f64,
     },
+    /// Moving to the `to` closure since `start_us` (a preshape: no grasp).
+    Moving {
+        start_us: u64,
+        from: f64,
+        to: f64,
+    },
 }
 
 #[derive(Clone, Debug)]
@@ -43,6 +49,9 @@ pub struct BarrettHand {
     pub spread_target: f64,
     pub closure: f64,
     pub motion: FingerMotion,
+    /// A Close was accepted and no Open or Preshape since: the fingers are on their way
+    /// to, or stopped at, their contact.
+    pub closed: bool,
     pub holding: Option<u32>,
 }
 
@@ -66,6 +75,7 @@ impl BarrettHand {
             spread_target: 0.0,
             closure: 0.0,
             motion: FingerMotion::Still,
+            closed: false,
             holding: None,
         }
     }
@@ -97,13 +107,11 @@ impl BarrettHand {
                 Ok(HandAction::None)
             }
             GripperCommand::Close => {
-                let opening = matches!(self.motion, FingerMotion::Opening { .. });
-                if self.holding.is_some()
-                    || (self.closure > 0.0 && !opening)
-                    || matches!(self.motion, FingerMotion::Closing { .. })
-                {
+                // A preshaped (part-closed) hand may close; a closed one has nothing left.
+                if self.holding.is_some() || self.closed {
                     return Err("close refused: the hand is already closed or closing".into());
                 }
+                self.closed = true;
                 self.motion = FingerMotion::Closing {
                     start_us: now_us,
                     from: self.closure,
@@ -112,11 +120,29 @@ impl BarrettHand {
                 Ok(HandAction::Close)
             }
             GripperCommand::Open => {
+                self.closed = false;
                 self.motion = FingerMotion::Opening {
                     start_us: now_us,
                     from: self.closure,
                 };
                 Ok(HandAction::Open)
+            }
+            GripperCommand::Preshape(aperture) => {
+                if !(*aperture > 0.0 && *aperture <= self.max_aperture) {
+                    return Err(format!(
+                        "preshape {aperture} m outside 0..{} m",
+                        self.max_aperture
+                    ));
+                }
+                if self.holding.is_some() || self.closed {
+                    return Err("preshape refused: the hand is grasping".into());
+                }
+                self.motion = FingerMotion::Moving {
+                    start_us: now_us,
+                    from: self.closure,
+                    to: 1.0 - aperture / self.max_aperture,
+                };
+                Ok(HandAction::None)
             }
         }
     }
@@ -165,6 +191,13 @@ impl BarrettHand {
                     self.motion = FingerMotion::Still;
                 }
             }
+            FingerMotion::Moving { start_us, from, to } => {
+                let step = rate * now_us.saturating_sub(start_us) as f64 * 1e-6;
+                self.closure = from + (to - from).clamp(-step, step);
+                if self.closure == to {
+                    self.motion = FingerMotion::Still;
+                }
+            }
         }
     }
 }
@@ -196,6 +229,35 @@ mod tests {
             hand.tick(t, 0.002);
         }
         assert_eq!(hand.closure, 0.0);
+    }
+
+    #[test]
+    fn a_preshape_moves_the_fingers_to_an_opening_and_the_grasp_closes_from_there() {
+        let mut hand = BarrettHand::new(0.3, 1.0);
+        assert!(hand.command(&GripperCommand::Preshape(0.31), 0).is_err());
+        assert!(hand.command(&GripperCommand::Preshape(0.0), 0).is_err());
+        assert_eq!(
+            hand.command(&GripperCommand::Preshape(0.18), 0),
+            Ok(HandAction::None)
+        );
+        // 0.3 -> 0.18 m is closure 0.4, reached after 0.4 s of the 1 s closing time.
+        hand.tick(200_000, 0.2);
+        assert!((hand.closure - 0.2).abs() < 1e-12);
+        hand.tick(600_000, 0.4);
+        assert!((hand.aperture() - 0.18).abs() < 1e-12);
+        assert_eq!(hand.motion, FingerMotion::Still);
+        assert_eq!(
+            hand.command(&GripperCommand::Close, 600_000),
+            Ok(HandAction::Close)
+        );
+        assert!(
+            hand.command(&GripperCommand::Preshape(0.2), 600_000)
+                .is_err()
+        );
+        hand.stop_closing_at(0.7);
+        // From closure 0.4 to 0.7 at 1/s: 0.3 s (to the microsecond, rounding down).
+        let contact = hand.contact_time().expect("closing");
+        assert!((899_999..=900_000).contains(&contact), "{contact}");
     }
 
     #[test]

@@ -24,7 +24,7 @@ pub fn cell_params() -> Vec<ParamSpec> {
         ParamSpec::string(
             "scene",
             "three_boxes",
-            "scene preset (three_boxes, sizes, shapes, single, cluttered) or a .yaml scene file",
+            "scene preset (three_boxes, sizes, shapes, single, cluttered, fixture) or a .yaml scene file",
         ),
         ParamSpec::int("seed", 7, "seed of object placement, thresholds and noise").min(0.0),
         ParamSpec::choice(
@@ -52,7 +52,7 @@ pub fn cell_params() -> Vec<ParamSpec> {
         ),
         ParamSpec::choice(
             "trajectory",
-            &["none", "linear", "slosh"],
+            &["none", "linear", "slosh", "circle"],
             "none",
             "scripted camera motion (none: driven by sim.robot)",
         ),
@@ -66,6 +66,11 @@ pub fn cell_params() -> Vec<ParamSpec> {
             "hand_eye_m",
             &crate::render::NOMINAL_HAND_EYE,
             "nominal camera position in the TCP frame (m), looking along the tool axis",
+        ),
+        list(
+            "hand_eye_calibration",
+            &[],
+            "the software's hand-eye transform from a calibration (`flowgrasp calibrate`): x, y, z (m, TCP frame), rotations about the camera's x, y, z (deg); empty: the nominal one",
         ),
         list(
             "tilt_deg",
@@ -167,6 +172,7 @@ pub struct CellParams {
     pub speed: f64,
     pub start_pose: Vec<f64>,
     pub hand_eye_m: Vec<f64>,
+    pub hand_eye_calibration: Vec<f64>,
     pub tilt_deg: Vec<f64>,
     pub offset_m: Vec<f64>,
     pub workspace: Vec<f64>,
@@ -242,6 +248,10 @@ impl CellParams {
         };
         config.start_pose = Self::fixed("start_pose", &self.start_pose)?;
         config.hand_eye = Self::fixed("hand_eye_m", &self.hand_eye_m)?;
+        config.calibration = match self.hand_eye_calibration.as_slice() {
+            [] => None,
+            v => Some(Self::fixed("hand_eye_calibration", v)?),
+        };
         config.workspace = Workspace::from_list(&self.workspace)?;
         config.trajectory = Trajectory::parse(&self.trajectory, self.speed)?;
         config.lambda_flow_px = self.lambda_flow_px;

@@ -11,6 +11,16 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 /// tool x, y, z.
 pub const NOMINAL_HAND_EYE: [f64; 3] = [0.0, 0.08, -0.15];
 
+/// A hand-eye transform from x, y, z (metres, TCP frame) and rotations about the camera's
+/// x, y, z axes (degrees; nalgebra's roll-pitch-yaw, the convention of `tilt_deg`).
+pub fn hand_eye_pose(v: [f64; 6]) -> Isometry3<f64> {
+    let [x, y, z, rx, ry, rz] = v;
+    Isometry3::from_parts(
+        Translation3::new(x, y, z),
+        UnitQuaternion::from_euler_angles(rx.to_radians(), ry.to_radians(), rz.to_radians()),
+    )
+}
+
 /// Mounting errors of the camera against its nominal pose.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct MountingErrors {
@@ -71,7 +81,17 @@ impl SimCamera {
         camera
     }
 
-    /// Camera-to-world pose that the software computes from the TCP pose (nominal mounting).
+    /// The software's hand-eye transform becomes `hand_eye` (a calibration, see
+    /// `hand_eye_pose`) instead of the nominal one; the true mounting stays.
+    pub fn calibrated(mut self, hand_eye: Option<Isometry3<f64>>) -> Self {
+        if let Some(h) = hand_eye {
+            self.geometry.hand_eye = Some(h);
+        }
+        self
+    }
+
+    /// Camera-to-world pose that the software computes from the TCP pose (nominal mounting,
+    /// or the calibration).
     pub fn nominal_pose(&self, tcp: &Isometry3<f64>) -> Isometry3<f64> {
         tcp * self.geometry.hand_eye.unwrap_or_else(Isometry3::identity)
     }
@@ -102,6 +122,23 @@ mod tests {
                 < 1e-12
         );
         assert!((truth.rotation.angle_to(&nominal.rotation).to_degrees() - 2.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_calibration_equal_to_the_true_mounting_makes_the_software_pose_true() {
+        let errors = MountingErrors {
+            tilt_deg: [0.4, -0.3],
+            offset_m: [0.002, -0.0015, 0.0],
+        };
+        let truth = SimCamera::davis346(errors).true_hand_eye;
+        let [x, y, z] = NOMINAL_HAND_EYE;
+        let calibration = hand_eye_pose([x + 0.002, y - 0.0015, z, 0.4, -0.3, 0.0]);
+        let cam = SimCamera::davis346(errors).calibrated(Some(calibration));
+        let tcp = Isometry3::translation(0.7, 0.0, 0.4);
+        let (software, real) = (cam.nominal_pose(&tcp), cam.true_pose(&tcp));
+        assert!((software.translation.vector - real.translation.vector).norm() < 1e-12);
+        assert!(software.rotation.angle_to(&real.rotation) < 1e-12);
+        assert!(truth.rotation.angle_to(&calibration.rotation) < 1e-12);
     }
 
     #[test]

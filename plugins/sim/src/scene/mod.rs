@@ -6,7 +6,7 @@ mod shapes;
 mod texture;
 
 pub use file::load_scene_file;
-pub use presets::{ObjectSpec, PRESETS, Reach, SceneSpec, build_scene};
+pub use presets::{FIXTURE_POSE, FIXTURE_SIZE, ObjectSpec, PRESETS, Reach, SceneSpec, build_scene};
 pub use shapes::{ConvexShape, Plane, ShapeKind};
 pub use texture::NoiseTexture;
 

@@ -13,7 +13,20 @@ const LARGE: [f64; 3] = [0.15, 0.10, 0.12];
 const MEDIUM: [f64; 3] = [0.15, 0.10, 0.10];
 const SMALL: [f64; 3] = [0.10, 0.07, 0.08];
 
-pub const PRESETS: &[&str] = &["three_boxes", "sizes", "shapes", "single", "cluttered"];
+pub const PRESETS: &[&str] = &[
+    "three_boxes",
+    "sizes",
+    "shapes",
+    "single",
+    "cluttered",
+    "fixture",
+];
+
+/// Where the `fixture` scene's box stands: x, y (m), yaw (deg). `flowgrasp calibrate`
+/// compares its estimates with this (graphs/calibrate.yaml).
+pub const FIXTURE_POSE: [f64; 3] = [0.70, 0.0, 20.0];
+/// And its size (the medium box), metres.
+pub const FIXTURE_SIZE: [f64; 3] = MEDIUM;
 
 /// One object to place: shape, size and an optional fixed pose [x, y, yaw_deg].
 #[derive(Clone, Debug, PartialEq, Deserialize)]
@@ -101,6 +114,15 @@ impl SceneSpec {
                 0.06,
             ),
             "single" => (vec![object(Box, MEDIUM)], [0.62, 0.78, -0.08, 0.08], 0.06),
+            // The hand-eye calibration fixture: one box at a known, measured place.
+            "fixture" => (
+                vec![ObjectSpec {
+                    pose: Some(FIXTURE_POSE),
+                    ..object(Box, FIXTURE_SIZE)
+                }],
+                default_region(),
+                0.06,
+            ),
             "cluttered" => (
                 vec![
                     object(Box, LARGE),
