@@ -2,6 +2,7 @@
 //! `info`. Spec: iniVation "AEDAT 4.0" file format documentation and the DV flatbuffer
 //! schemas (`IOHeader`, `EventPacket`, `FileDataTable`).
 
+mod events;
 mod flatbuf;
 pub mod header;
 mod lz4frame;

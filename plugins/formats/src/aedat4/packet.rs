@@ -8,8 +8,8 @@
 //! where `struct Event { t: int64; x: int16; y: int16; on: bool }` takes 16 bytes (3 bytes of
 //! padding). Timestamps are absolute microseconds.
 
-use super::flatbuf;
 use super::header::Compression;
+use super::{events, flatbuf};
 use flowgrasp_engine::{Event, Resolution};
 use std::io::Read;
 
@@ -131,34 +131,15 @@ pub fn decode_events(
     let limit = i16::MAX as u32 + 1;
     let (w, h) = resolution.map_or((limit, limit), |r| (r.width as u32, r.height as u32));
     let start = out.len();
-    // Decode first, check after: two tight loops the compiler vectorises. As unsigned
-    // numbers, negative times are above i64::MAX and negative coordinates above i16::MAX.
-    out.extend(bytes.chunks_exact(EVENT_SIZE).map(|c| {
-        let field = |at: usize| {
-            u64::from_le_bytes([
-                c[at],
-                c[at + 1],
-                c[at + 2],
-                c[at + 3],
-                c[at + 4],
-                c[at + 5],
-                c[at + 6],
-                c[at + 7],
-            ])
-        };
-        Event {
-            t: field(0),
-            x: u16::from_le_bytes([c[8], c[9]]),
-            y: u16::from_le_bytes([c[10], c[11]]),
-            polarity: c[12] != 0,
-        }
-    }));
-    let bad = |e: &Event| e.t > i64::MAX as u64 || e.x as u32 >= w || e.y as u32 >= h;
-    let any_bad = out[start..].iter().fold(false, |acc, e| acc | bad(e));
-    if !any_bad {
+    let (structs, _) = bytes.as_chunks::<EVENT_SIZE>();
+    if events::append_checked(structs, w, h, out) {
         return Ok(());
     }
-    let index = out[start..].iter().position(bad).unwrap_or(0);
+    // Rare: find the first bad event again to say which and why.
+    let index = out[start..]
+        .iter()
+        .position(|e| !events::valid(e, w, h))
+        .unwrap_or(0);
     let e = out[start + index];
     out.truncate(start + index);
     let what = if e.t > i64::MAX as u64 {

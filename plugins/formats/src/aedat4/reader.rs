@@ -5,7 +5,7 @@ use super::packet::{self, EVENT_SIZE, MAX_PACKET};
 use flowgrasp_engine::replay::EventReader;
 use flowgrasp_engine::{Event, OpError, Resolution};
 use std::collections::{BTreeMap, VecDeque};
-use std::io::{BufReader, Read, Seek};
+use std::io::{BufRead, BufReader, Read, Seek};
 
 /// What to do with a corrupt packet.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -30,6 +30,10 @@ enum Next {
     /// No more packets.
     End,
 }
+
+/// Rests of packets at least this long bypass the input buffer (smaller ones would cost a
+/// read call each).
+const DIRECT_READ: usize = 16 << 10;
 
 /// How far back `locate` can map an event index to its packet.
 const RECENT_PACKETS: usize = 4096;
@@ -179,9 +183,21 @@ impl<R: Read + Seek> Aedat4Reader<R> {
         }
     }
 
+    /// Reads the next `len` bytes into `raw`. What the buffer holds is taken from it; a
+    /// large rest is read straight from the source, since copying it through the buffer
+    /// would copy every packet twice (the packets are larger than the buffer).
     fn read_bytes(&mut self, len: usize) -> std::io::Result<()> {
         self.raw.resize(len, 0);
-        self.input.read_exact(&mut self.raw)
+        let buffered = self.input.buffer();
+        let n = buffered.len().min(len);
+        self.raw[..n].copy_from_slice(&buffered[..n]);
+        self.input.consume(n);
+        if len - n >= DIRECT_READ {
+            // The buffer is empty now, so the source is at the right position.
+            self.input.get_mut().read_exact(&mut self.raw[n..])
+        } else {
+            self.input.read_exact(&mut self.raw[n..])
+        }
     }
 
     /// Reads packets until one yields events (into `out` when they fit in `room`, else into
