@@ -241,6 +241,82 @@ fn corrupt_compressed_packet_fails_or_is_skipped() {
     assert!(reader.skip_report().unwrap().contains("packet 1"));
 }
 
+/// Events, error message and skip count of `bytes` read through a buffer of `capacity`
+/// bytes (`None`: the `Cursor` itself, which holds the whole file).
+fn read_buffered(
+    bytes: &[u8],
+    capacity: Option<usize>,
+    on_error: OnError,
+) -> (Vec<Event>, Option<String>, u64) {
+    fn run<R: std::io::BufRead + std::io::Seek>(
+        input: R,
+        on_error: OnError,
+    ) -> (Vec<Event>, Option<String>, u64) {
+        let mut reader = Aedat4Reader::new(input, "mem.aedat4", None, on_error).unwrap();
+        let (events, error) = read_all(&mut reader);
+        let message = error.map(|e| e.message().to_owned());
+        (events, message, reader.skipped())
+    }
+    match capacity {
+        None => run(Cursor::new(bytes), on_error),
+        Some(n) => run(
+            std::io::BufReader::with_capacity(n, Cursor::new(bytes)),
+            on_error,
+        ),
+    }
+}
+
+#[test]
+fn input_buffer_size_changes_no_event_and_no_error() {
+    // Packets are decompressed from the input's buffer when they lie wholly in it and copied
+    // out otherwise; skipped packets are passed within the buffer or sought over. Every
+    // buffer size, from smaller than a packet header to the whole file, must read the same.
+    let events = sample_events(30_000);
+    let mut files = vec![std::fs::read(data("aedat4_lz4_346x260.aedat4")).unwrap()];
+    for compression in [Compression::None, Compression::Lz4, Compression::Zstd] {
+        let good = write_memory(&events, compression, None);
+        let offsets = packet_offsets(&good);
+        let mut bad = good.clone();
+        let mid = (offsets[2] + offsets[3]) / 2;
+        bad[mid..mid + 64].fill(0xa5);
+        files.extend([good, bad]);
+    }
+    let mut errors = 0;
+    for (i, bytes) in files.iter().enumerate() {
+        for on_error in [OnError::Fail, OnError::Skip] {
+            let whole = read_buffered(bytes, None, on_error);
+            errors += whole.1.is_some() as usize;
+            for capacity in [5, 100, 4096, 70_000, 1 << 20] {
+                let got = read_buffered(bytes, Some(capacity), on_error);
+                assert!(
+                    got == whole,
+                    "file {i}, {on_error:?}, {capacity}-byte buffer: {} events, {:?}, {} skipped; \
+                     the whole buffer: {} events, {:?}, {} skipped",
+                    got.0.len(),
+                    got.1,
+                    got.2,
+                    whole.0.len(),
+                    whole.1,
+                    whole.2
+                );
+            }
+        }
+    }
+    // The damaged LZ4 and Zstd packets fail (the uncompressed damage lies in event data).
+    assert!(errors >= 2, "{errors} errors");
+    let lz4_bad = read_buffered(&files[4], Some(4096), OnError::Fail);
+    assert_eq!(lz4_bad.0, events[..2 * 8192]);
+    let offset = packet_offsets(&files[4])[2];
+    assert!(
+        lz4_bad
+            .1
+            .unwrap()
+            .starts_with(&format!("mem.aedat4: packet 2 at byte offset {offset}: ")),
+    );
+    let skipped = read_buffered(&files[4], Some(4096), OnError::Skip);
+    assert_eq!((skipped.0.len(), skipped.2), (30_000 - 8192, 1));
+}
+
 #[test]
 fn corrupt_zstd_packet_is_named() {
     let events = sample_events(10_000);

@@ -11,7 +11,7 @@ mod reader;
 mod writer;
 
 pub use header::Compression;
-pub use reader::{Aedat4Reader, OnError, StreamCounts};
+pub use reader::{Aedat4Reader, FILE_BUFFER, OnError, StreamCounts};
 pub use writer::Aedat4Writer;
 
 use crate::format::{Format, Options};
@@ -20,6 +20,7 @@ use flowgrasp_engine::replay::EventReader;
 use flowgrasp_engine::spec::ParamSpec;
 use serde_json::{Value, json};
 use std::fs::File;
+use std::io::BufReader;
 use std::path::Path;
 
 pub fn format() -> Format {
@@ -71,8 +72,8 @@ fn params() -> Vec<ParamSpec> {
     ]
 }
 
-pub fn open(path: &Path, options: &Options) -> Result<Aedat4Reader<File>, OpError> {
-    let file = crate::format::open_file(path)?;
+pub fn open(path: &Path, options: &Options) -> Result<Aedat4Reader<BufReader<File>>, OpError> {
+    let file = BufReader::with_capacity(FILE_BUFFER, crate::format::open_file(path)?);
     let stream = options
         .get("stream")
         .and_then(|v| v.as_i64())

@@ -5,7 +5,7 @@ use super::packet::{self, EVENT_SIZE, MAX_PACKET};
 use flowgrasp_engine::replay::EventReader;
 use flowgrasp_engine::{Event, OpError, Resolution};
 use std::collections::{BTreeMap, VecDeque};
-use std::io::{BufRead, BufReader, Read, Seek};
+use std::io::{BufRead, Seek, SeekFrom};
 
 /// What to do with a corrupt packet.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -31,16 +31,19 @@ enum Next {
     End,
 }
 
-/// Rests of packets at least this long bypass the input buffer (smaller ones would cost a
-/// read call each).
-const DIRECT_READ: usize = 16 << 10;
+/// Input buffer for files: several LZ4 packets of 8192 events (about 64 KiB each), so that
+/// most packets lie wholly in the buffer and are decompressed from it.
+pub const FILE_BUFFER: usize = 1 << 20;
 
 /// How far back `locate` can map an event index to its packet.
 const RECENT_PACKETS: usize = 4096;
 
-pub struct Aedat4Reader<R: Read + Seek> {
+/// The input is buffered (`BufRead`): a packet that lies wholly in the input's buffer is
+/// decompressed from there, without a copy. A `Cursor` over bytes is its own buffer; a file
+/// wants a `BufReader` of [`FILE_BUFFER`] bytes.
+pub struct Aedat4Reader<R: BufRead + Seek> {
     name: String,
-    input: BufReader<R>,
+    input: R,
     header: Header,
     /// The event stream read.
     stream: Stream,
@@ -69,18 +72,17 @@ pub struct Aedat4Reader<R: Read + Seek> {
     done: bool,
 }
 
-impl<R: Read + Seek> Aedat4Reader<R> {
+impl<R: BufRead + Seek> Aedat4Reader<R> {
     /// Opens the stream `stream_id` (or the first event stream when `None`).
     pub fn new(
-        input: R,
+        mut input: R,
         name: &str,
         stream_id: Option<i32>,
         on_error: OnError,
     ) -> Result<Self, OpError> {
-        let mut input = BufReader::with_capacity(1 << 16, input);
         let file_len = input
-            .seek(std::io::SeekFrom::End(0))
-            .and_then(|len| input.seek(std::io::SeekFrom::Start(0)).map(|_| len))
+            .seek(SeekFrom::End(0))
+            .and_then(|len| input.seek(SeekFrom::Start(0)).map(|_| len))
             .map_err(|e| OpError::new(format!("{name}: cannot seek: {e}")))?;
         let header =
             header::read(&mut input, file_len).map_err(|e| OpError::new(format!("{name}: {e}")))?;
@@ -183,21 +185,40 @@ impl<R: Read + Seek> Aedat4Reader<R> {
         }
     }
 
-    /// Reads the next `len` bytes into `raw`. What the buffer holds is taken from it; a
-    /// large rest is read straight from the source, since copying it through the buffer
-    /// would copy every packet twice (the packets are larger than the buffer).
     fn read_bytes(&mut self, len: usize) -> std::io::Result<()> {
         self.raw.resize(len, 0);
-        let buffered = self.input.buffer();
-        let n = buffered.len().min(len);
-        self.raw[..n].copy_from_slice(&buffered[..n]);
-        self.input.consume(n);
-        if len - n >= DIRECT_READ {
-            // The buffer is empty now, so the source is at the right position.
-            self.input.get_mut().read_exact(&mut self.raw[n..])
+        self.input.read_exact(&mut self.raw)
+    }
+
+    /// Passes over the next `size` bytes: within the buffer when it holds them (a seek
+    /// would drop the buffer, and small packets of other streams come often).
+    fn skip(&mut self, size: usize) -> std::io::Result<()> {
+        if self.input.fill_buf()?.len() >= size {
+            self.input.consume(size);
         } else {
-            self.input.read_exact(&mut self.raw[n..])
+            self.input.seek(SeekFrom::Current(size as i64))?;
         }
+        Ok(())
+    }
+
+    /// Reads the next packet's `size` bytes: into `raw` when the file is uncompressed, else
+    /// decompressed into `plain`. `Ok(Ok(n))`: the packet is `raw[..n]` resp. `plain[..n]`;
+    /// `Ok(Err(what))`: corrupt compressed data.
+    fn load(&mut self, size: usize) -> std::io::Result<Result<usize, String>> {
+        let compression = self.header.compression;
+        if compression != Compression::None {
+            // From the input's buffer when the packet lies wholly in it: no copy.
+            if let Some(raw) = self.input.fill_buf()?.get(..size) {
+                let result = packet::decompress(compression, raw, &mut self.plain);
+                self.input.consume(size);
+                return Ok(result);
+            }
+        }
+        self.read_bytes(size)?;
+        Ok(match compression {
+            Compression::None => Ok(size),
+            _ => packet::decompress(compression, &self.raw, &mut self.plain),
+        })
     }
 
     /// Reads packets until one yields events (into `out` when they fit in `room`, else into
@@ -253,30 +274,26 @@ impl<R: Read + Seek> Aedat4Reader<R> {
                 if !self.header.streams.iter().any(|s| s.id == stream_id) {
                     let what =
                         format!("unknown stream id {stream_id} (not in the header's stream list)");
-                    self.input
-                        .seek_relative(size as i64)
+                    self.skip(size as usize)
                         .map_err(|e| self.error(number, offset, &e.to_string()))?;
                     self.corrupt(number, offset, &what)?;
                     continue;
                 }
-                self.input
-                    .seek_relative(size as i64)
+                self.skip(size as usize)
                     .map_err(|e| self.error(number, offset, &e.to_string()))?;
                 continue;
             }
-            self.read_bytes(size as usize)
+            let loaded = self
+                .load(size as usize)
                 .map_err(|e| self.error(number, offset, &format!("read error: {e}")))?;
-            let compressed = self.header.compression != Compression::None;
-            let mut used = self.raw.len();
-            if compressed {
-                match packet::decompress(self.header.compression, &self.raw, &mut self.plain) {
-                    Ok(n) => used = n,
-                    Err(what) => {
-                        self.corrupt(number, offset, &what)?;
-                        continue;
-                    }
+            let used = match loaded {
+                Ok(n) => n,
+                Err(what) => {
+                    self.corrupt(number, offset, &what)?;
+                    continue;
                 }
-            }
+            };
+            let compressed = self.header.compression != Compression::None;
             let data = if compressed {
                 std::mem::take(&mut self.plain)
             } else {
@@ -375,7 +392,7 @@ fn list(streams: &[Stream]) -> String {
     }
 }
 
-impl<R: Read + Seek> EventReader for Aedat4Reader<R> {
+impl<R: BufRead + Seek> EventReader for Aedat4Reader<R> {
     fn skipped(&self) -> u64 {
         Self::skipped(self)
     }
