@@ -7,9 +7,9 @@
 //!
 //! This conversion is the decoder's hot loop after LZ4 (issue 3: it cost a fifth of the
 //! decode). On x86-64, where flowgrasp's `Event` happens to have the dv layout, each event is
-//! one 16-byte SSE2 load, a fix of the `on` byte to 0/1, one 16-byte store, and two or-ed
-//! accumulators for the checks; field by field it takes four stores and a dozen scalar
-//! operations.
+//! one 16-byte SSE2 load, one byte-wise minimum (fixes `on` to 0/1), one 16-byte store, and
+//! one subtraction or-ed into an accumulator for all checks; field by field it takes four
+//! stores and a dozen scalar operations.
 
 use super::packet::EVENT_SIZE;
 use flowgrasp_engine::Event;
@@ -74,33 +74,26 @@ mod sse2 {
         out.reserve(n);
         let start = out.len();
         let slots = &mut out.spare_capacity_mut()[..n];
-        let zero = _mm_setzero_si128();
-        // Bytes 0-11 (t, x, y) pass as they are; byte 12 becomes `on != 0`; 13-15 zero.
-        let keep = _mm_set_epi32(0, -1, -1, -1);
-        let one = _mm_set_epi32(1, 0, 0, 0);
-        // u16 lanes 4 and 5 are x and y: saturating x - (w - 1) is non-zero iff x >= w.
-        // The other lanes subtract 0xffff, which leaves 0.
+        // An unsigned byte minimum with 0xff keeps bytes 0-11 (t, x, y), with 1 turns byte
+        // 12 into `on != 0`, with 0 zeroes the padding.
+        let cap = _mm_set_epi32(1, -1, -1, -1);
+        // Saturating u16 subtraction is non-zero where a lane exceeds its limit: lane 3 (the
+        // top bits of t) above 0x7fff for a negative time, lanes 4 and 5 above w - 1 and
+        // h - 1 for a coordinate outside; the other lanes subtract 0xffff and stay zero.
         let (wl, hl) = ((w - 1) as u16 as i16, (h - 1) as u16 as i16);
-        let limit = _mm_set_epi16(-1, -1, hl, wl, -1, -1, -1, -1);
-        let (mut times, mut over) = (zero, zero);
+        let limit = _mm_set_epi16(-1, -1, hl, wl, i16::MAX, -1, -1, -1);
+        let mut over = _mm_setzero_si128();
         for (slot, s) in slots.iter_mut().zip(structs) {
             // SAFETY: `s` is 16 readable bytes (unaligned load).
             let v = unsafe { _mm_loadu_si128(s.as_ptr().cast()) };
-            let on = _mm_andnot_si128(_mm_cmpeq_epi8(v, zero), one);
-            let e = _mm_or_si128(_mm_and_si128(v, keep), on);
             // SAFETY: the slot is 16 writable bytes, and with `DV_LAYOUT` they now hold a
             // valid `Event`: any t, x, y; polarity 0 or 1; zero padding.
-            unsafe { _mm_storeu_si128(slot.as_mut_ptr().cast(), e) };
-            times = _mm_or_si128(times, v);
+            unsafe { _mm_storeu_si128(slot.as_mut_ptr().cast(), _mm_min_epu8(v, cap)) };
             over = _mm_or_si128(over, _mm_subs_epu16(v, limit));
         }
         // SAFETY: the loop initialised the `n` slots after `start`.
         unsafe { out.set_len(start + n) };
-        // Bit 7 of the mask is the top bit of byte 7, the sign of t; mask bits 8-11 are the
-        // bytes of lanes 4 and 5, all set when both lanes stayed zero.
-        let negative_time = _mm_movemask_epi8(times) & 0x80 != 0;
-        let outside = _mm_movemask_epi8(_mm_cmpeq_epi16(over, zero)) & 0x0f00 != 0x0f00;
-        !negative_time && !outside
+        _mm_movemask_epi8(_mm_cmpeq_epi8(over, _mm_setzero_si128())) == 0xffff
     }
 }
 
