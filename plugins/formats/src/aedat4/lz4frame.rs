@@ -11,6 +11,8 @@
 //! before them, which here are the previous bytes of the same buffer. Checksums are
 //! skipped, not verified (dv-processing writes none).
 
+use super::lz4block;
+
 const MAGIC: u32 = 0x184d_2204;
 const WINDOW: usize = 64 << 10;
 
@@ -71,16 +73,10 @@ pub fn decompress(data: &[u8], out: &mut Vec<u8>, limit: usize) -> Result<usize,
                 out[len..len + size].copy_from_slice(block);
                 len += size;
             } else {
-                let (before, after) = out.split_at_mut(len);
-                let target = &mut after[..block_max];
-                // Independent blocks take the faster path without a dictionary.
-                let decoded = if independent || len == 0 {
-                    lz4_flex::block::decompress_into(block, target)
-                } else {
-                    let dict = &before[len.saturating_sub(WINDOW)..];
-                    lz4_flex::block::decompress_into_with_dict(block, target, dict)
-                };
-                len += decoded.map_err(|e| format!("corrupt LZ4 block at byte {at}: {e}"))?;
+                // Linked blocks may copy from the window before them, independent ones not.
+                let dict = if independent { 0 } else { WINDOW };
+                len += lz4block::decompress(block, &mut out[..len + block_max], len, dict)
+                    .map_err(|e| format!("corrupt LZ4 block at byte {at}: {e}"))?;
             }
             at += size + if block_checksum { 4 } else { 0 };
         }

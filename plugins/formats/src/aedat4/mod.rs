@@ -5,6 +5,7 @@
 mod events;
 mod flatbuf;
 pub mod header;
+mod lz4block;
 mod lz4frame;
 pub mod packet;
 mod reader;
