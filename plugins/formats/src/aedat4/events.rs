@@ -18,6 +18,7 @@ use std::mem::{offset_of, size_of};
 /// Whether flowgrasp's `Event` (a Rust-layout struct) is laid out as the dv struct: checked
 /// by the compiler, so a different layout takes the portable path instead of writing wrong
 /// fields.
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 const DV_LAYOUT: bool = size_of::<Event>() == EVENT_SIZE
     && offset_of!(Event, t) == 0
     && offset_of!(Event, x) == 8
@@ -141,6 +142,14 @@ mod tests {
             assert!(!append_checked(&[structs[0], bad], w, h, &mut out));
             assert_eq!(out.len(), 2);
         }
+    }
+
+    /// The speed depends on it: were `Event` laid out otherwise, the portable path would be
+    /// taken silently. (Checked when the tests compile.)
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn flowgrasp_events_have_the_dv_layout_so_the_sse2_path_is_taken() {
+        const { assert!(DV_LAYOUT) };
     }
 
     proptest! {
