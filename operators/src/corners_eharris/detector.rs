@@ -14,20 +14,10 @@
 //!
 //! Finding the 25th most recent arrival of a patch fast: arrivals only grow, so the cut of a
 //! pixel's patch never decreases. Each pixel remembers its last cut; only the arrivals at or
-//! above it are candidates (usually a few more than 25), and the new cut is found among them
-//! by dropping the oldest candidates.
+//! above it are candidates, and their ages then usually fit 16 bits (`patch.rs` has the
+//! kernels).
 
-/// Half the patch size (the patch is 9 x 9).
-pub const PATCH_RADIUS: usize = 4;
-const PATCH: usize = 2 * PATCH_RADIUS + 1;
-/// Side of the Sobel kernel and of the Gaussian window.
-const KERNEL: usize = 5;
-/// Side of the grid of gradients inside the patch (valid convolution).
-const GRAD: usize = PATCH - KERNEL + 1;
-
-/// Pascal smoothing row and derivative row of the 5 x 5 Sobel kernel.
-const SMOOTH: [i32; KERNEL] = [1, 4, 6, 4, 1];
-const DERIV: [i32; KERNEL] = [1, 2, 0, -2, -1];
+use super::patch::{self, PATCH, PATCH_RADIUS, Sobel};
 
 /// Parameters of the detector.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -54,19 +44,20 @@ impl Default for EHarrisConfig {
     }
 }
 
+/// Arrival numbers stay below 2^31 so that signed SIMD compares order them.
+const ARRIVAL_LIMIT: u32 = i32::MAX as u32;
+
 /// The detector's state: per polarity, the arrival number of the latest event at each pixel.
 pub struct EHarris {
     config: EHarrisConfig,
     /// `arrival[p][y * width + x]`, 0 = never fired; arrival numbers start at 1.
-    arrival: [Vec<u64>; 2],
+    arrival: [Vec<u32>; 2],
     /// The last cut (n-th most recent arrival) of each pixel's patch, 0 = none yet.
-    cuts: [Vec<u64>; 2],
-    counter: [u64; 2],
-    window: [f64; GRAD * GRAD],
-    /// For every 9-bit row of a patch, the horizontal derivative and smoothing responses of
-    /// its 5 segments of 5 columns (padded to 8 lanes).
-    deriv_lut: Vec<[i32; 8]>,
-    smooth_lut: Vec<[i32; 8]>,
+    cuts: [Vec<u32>; 2],
+    counter: [u32; 2],
+    /// The counter value at which arrivals are renumbered (`ARRIVAL_LIMIT`; tests lower it).
+    limit: u32,
+    sobel: Sobel,
 }
 
 impl EHarris {
@@ -79,9 +70,8 @@ impl EHarris {
             arrival: [vec![0; pixels], vec![0; pixels]],
             cuts: [vec![0; pixels], vec![0; pixels]],
             counter: [0; 2],
-            window: gaussian_window(1.0),
-            deriv_lut: patch_row_lut(&DERIV),
-            smooth_lut: patch_row_lut(&SMOOTH),
+            limit: ARRIVAL_LIMIT,
+            sobel: Sobel::new(),
         }
     }
 
@@ -98,6 +88,9 @@ impl EHarris {
             return None;
         }
         let p = polarity as usize;
+        if self.counter[p] >= self.limit {
+            self.renumber(p);
+        }
         self.counter[p] += 1;
         self.arrival[p][y * w + x] = self.counter[p];
         if x < PATCH_RADIUS || x + PATCH_RADIUS >= w || y < PATCH_RADIUS || y + PATCH_RADIUS >= h {
@@ -105,6 +98,12 @@ impl EHarris {
         }
         let rows = self.binary_patch(p, x, y)?;
         Some(self.harris(&rows))
+    }
+
+    /// Harris score of a binary patch.
+    fn harris(&self, rows: &[u16; PATCH]) -> f64 {
+        let [a, b, c] = patch::moments(rows, &self.sobel);
+        a * b - c * c - self.config.k * (a + b) * (a + b)
     }
 
     /// Adds an event and says whether it is a corner.
@@ -117,180 +116,37 @@ impl EHarris {
     /// than `queue_len` locations of the patch have fired (the queue is not full).
     fn binary_patch(&mut self, p: usize, x: usize, y: usize) -> Option<[u16; PATCH]> {
         let w = self.config.width as usize;
-        let n = self.config.queue_len;
-        let surface = &self.arrival[p];
-        let mut values = [0u64; PATCH * PATCH];
-        for r in 0..PATCH {
-            let start = (y + r - PATCH_RADIUS) * w + x - PATCH_RADIUS;
-            values[r * PATCH..(r + 1) * PATCH].copy_from_slice(&surface[start..start + PATCH]);
-        }
+        let lanes = patch::gather(&self.arrival[p], w, x, y);
         // Candidates: arrivals at or above the last cut (never-fired locations are 0 and only
         // count while no cut exists yet, as the `max(1)` excludes them).
         let floor = self.cuts[p][y * w + x].max(1);
         let now = self.counter[p];
-        // Ages (events of this polarity since the arrival) of the candidates in the narrowest
-        // lanes that hold the span: twice the lanes per vector for each halving.
-        let span = now - floor;
-        let cut_age = if span <= u16::MAX as u64 {
-            nth_newest::<u16>(&values, now, floor, n)
-        } else if span <= u32::MAX as u64 {
-            nth_newest::<u32>(&values, now, floor, n)
-        } else {
-            nth_newest::<u64>(&values, now, floor, n)
-        }?;
-        let cut = now - cut_age;
+        let cut = now - patch::nth_newest(&lanes, now, floor, self.config.queue_len)?;
         self.cuts[p][y * w + x] = cut;
-        let mut rows = [0u16; PATCH];
-        for (r, mask) in rows.iter_mut().enumerate() {
-            for c in 0..PATCH {
-                *mask |= ((values[r * PATCH + c] >= cut) as u16) << c;
-            }
+        Some(patch::rows(&lanes, cut))
+    }
+
+    /// Replaces the arrival numbers of polarity `p` by their ranks (1 = oldest), and each
+    /// cut by the rank of the oldest arrival at or above it: every comparison the detector
+    /// makes keeps its outcome, so the corners are the same as with unbounded numbers.
+    /// Runs once per 2^31 events of a polarity.
+    fn renumber(&mut self, p: usize) {
+        let mut fired: Vec<u32> = self.arrival[p].iter().copied().filter(|&v| v > 0).collect();
+        fired.sort_unstable();
+        let rank = |v: u32| fired.partition_point(|&f| f < v) as u32 + 1;
+        for v in self.arrival[p].iter_mut().filter(|v| **v > 0) {
+            *v = rank(*v);
         }
-        Some(rows)
-    }
-
-    /// Harris score of a binary patch: the separable Sobel kernel, horizontal passes from
-    /// look-up tables of whole rows, vertical passes on 8-lane arrays the compiler vectorises.
-    fn harris(&self, rows: &[u16; PATCH]) -> f64 {
-        let mut hd = [[0i32; 8]; PATCH];
-        let mut hs = [[0i32; 8]; PATCH];
-        for r in 0..PATCH {
-            hd[r] = self.deriv_lut[rows[r] as usize & 0x1ff];
-            hs[r] = self.smooth_lut[rows[r] as usize & 0x1ff];
+        for c in self.cuts[p].iter_mut().filter(|c| **c > 0) {
+            *c = rank(*c);
         }
-        let (mut a, mut b, mut c) = ([0f64; 8], [0f64; 8], [0f64; 8]);
-        for gy in 0..GRAD {
-            let mut ix = [0i32; 8];
-            let mut iy = [0i32; 8];
-            for i in 0..KERNEL {
-                for lane in 0..8 {
-                    ix[lane] += SMOOTH[i] * hd[gy + i][lane];
-                    iy[lane] += DERIV[i] * hs[gy + i][lane];
-                }
-            }
-            let mut weight = [0f64; 8];
-            weight[..GRAD].copy_from_slice(&self.window[gy * GRAD..(gy + 1) * GRAD]);
-            for lane in 0..8 {
-                let (fx, fy) = (ix[lane] as f64, iy[lane] as f64);
-                a[lane] += weight[lane] * fx * fx;
-                b[lane] += weight[lane] * fy * fy;
-                c[lane] += weight[lane] * fx * fy;
-            }
-        }
-        let (a, b, c): (f64, f64, f64) = (a.iter().sum(), b.iter().sum(), c.iter().sum());
-        a * b - c * c - self.config.k * (a + b) * (a + b)
+        self.counter[p] = fired.len() as u32;
     }
-}
-
-/// An unsigned lane type for ages: `u16`, `u32` or `u64`.
-trait Age: Copy + PartialOrd {
-    const MAX: Self;
-    /// `v` truncated to the lane (callers pass values that fit).
-    fn truncate(v: u64) -> Self;
-    /// How many of `ages` (whole chunks of 8) lie below `probe`, summed in the lane type so
-    /// that the compiler keeps the lanes narrow.
-    fn count_below(ages: &[Self], probe: Self) -> u64;
-}
-
-macro_rules! age_lane {
-    ($($t:ty),*) => {$(
-        impl Age for $t {
-            const MAX: Self = <$t>::MAX;
-            fn truncate(v: u64) -> Self {
-                v as $t
-            }
-            fn count_below(ages: &[Self], probe: Self) -> u64 {
-                let mut counts = [0 as $t; 8];
-                for chunk in ages.chunks_exact(8) {
-                    for (count, &age) in counts.iter_mut().zip(chunk) {
-                        *count += (age < probe) as $t;
-                    }
-                }
-                counts.iter().map(|&c| c as u64).sum()
-            }
-        }
-    )*};
-}
-age_lane!(u16, u32, u64);
-
-/// The age `now - arrival` of the `n`-th most recent arrival at or above `floor` among
-/// `values`, `None` when fewer than `n` arrivals are. `now - floor` must fit `T`.
-///
-/// Arrivals are distinct, so the answer is found bit by bit from the top: a bit is set when
-/// fewer than `n` ages lie below the prefix with that bit clear. These branch-free counting
-/// passes beat a quickselect on the 30 to 80 candidates of a patch, whose comparisons the
-/// branch predictor cannot guess.
-fn nth_newest<T: Age>(
-    values: &[u64; PATCH * PATCH],
-    now: u64,
-    floor: u64,
-    n: usize,
-) -> Option<u64> {
-    let mut ages = [T::MAX; PATCH * PATCH + 7];
-    let mut m = 0usize;
-    for &v in values {
-        ages[m] = T::truncate(now.wrapping_sub(v));
-        m += (v >= floor) as usize;
-    }
-    if m < n {
-        return None;
-    }
-    // Whole chunks of 8 lanes, the padding above every probe.
-    let lanes = m.next_multiple_of(8);
-    ages[m..lanes].fill(T::MAX);
-    let ages = &ages[..lanes];
-    let mut prefix = 0u64;
-    for bit in (0..u64::BITS - (now - floor).leading_zeros()).rev() {
-        let probe = T::truncate(prefix | (1 << bit));
-        prefix |= ((T::count_below(ages, probe) < n as u64) as u64) << bit;
-    }
-    Some(prefix)
-}
-
-/// For every 9-bit patch row (bit j = column j), the dot products of `kernel` with its five
-/// 5-column segments, in lanes 0..5.
-fn patch_row_lut(kernel: &[i32; KERNEL]) -> Vec<[i32; 8]> {
-    let segment = row_lut(kernel);
-    (0..512usize)
-        .map(|bits| {
-            let mut lanes = [0i32; 8];
-            for (c, lane) in lanes.iter_mut().enumerate().take(GRAD) {
-                *lane = segment[(bits >> c) & 0x1f];
-            }
-            lanes
-        })
-        .collect()
-}
-
-/// For every 5-bit row segment (bit j = column j), the dot product with `kernel`.
-fn row_lut(kernel: &[i32; KERNEL]) -> [i32; 32] {
-    let mut lut = [0; 32];
-    for (bits, value) in lut.iter_mut().enumerate() {
-        *value = (0..KERNEL)
-            .filter(|j| bits >> j & 1 == 1)
-            .map(|j| kernel[j])
-            .sum();
-    }
-    lut
-}
-
-/// The 5 x 5 Gaussian window, normalised to sum 1.
-fn gaussian_window(sigma: f64) -> [f64; GRAD * GRAD] {
-    let mut window = [0.0; GRAD * GRAD];
-    let centre = (GRAD / 2) as f64;
-    for y in 0..GRAD {
-        for x in 0..GRAD {
-            let (dx, dy) = (x as f64 - centre, y as f64 - centre);
-            window[y * GRAD + x] = (-(dx * dx + dy * dy) / (2.0 * sigma * sigma)).exp();
-        }
-    }
-    let sum: f64 = window.iter().sum();
-    window.iter_mut().for_each(|v| *v /= sum);
-    window
 }
 
 #[cfg(test)]
 mod tests {
+    use super::super::patch::{DERIV, GRAD, KERNEL, SMOOTH, gaussian_window};
     use super::*;
     use std::collections::VecDeque;
 
@@ -401,6 +257,7 @@ mod tests {
             match (ours, theirs) {
                 (Some(a), Some(b)) => {
                     assert!((a - b).abs() < 1e-6 * (1.0 + b.abs()), "score {a} vs {b}");
+                    assert_eq!(a > 8.0, b > 8.0, "corner decision at ({x}, {y})");
                     scored += 1;
                 }
                 (None, None) => {}
@@ -408,6 +265,48 @@ mod tests {
             }
         }
         assert!(scored > 1000, "too few scored events: {scored}");
+    }
+
+    /// Renumbering arrivals (here every 3000 events of a polarity instead of every 2^31)
+    /// changes no score: the same bits as a detector that never renumbers.
+    #[test]
+    fn renumbering_arrivals_keeps_every_score() {
+        let config = EHarrisConfig {
+            width: 30,
+            height: 24,
+            ..Default::default()
+        };
+        let mut plain = EHarris::new(config);
+        let mut renumbered = EHarris::new(config);
+        renumbered.limit = 3000;
+        let mut state = 0x853c49e6748fea9bu64;
+        let (mut scored, mut corners) = (0, 0);
+        for _ in 0..40_000 {
+            let r = xorshift(&mut state);
+            // A small square's outline and uniform noise, both polarities.
+            let s = (r >> 8) as u16 % 12;
+            let (x, y) = match (r >> 4) % 5 {
+                0 => (8 + s, 7),
+                1 => (8 + s, 18),
+                2 => (8, 7 + s),
+                3 => (19, 7 + s),
+                _ => ((r >> 20) as u16 % 30, (r >> 32) as u16 % 24),
+            };
+            let p = (r >> 40) & 1 == 1;
+            let a = plain.score(x, y, p);
+            let b = renumbered.score(x, y, p);
+            assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "at ({x}, {y})");
+            scored += a.is_some() as usize;
+            corners += a.is_some_and(|s| s > 8.0) as usize;
+        }
+        // Both polarities were renumbered several times: the counters restart near the
+        // number of fired pixels (at most 720).
+        assert!(renumbered.counter.iter().all(|&c| c < 3000));
+        assert!(plain.counter.iter().all(|&c| c > 15_000));
+        assert!(
+            scored > 10_000 && corners > 100,
+            "{scored} scored, {corners} corners"
+        );
     }
 
     /// The binary patch of an L-shaped corner scores far above the threshold; a straight

@@ -7,7 +7,10 @@
 
 pub mod detector;
 pub mod heatmap;
+pub mod patch;
 pub mod robust_centroid;
+#[cfg(target_arch = "x86_64")]
+mod sse2;
 
 use detector::{EHarris, EHarrisConfig};
 use flowgrasp_engine::payload::Cluster;
