@@ -17,7 +17,7 @@
 //! above it are candidates, and their ages then usually fit 16 bits (`patch.rs` has the
 //! kernels).
 
-use super::patch::{self, PATCH, PATCH_RADIUS, Sobel};
+use super::patch::{self, Kernels, PATCH, PATCH_RADIUS, Sobel};
 
 /// Parameters of the detector.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -58,6 +58,7 @@ pub struct EHarris {
     /// The counter value at which arrivals are renumbered (`ARRIVAL_LIMIT`; tests lower it).
     limit: u32,
     sobel: Sobel,
+    kernels: Kernels,
 }
 
 impl EHarris {
@@ -72,6 +73,7 @@ impl EHarris {
             counter: [0; 2],
             limit: ARRIVAL_LIMIT,
             sobel: Sobel::new(),
+            kernels: Kernels::best(),
         }
     }
 
@@ -102,7 +104,7 @@ impl EHarris {
 
     /// Harris score of a binary patch.
     fn harris(&self, rows: &[u16; PATCH]) -> f64 {
-        let [a, b, c] = patch::moments(rows, &self.sobel);
+        let [a, b, c] = self.kernels.moments(rows, &self.sobel);
         a * b - c * c - self.config.k * (a + b) * (a + b)
     }
 
@@ -121,9 +123,12 @@ impl EHarris {
         // count while no cut exists yet, as the `max(1)` excludes them).
         let floor = self.cuts[p][y * w + x].max(1);
         let now = self.counter[p];
-        let cut = now - patch::nth_newest(&lanes, now, floor, self.config.queue_len)?;
+        let cut = now
+            - self
+                .kernels
+                .nth_newest(&lanes, now, floor, self.config.queue_len)?;
         self.cuts[p][y * w + x] = cut;
-        Some(patch::rows(&lanes, cut))
+        Some(self.kernels.rows(&lanes, cut))
     }
 
     /// Replaces the arrival numbers of polarity `p` by their ranks (1 = oldest), and each

@@ -10,7 +10,7 @@ pub mod heatmap;
 pub mod patch;
 pub mod robust_centroid;
 #[cfg(target_arch = "x86_64")]
-mod sse2;
+mod x86;
 
 use detector::{EHarris, EHarrisConfig};
 use flowgrasp_engine::payload::Cluster;

@@ -8,9 +8,9 @@
 //! bytes): lane i holds cell i (row-major), except lane 40, the centre's, which holds cell
 //! 80 (the bottom-right corner).
 //!
-//! On x86_64 the kernels run on SSE2 (`sse2.rs`, part of every x86_64 CPU); the portable
-//! versions here are the reference the unit tests hold them to, bit for bit, and run
-//! elsewhere and for spans of arrivals wider than 16 bits.
+//! On x86_64 the kernels run on SSE2 or AVX (`x86.rs`); the portable versions here are the
+//! reference the unit tests hold them to, bit for bit, and run elsewhere and for spans of
+//! arrivals wider than 16 bits.
 
 /// Half the patch size (the patch is 9 x 9).
 pub const PATCH_RADIUS: usize = 4;
@@ -30,6 +30,9 @@ pub const DERIV: [i16; KERNEL] = [1, 2, 0, -2, -1];
 
 /// Arrival numbers of a patch in the lane layout.
 pub type Lanes = [u32; LANES];
+
+#[cfg(target_arch = "x86_64")]
+use super::x86;
 
 /// Look-up tables and weights of the Harris score, built once per detector.
 pub struct Sobel {
@@ -81,35 +84,84 @@ pub fn gather(surface: &[u32], w: usize, x: usize, y: usize) -> Lanes {
     lanes
 }
 
-/// The age `now - arrival` of the `n`-th newest (n >= 1) arrival among the centre (age 0)
-/// and the lanes at or above `floor`, `None` when fewer than `n` are. Arrivals are distinct
-/// and below 2^31, `1 <= floor <= now`.
-pub fn nth_newest(lanes: &Lanes, now: u32, floor: u32, n: usize) -> Option<u32> {
+/// Which implementation of the kernels runs; all give the same bits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kernels {
+    Portable,
     #[cfg(target_arch = "x86_64")]
-    if now - floor <= u16::MAX as u32 {
-        // SAFETY: SSE2 is part of every x86_64 target.
-        return unsafe { super::sse2::nth_newest(lanes, now, floor, n) };
+    Sse2,
+    #[cfg(target_arch = "x86_64")]
+    Avx,
+}
+
+impl Kernels {
+    /// The fastest the CPU runs.
+    pub fn best() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        return if std::arch::is_x86_feature_detected!("avx") {
+            Kernels::Avx
+        } else {
+            Kernels::Sse2
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        Kernels::Portable
     }
-    portable::nth_newest(lanes, now, floor, n)
-}
 
-/// The binary patch as 9 row masks (bit c = column c): the cells at or above `cut`, and the
-/// centre.
-pub fn rows(lanes: &Lanes, cut: u32) -> [u16; PATCH] {
-    #[cfg(target_arch = "x86_64")]
-    // SAFETY: SSE2 is part of every x86_64 target.
-    return unsafe { super::sse2::rows(lanes, cut) };
-    #[cfg(not(target_arch = "x86_64"))]
-    portable::rows(lanes, cut)
-}
+    /// Every implementation the CPU runs (for the tests).
+    pub fn available() -> Vec<Self> {
+        let mut all = vec![Kernels::Portable];
+        #[cfg(target_arch = "x86_64")]
+        {
+            all.push(Kernels::Sse2);
+            if std::arch::is_x86_feature_detected!("avx") {
+                all.push(Kernels::Avx);
+            }
+        }
+        all
+    }
 
-/// Sums of w Ix^2, w Iy^2 and w Ix Iy over the gradient grid of a binary patch.
-pub fn moments(rows: &[u16; PATCH], sobel: &Sobel) -> [f64; 3] {
-    #[cfg(target_arch = "x86_64")]
-    // SAFETY: SSE2 is part of every x86_64 target.
-    return unsafe { super::sse2::moments(rows, sobel) };
-    #[cfg(not(target_arch = "x86_64"))]
-    portable::moments(rows, sobel)
+    /// The age `now - arrival` of the `n`-th newest (n >= 1) arrival among the centre (age
+    /// 0) and the lanes at or above `floor`, `None` when fewer than `n` are. Arrivals are
+    /// distinct and below 2^31, `1 <= floor <= now`.
+    pub fn nth_newest(self, lanes: &Lanes, now: u32, floor: u32, n: usize) -> Option<u32> {
+        // The SIMD versions take ages of 16 bits; wider spans are rare (a pixel's first
+        // evaluation, or one that fired long ago).
+        let narrow = now - floor <= u16::MAX as u32;
+        match self {
+            // SAFETY (both): `best` and `available` only return what the CPU runs; SSE2 is
+            // part of every x86_64 CPU.
+            #[cfg(target_arch = "x86_64")]
+            Kernels::Sse2 if narrow => unsafe { x86::sse2::nth_newest(lanes, now, floor, n) },
+            #[cfg(target_arch = "x86_64")]
+            Kernels::Avx if narrow => unsafe { x86::avx::nth_newest(lanes, now, floor, n) },
+            _ => portable::nth_newest(lanes, now, floor, n),
+        }
+    }
+
+    /// The binary patch as 9 row masks (bit c = column c): the cells at or above `cut`, and
+    /// the centre.
+    pub fn rows(self, lanes: &Lanes, cut: u32) -> [u16; PATCH] {
+        match self {
+            Kernels::Portable => portable::rows(lanes, cut),
+            // SAFETY (both): as in `nth_newest`.
+            #[cfg(target_arch = "x86_64")]
+            Kernels::Sse2 => unsafe { x86::sse2::rows(lanes, cut) },
+            #[cfg(target_arch = "x86_64")]
+            Kernels::Avx => unsafe { x86::avx::rows(lanes, cut) },
+        }
+    }
+
+    /// Sums of w Ix^2, w Iy^2 and w Ix Iy over the gradient grid of a binary patch.
+    pub fn moments(self, rows: &[u16; PATCH], sobel: &Sobel) -> [f64; 3] {
+        match self {
+            Kernels::Portable => portable::moments(rows, sobel),
+            // SAFETY (both): as in `nth_newest`.
+            #[cfg(target_arch = "x86_64")]
+            Kernels::Sse2 => unsafe { x86::sse2::moments(rows, sobel) },
+            #[cfg(target_arch = "x86_64")]
+            Kernels::Avx => unsafe { x86::avx::moments(rows, sobel) },
+        }
+    }
 }
 
 /// The kernels written plainly; the SSE2 versions must give the same bits.
@@ -240,34 +292,37 @@ mod tests {
     fn fast_kernels_equal_the_portable_ones() {
         let mut rng = Rng::new(0x2545f4914f6cdd1d);
         let sobel = Sobel::new();
+        let kernels = Kernels::available();
+        #[cfg(target_arch = "x86_64")]
+        assert!(kernels.contains(&Kernels::Sse2));
         let (mut found, mut missing) = (0, 0);
         for round in 0..4000 {
             // Spans from a few arrivals to the widest the 16-bit path takes, and wider.
             let span = [90, 300, 5_000, 65_535, 70_000][round % 5];
             let (lanes, now, floor) = random_patch(&mut rng, span);
             let n = 1 + (rng.next_u64() % 81) as usize;
-            let ours = nth_newest(&lanes, now, floor, n);
-            assert_eq!(
-                ours,
-                portable::nth_newest(&lanes, now, floor, n),
-                "round {round}"
-            );
-            let Some(age) = ours else {
+            let expected = portable::nth_newest(&lanes, now, floor, n);
+            for k in &kernels {
+                assert_eq!(
+                    k.nth_newest(&lanes, now, floor, n),
+                    expected,
+                    "{k:?}, round {round}"
+                );
+            }
+            let Some(age) = expected else {
                 missing += 1;
                 continue;
             };
             found += 1;
-            let rows = rows(&lanes, now - age);
-            assert_eq!(rows, portable::rows(&lanes, now - age));
+            let rows = portable::rows(&lanes, now - age);
             // The binary patch has exactly n cells.
             let cells: u32 = rows.iter().map(|r| r.count_ones()).sum();
             assert_eq!(cells as usize, n, "round {round}");
-            let [a, b, c] = moments(&rows, &sobel);
-            let [pa, pb, pc] = portable::moments(&rows, &sobel);
-            assert_eq!(
-                [a.to_bits(), b.to_bits(), c.to_bits()],
-                [pa.to_bits(), pb.to_bits(), pc.to_bits()]
-            );
+            let moments = portable::moments(&rows, &sobel).map(f64::to_bits);
+            for k in &kernels {
+                assert_eq!(k.rows(&lanes, now - age), rows, "{k:?}, round {round}");
+                assert_eq!(k.moments(&rows, &sobel).map(f64::to_bits), moments, "{k:?}");
+            }
         }
         assert!(
             found > 1000 && missing > 100,
@@ -277,18 +332,19 @@ mod tests {
 
     #[test]
     fn nth_newest_counts_the_centre_and_skips_the_stale() {
+        let k = Kernels::best();
         let mut lanes = [0u32; LANES];
         // Arrivals 1..=80 in lane order; now = 100, so lane i has age 99 - i.
         for (i, v) in lanes.iter_mut().enumerate() {
             *v = i as u32 + 1;
         }
-        assert_eq!(nth_newest(&lanes, 100, 1, 1), Some(0)); // the centre itself
-        assert_eq!(nth_newest(&lanes, 100, 1, 2), Some(20)); // lane 79, arrival 80
-        assert_eq!(nth_newest(&lanes, 100, 1, 25), Some(43));
-        assert_eq!(nth_newest(&lanes, 100, 1, 81), Some(99));
+        assert_eq!(k.nth_newest(&lanes, 100, 1, 1), Some(0)); // the centre itself
+        assert_eq!(k.nth_newest(&lanes, 100, 1, 2), Some(20)); // lane 79, arrival 80
+        assert_eq!(k.nth_newest(&lanes, 100, 1, 25), Some(43));
+        assert_eq!(k.nth_newest(&lanes, 100, 1, 81), Some(99));
         // Below the floor of 60, only 21 lanes and the centre remain.
-        assert_eq!(nth_newest(&lanes, 100, 60, 22), Some(40));
-        assert_eq!(nth_newest(&lanes, 100, 60, 23), None);
+        assert_eq!(k.nth_newest(&lanes, 100, 60, 22), Some(40));
+        assert_eq!(k.nth_newest(&lanes, 100, 60, 23), None);
     }
 
     #[test]
@@ -296,7 +352,7 @@ mod tests {
         let mut lanes = [0u32; LANES];
         lanes[CENTRE] = 9; // cell 80, the bottom-right corner
         lanes[0] = 9; // the top-left corner
-        let rows = rows(&lanes, 5);
+        let rows = Kernels::best().rows(&lanes, 5);
         let mut expected = [0u16; PATCH];
         expected[0] = 1;
         expected[4] = 1 << 4;
