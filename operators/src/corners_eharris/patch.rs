@@ -74,13 +74,19 @@ impl Default for Sobel {
 pub fn gather(surface: &[u32], w: usize, x: usize, y: usize) -> Lanes {
     let mut lanes = [0u32; LANES];
     let top_left = (y - PATCH_RADIUS) * w + x - PATCH_RADIUS;
+    let block = &surface[top_left..top_left + (PATCH - 1) * w + PATCH];
+    // Fixed-size rows: the copies compile to a few vector moves instead of memcpy calls.
+    let row = |r: usize| -> [u32; PATCH] {
+        block[r * w..r * w + PATCH]
+            .try_into()
+            .expect("a row of the patch")
+    };
     for r in 0..PATCH - 1 {
-        let start = top_left + r * w;
-        lanes[r * PATCH..(r + 1) * PATCH].copy_from_slice(&surface[start..start + PATCH]);
+        lanes[r * PATCH..(r + 1) * PATCH].copy_from_slice(&row(r));
     }
-    let last = top_left + (PATCH - 1) * w;
-    lanes[(PATCH - 1) * PATCH..].copy_from_slice(&surface[last..last + PATCH - 1]);
-    lanes[CENTRE] = surface[last + PATCH - 1];
+    let last = row(PATCH - 1);
+    lanes[(PATCH - 1) * PATCH..].copy_from_slice(&last[..PATCH - 1]);
+    lanes[CENTRE] = last[PATCH - 1];
     lanes
 }
 
@@ -92,13 +98,18 @@ pub enum Kernels {
     Sse2,
     #[cfg(target_arch = "x86_64")]
     Avx,
+    /// AVX's kernels, and the selection on 256-bit vectors.
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
 }
 
 impl Kernels {
     /// The fastest the CPU runs.
     pub fn best() -> Self {
         #[cfg(target_arch = "x86_64")]
-        return if std::arch::is_x86_feature_detected!("avx") {
+        return if std::arch::is_x86_feature_detected!("avx2") {
+            Kernels::Avx2
+        } else if std::arch::is_x86_feature_detected!("avx") {
             Kernels::Avx
         } else {
             Kernels::Sse2
@@ -116,6 +127,9 @@ impl Kernels {
             if std::arch::is_x86_feature_detected!("avx") {
                 all.push(Kernels::Avx);
             }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                all.push(Kernels::Avx2);
+            }
         }
         all
     }
@@ -128,12 +142,14 @@ impl Kernels {
         // evaluation, or one that fired long ago).
         let narrow = now - floor <= u16::MAX as u32;
         match self {
-            // SAFETY (both): `best` and `available` only return what the CPU runs; SSE2 is
+            // SAFETY (all): `best` and `available` only return what the CPU runs; SSE2 is
             // part of every x86_64 CPU.
             #[cfg(target_arch = "x86_64")]
             Kernels::Sse2 if narrow => unsafe { x86::sse2::nth_newest(lanes, now, floor, n) },
             #[cfg(target_arch = "x86_64")]
             Kernels::Avx if narrow => unsafe { x86::avx::nth_newest(lanes, now, floor, n) },
+            #[cfg(target_arch = "x86_64")]
+            Kernels::Avx2 if narrow => unsafe { x86::avx2::nth_newest(lanes, now, floor, n) },
             _ => portable::nth_newest(lanes, now, floor, n),
         }
     }
@@ -143,11 +159,11 @@ impl Kernels {
     pub fn rows(self, lanes: &Lanes, cut: u32) -> [u16; PATCH] {
         match self {
             Kernels::Portable => portable::rows(lanes, cut),
-            // SAFETY (both): as in `nth_newest`.
+            // SAFETY (all): as in `nth_newest`.
             #[cfg(target_arch = "x86_64")]
             Kernels::Sse2 => unsafe { x86::sse2::rows(lanes, cut) },
             #[cfg(target_arch = "x86_64")]
-            Kernels::Avx => unsafe { x86::avx::rows(lanes, cut) },
+            Kernels::Avx | Kernels::Avx2 => unsafe { x86::avx::rows(lanes, cut) },
         }
     }
 
@@ -155,11 +171,11 @@ impl Kernels {
     pub fn moments(self, rows: &[u16; PATCH], sobel: &Sobel) -> [f64; 3] {
         match self {
             Kernels::Portable => portable::moments(rows, sobel),
-            // SAFETY (both): as in `nth_newest`.
+            // SAFETY (all): as in `nth_newest`.
             #[cfg(target_arch = "x86_64")]
             Kernels::Sse2 => unsafe { x86::sse2::moments(rows, sobel) },
             #[cfg(target_arch = "x86_64")]
-            Kernels::Avx => unsafe { x86::avx::moments(rows, sobel) },
+            Kernels::Avx | Kernels::Avx2 => unsafe { x86::avx::moments(rows, sobel) },
         }
     }
 }

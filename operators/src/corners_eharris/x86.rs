@@ -234,3 +234,115 @@ macro_rules! kernels {
 
 kernels!(sse2, "sse2");
 kernels!(avx, "avx");
+
+/// `nth_newest` on 256-bit vectors (AVX2): the same search as the 128-bit kernels on half
+/// as many vectors. Lane order does not matter for counting, so the packs' interleaving of
+/// 128-bit halves is left as it is.
+pub mod avx2 {
+    use super::super::patch::LANES;
+    use std::arch::x86_64::*;
+
+    const U32_VECS: usize = LANES / 8;
+    const U16_VECS: usize = LANES / 16;
+    /// 80 bytes in three vectors; the last 16 bytes are padding that no probe counts.
+    const BYTE_VECS: usize = LANES.div_ceil(32);
+
+    fn u32_vectors(lanes: &[u32; LANES]) -> [__m256i; U32_VECS] {
+        // SAFETY: both types are 320 bytes of plain integers; any bits are valid for either.
+        unsafe { std::mem::transmute(*lanes) }
+    }
+
+    #[target_feature(enable = "avx2")]
+    fn i32_sum(v: __m256i) -> i32 {
+        let s = _mm_add_epi32(_mm256_castsi256_si128(v), _mm256_extracti128_si256::<1>(v));
+        let s = _mm_add_epi32(s, _mm_shuffle_epi32::<0b01_00_11_10>(s));
+        let s = _mm_add_epi32(s, _mm_shuffle_epi32::<0b10_11_00_01>(s));
+        _mm_cvtsi128_si32(s)
+    }
+
+    #[target_feature(enable = "avx2")]
+    fn byte_sum(v: __m256i) -> i32 {
+        let s = _mm256_sad_epu8(v, _mm256_setzero_si256());
+        let s = _mm_add_epi64(_mm256_castsi256_si128(s), _mm256_extracti128_si256::<1>(s));
+        _mm_cvtsi128_si32(s) + _mm_cvtsi128_si32(_mm_shuffle_epi32::<0b10>(s))
+    }
+
+    #[target_feature(enable = "avx2")]
+    fn biased_bytes(
+        ages: &[__m256i; U16_VECS],
+        f: impl Fn(__m256i) -> __m256i,
+    ) -> [__m256i; BYTE_VECS] {
+        let bias = _mm256_set1_epi8(i8::MIN);
+        let padding = f(_mm256_set1_epi16(-1));
+        std::array::from_fn(|j| {
+            let hi = ages.get(2 * j + 1).map_or(padding, |&a| f(a));
+            _mm256_xor_si256(_mm256_packus_epi16(f(ages[2 * j]), hi), bias)
+        })
+    }
+
+    #[target_feature(enable = "avx2")]
+    fn search_bytes(bytes: &[__m256i; BYTE_VECS], n: i32, bits: u32) -> u32 {
+        let mut prefix = 0u32;
+        let mut shift = bits.next_multiple_of(2);
+        while shift > 0 {
+            shift -= 2;
+            let probe = |k: u32| _mm256_set1_epi8(((prefix | (k << shift)) as u8 ^ 0x80) as i8);
+            let (p1, p2, p3) = (probe(1), probe(2), probe(3));
+            let zero = _mm256_setzero_si256();
+            let (mut c1, mut c2, mut c3) = (zero, zero, zero);
+            for &b in bytes {
+                c1 = _mm256_sub_epi8(c1, _mm256_cmpgt_epi8(p1, b));
+                c2 = _mm256_sub_epi8(c2, _mm256_cmpgt_epi8(p2, b));
+                c3 = _mm256_sub_epi8(c3, _mm256_cmpgt_epi8(p3, b));
+            }
+            let digit =
+                (byte_sum(c1) < n) as u32 + (byte_sum(c2) < n) as u32 + (byte_sum(c3) < n) as u32;
+            prefix |= digit << shift;
+        }
+        prefix
+    }
+
+    /// As the 128-bit `nth_newest`.
+    #[target_feature(enable = "avx2")]
+    pub fn nth_newest(lanes: &[u32; LANES], now: u32, floor: u32, n: usize) -> Option<u32> {
+        debug_assert!(now - floor <= u16::MAX as u32);
+        let v = u32_vectors(lanes);
+        let floor_v = _mm256_set1_epi32(floor as i32);
+        let biased_now = _mm256_set1_epi32(now as i32 - 32768);
+        let stale_age = _mm256_set1_epi32(i16::MAX as i32);
+        let unbias = _mm256_set1_epi16(i16::MIN);
+        let mut ages = [_mm256_setzero_si256(); U16_VECS];
+        let mut stale_count = _mm256_setzero_si256();
+        for j in 0..U16_VECS {
+            let half = |x: __m256i| {
+                let stale = _mm256_cmpgt_epi32(floor_v, x);
+                let age = _mm256_blendv_epi8(_mm256_sub_epi32(biased_now, x), stale_age, stale);
+                (age, stale)
+            };
+            let (lo, stale_lo) = half(v[2 * j]);
+            let (hi, stale_hi) = half(v[2 * j + 1]);
+            ages[j] = _mm256_xor_si256(_mm256_packs_epi32(lo, hi), unbias);
+            stale_count = _mm256_add_epi32(stale_count, _mm256_add_epi32(stale_lo, stale_hi));
+        }
+        let candidates = 1 + LANES as i32 + i32_sum(stale_count);
+        if (candidates as usize) < n {
+            return None;
+        }
+        let others = n as i32 - 1;
+        let bits = u32::BITS - (now - floor).leading_zeros();
+        let high_bits = bits.saturating_sub(8);
+        let high = if high_bits > 0 {
+            let bytes = biased_bytes(&ages, |a| _mm256_srli_epi16::<8>(a));
+            search_bytes(&bytes, others, high_bits)
+        } else {
+            0
+        };
+        let base = _mm256_set1_epi16((high << 8) as u16 as i16);
+        let top = _mm256_set1_epi16(0xff00u16 as i16);
+        let bytes = biased_bytes(&ages, |a| {
+            _mm256_sub_epi16(_mm256_adds_epu16(_mm256_subs_epu16(a, base), top), top)
+        });
+        let low = search_bytes(&bytes, others, bits.min(8));
+        Some(high << 8 | low)
+    }
+}
