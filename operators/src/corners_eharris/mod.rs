@@ -10,6 +10,8 @@ pub mod heatmap;
 pub mod patch;
 pub mod robust_centroid;
 #[cfg(target_arch = "x86_64")]
+mod select;
+#[cfg(target_arch = "x86_64")]
 mod x86;
 
 use detector::{EHarris, EHarrisConfig};

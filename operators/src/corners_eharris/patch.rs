@@ -8,7 +8,7 @@
 //! bytes): lane i holds cell i (row-major), except lane 40, the centre's, which holds cell
 //! 80 (the bottom-right corner).
 //!
-//! On x86_64 the kernels run on SSE2 or AVX (`x86.rs`); the portable versions here are the
+//! On x86_64 the kernels run on SSE2, AVX or AVX2 (`x86.rs`, `select.rs`); the portable versions here are the
 //! reference the unit tests hold them to, bit for bit, and run elsewhere and for spans of
 //! arrivals wider than 16 bits.
 
@@ -32,7 +32,7 @@ pub const DERIV: [i16; KERNEL] = [1, 2, 0, -2, -1];
 pub type Lanes = [u32; LANES];
 
 #[cfg(target_arch = "x86_64")]
-use super::x86;
+use super::{select, x86};
 
 /// Look-up tables and weights of the Harris score, built once per detector.
 pub struct Sobel {
@@ -145,11 +145,11 @@ impl Kernels {
             // SAFETY (all): `best` and `available` only return what the CPU runs; SSE2 is
             // part of every x86_64 CPU.
             #[cfg(target_arch = "x86_64")]
-            Kernels::Sse2 if narrow => unsafe { x86::sse2::nth_newest(lanes, now, floor, n) },
+            Kernels::Sse2 if narrow => unsafe { select::sse2(lanes, now, floor, n) },
             #[cfg(target_arch = "x86_64")]
-            Kernels::Avx if narrow => unsafe { x86::avx::nth_newest(lanes, now, floor, n) },
+            Kernels::Avx if narrow => unsafe { select::avx(lanes, now, floor, n) },
             #[cfg(target_arch = "x86_64")]
-            Kernels::Avx2 if narrow => unsafe { x86::avx2::nth_newest(lanes, now, floor, n) },
+            Kernels::Avx2 if narrow => unsafe { select::avx2(lanes, now, floor, n) },
             _ => portable::nth_newest(lanes, now, floor, n),
         }
     }
