@@ -138,19 +138,26 @@ impl Kernels {
     /// 0) and the lanes at or above `floor`, `None` when fewer than `n` are. Arrivals are
     /// distinct and below 2^31, `1 <= floor <= now`.
     pub fn nth_newest(self, lanes: &Lanes, now: u32, floor: u32, n: usize) -> Option<u32> {
-        // The SIMD versions take ages of 16 bits; wider spans are rare (a pixel's first
-        // evaluation, or one that fired long ago).
+        // The SIMD versions take ages of 16 bits. A wider span (a pixel's first evaluation,
+        // or one that fired long ago) first tries the newest 65536 arrivals alone: when they
+        // hold n, the answer is among them.
         let narrow = now - floor <= u16::MAX as u32;
-        match self {
+        let near = if narrow { floor } else { now - u16::MAX as u32 };
+        let simd = match self {
+            Kernels::Portable => None,
             // SAFETY (all): `best` and `available` only return what the CPU runs; SSE2 is
             // part of every x86_64 CPU.
             #[cfg(target_arch = "x86_64")]
-            Kernels::Sse2 if narrow => unsafe { select::sse2(lanes, now, floor, n) },
+            Kernels::Sse2 => unsafe { select::sse2(lanes, now, near, n) },
             #[cfg(target_arch = "x86_64")]
-            Kernels::Avx if narrow => unsafe { select::avx(lanes, now, floor, n) },
+            Kernels::Avx => unsafe { select::avx(lanes, now, near, n) },
             #[cfg(target_arch = "x86_64")]
-            Kernels::Avx2 if narrow => unsafe { select::avx2(lanes, now, floor, n) },
-            _ => portable::nth_newest(lanes, now, floor, n),
+            Kernels::Avx2 => unsafe { select::avx2(lanes, now, near, n) },
+        };
+        match simd {
+            Some(age) => Some(age),
+            None if narrow && self != Kernels::Portable => None,
+            None => portable::nth_newest(lanes, now, floor, n),
         }
     }
 
@@ -361,6 +368,12 @@ mod tests {
         // Below the floor of 60, only 21 lanes and the centre remain.
         assert_eq!(k.nth_newest(&lanes, 100, 60, 22), Some(40));
         assert_eq!(k.nth_newest(&lanes, 100, 60, 23), None);
+        // Spans wider than 16 bits: the answer beyond the newest 65536 arrivals...
+        assert_eq!(k.nth_newest(&lanes, 100_000, 1, 2), Some(99_920));
+        // ...and within them.
+        lanes[0] = 99_990;
+        assert_eq!(k.nth_newest(&lanes, 100_000, 1, 2), Some(10));
+        assert_eq!(k.nth_newest(&lanes, 100_000, 1, 3), Some(99_920));
     }
 
     #[test]
