@@ -608,15 +608,11 @@ impl Sequencer {
             // The target's reach in the image: half its diagonal, with a margin (the spans
             // are 5..95 percentiles), never under the gate.
             let radius = (0.55 * major.hypot(minor)).max(self.p.gate_px);
-            // Candidates within the target's own reach are modes of the target itself (mean
-            // shift splits an object larger than its bandwidth), not neighbours.
-            let reach_m = radius * depth / camera.intrinsics.fx;
             let neighbours = places
                 .iter()
                 .enumerate()
                 .filter(|(i, _)| *i != index)
                 .filter_map(|(_, p)| *p)
-                .filter(|p| !near([p[0], p[1]], xy, reach_m))
                 .collect();
             self.track = Some(
                 Track::new(centroid, self.now, self.p.corner_span_us)
