@@ -24,7 +24,6 @@ use flowgrasp_engine::payload::{
     RobotState,
 };
 use flowgrasp_engine::{CameraGeometry, Event};
-use nalgebra::Point3;
 use std::f64::consts::TAU;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -401,27 +400,13 @@ impl Sequencer {
         else {
             return;
         };
-        let cam = camera_pose(&camera, &tcp);
         let Some(track) = &mut self.track else { return };
-        let neighbour_px: Vec<[f64; 2]> = track
-            .neighbours
-            .iter()
-            .filter_map(|&[x, y, z]| {
-                let p = camera
-                    .intrinsics
-                    .project(&(cam.inverse() * Point3::new(x, y, z)))?;
-                Some([p.x, p.y])
-            })
-            .collect();
-        let Some((centre, events)) = track.update(
-            clusters,
-            self.p.gate_px,
-            self.p.mask_margin_px,
-            self.now,
-            &neighbour_px,
-        ) else {
+        let Some((centre, events)) =
+            track.update(clusters, self.p.gate_px, self.p.mask_margin_px, self.now)
+        else {
             return;
         };
+        let cam = camera_pose(&camera, &tcp);
         let raw = track.robust_centroid(centre, self.p.min_corners);
         // Exponential smoothing of the centroid: the edges that fire change with the motion.
         let s = self.p.smoothing;
@@ -551,21 +536,7 @@ impl Sequencer {
         let cam = camera_pose(&camera, &tcp);
         let seen = self.candidates.sorted(self.p.min_seen);
         self.candidates = Candidates::default();
-        // Every candidate's place on the table (x, y, top), the neighbours of the one chosen.
-        let places: Vec<Option<[f64; 3]>> = seen
-            .iter()
-            .map(|c| {
-                let p = pixel_on_plane(
-                    &camera,
-                    &cam,
-                    c.centroid[0],
-                    c.centroid[1],
-                    self.p.default_top_m,
-                )?;
-                Some([p.x, p.y, self.top_at([p.x, p.y])])
-            })
-            .collect();
-        for (index, c) in seen.into_iter().enumerate() {
+        for c in seen {
             let (major, minor) = (c.major(), c.minor());
             let Candidate { centroid, hist, .. } = c;
             let Some(p) = pixel_on_plane(
@@ -608,17 +579,8 @@ impl Sequencer {
             // The target's reach in the image: half its diagonal, with a margin (the spans
             // are 5..95 percentiles), never under the gate.
             let radius = (0.55 * major.hypot(minor)).max(self.p.gate_px);
-            let neighbours = places
-                .iter()
-                .enumerate()
-                .filter(|(i, _)| *i != index)
-                .filter_map(|(_, p)| *p)
-                .collect();
-            self.track = Some(
-                Track::new(centroid, self.now, self.p.corner_span_us)
-                    .with_radius(radius)
-                    .with_neighbours(neighbours),
-            );
+            self.track =
+                Some(Track::new(centroid, self.now, self.p.corner_span_us).with_radius(radius));
             self.hist = hist;
             self.evs.reset();
             self.enter(Phase::Servo);

@@ -227,8 +227,6 @@ pub struct Track {
     /// The target's half diagonal in the image, pixels (from its extent when selected):
     /// clusters and events farther from the track belong to other objects.
     pub radius_px: Option<f64>,
-    /// The other objects seen when the target was selected: world x, y and top height.
-    pub neighbours: Vec<[f64; 3]>,
 }
 
 impl Track {
@@ -240,17 +238,7 @@ impl Track {
             corners: Vec::new(),
             span_us,
             radius_px: None,
-            neighbours: Vec::new(),
         }
-    }
-
-    /// The other objects in view (world x, y, top): clusters and events nearer to one of
-    /// them than to the track are theirs. (Within the radius alone, the edges of a
-    /// neighbour 20 cm away come in when the radius is a little too large, and turn the
-    /// principal axis towards it.)
-    pub fn with_neighbours(mut self, neighbours: Vec<[f64; 3]>) -> Self {
-        self.neighbours = neighbours;
-        self
     }
 
     /// Bounds the target to `radius_px` around the track (its size seen when selected).
@@ -264,15 +252,12 @@ impl Track {
     /// object is larger than the mean-shift bandwidth and splits into several modes).
     /// Updates the mask (their events' bounding box, dilated) and returns the centre of the
     /// events' robust (3rd..97th percentile) bounding box and the union's events.
-    /// `neighbour_px`: the neighbours in the image now; what lies nearer to one of them than
-    /// to the track is left out.
     pub fn update(
         &mut self,
         clusters: &[Cluster],
         gate_px: f64,
         margin: f64,
         now: u64,
-        neighbour_px: &[[f64; 2]],
     ) -> Option<([f64; 2], Vec<Event>)> {
         let (d, nearest) = clusters
             .iter()
@@ -292,14 +277,8 @@ impl Track {
         // over it for good (its events widen the next mask), biasing centroid and axis.
         let pixel = self.pixel;
         let within = |p: [f64; 2], r: f64| (p[0] - pixel[0]).hypot(p[1] - pixel[1]) <= r;
-        let ours = |p: [f64; 2]| {
-            let d = (p[0] - pixel[0]).hypot(p[1] - pixel[1]);
-            neighbour_px
-                .iter()
-                .all(|n| (p[0] - n[0]).hypot(p[1] - n[1]) > d)
-        };
         let inside = |c: &Cluster| match (self.radius_px, self.mask) {
-            (Some(r), _) => within(c.centroid, r) && ours(c.centroid),
+            (Some(r), _) => within(c.centroid, r),
             (None, Some([x0, y0, x1, y1])) => {
                 c.centroid[0] >= x0
                     && c.centroid[0] <= x1
@@ -310,8 +289,8 @@ impl Track {
         };
         // Events of a cluster straddling two objects: only those near the target count.
         let keep = |e: &Event| {
-            let p = [e.x as f64, e.y as f64];
-            self.radius_px.is_none_or(|r| within(p, r * EVENT_RADIUS)) && ours(p)
+            self.radius_px
+                .is_none_or(|r| within([e.x as f64, e.y as f64], r * EVENT_RADIUS))
         };
         let events: Vec<Event> = clusters
             .iter()
@@ -533,7 +512,7 @@ mod tests {
         let mut t = Track::new([100.0, 100.0], 0, 50_000).with_radius(40.0);
         t.mask = Some([0.0, 0.0, 300.0, 300.0]);
         let (centre, events) = t
-            .update(&[target.clone(), neighbour], 30.0, 3.0, 10, &[])
+            .update(&[target.clone(), neighbour], 30.0, 3.0, 10)
             .expect("tracked");
         assert_eq!(events.len(), target.events.len());
         assert!((centre[0] - 100.0).abs() < 1.0 && (centre[1] - 100.0).abs() < 1.0);
@@ -542,35 +521,10 @@ mod tests {
     }
 
     #[test]
-    fn track_leaves_out_what_is_nearer_to_a_neighbour_even_within_its_radius() {
-        let target = outline_cluster(1, 100.0, 100.0, 60.0, 40.0);
-        // A neighbour's outline 70 px away, its near edge 40 px from the target's centre.
-        let neighbour = outline_cluster(2, 100.0, 170.0, 40.0, 60.0);
-        let all = [target.clone(), neighbour];
-        // A radius too large takes the neighbour in and turns the principal axis...
-        let mut t = Track::new([100.0, 100.0], 0, 50_000).with_radius(75.0);
-        let (_, events) = t.update(&all, 30.0, 3.0, 10, &[]).expect("tracked");
-        assert!(events.len() > target.events.len());
-        let turned = extent(&events).expect("extent").angle;
-        assert!(turned.abs() > 0.5, "principal axis {turned}");
-        // ...unless the neighbour's place in the image is known: the half-way line bounds it.
-        let mut t = Track::new([100.0, 100.0], 0, 50_000).with_radius(75.0);
-        let (_, events) = t
-            .update(&all, 30.0, 3.0, 10, &[[100.0, 170.0]])
-            .expect("tracked");
-        assert_eq!(events.len(), target.events.len());
-        let x = extent(&events).expect("extent");
-        assert!(x.angle.abs() < 0.05, "principal axis {}", x.angle);
-    }
-
-    #[test]
     fn track_follows_the_nearest_cluster_and_centres_its_corners() {
         let c = outline_cluster(3, 100.0, 100.0, 40.0, 40.0);
         let mut t = Track::new([110.0, 95.0], 0, 50_000);
-        assert!(
-            t.update(std::slice::from_ref(&c), 30.0, 3.0, 10, &[])
-                .is_some()
-        );
+        assert!(t.update(std::slice::from_ref(&c), 30.0, 3.0, 10).is_some());
         let corner = |x, y, t| Event {
             t,
             x,
@@ -594,6 +548,6 @@ mod tests {
         assert_eq!(t.robust_centroid([102.0, 98.0], 3), [101.125, 99.0]);
         assert_eq!(t.robust_centroid([1.0, 2.0], 5), [1.0, 2.0]);
         let mut far = Track::new([300.0, 200.0], 0, 50_000);
-        assert!(far.update(&[c], 30.0, 3.0, 10, &[]).is_none());
+        assert!(far.update(&[c], 30.0, 3.0, 10).is_none());
     }
 }
