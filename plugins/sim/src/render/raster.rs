@@ -8,7 +8,7 @@
 
 use super::rows;
 use super::trace::{AMBIENT, Hit, PreparedObject, TraceEnv};
-use crate::scene::Scene;
+use crate::scene::{ObjectState, Scene};
 use flowgrasp_engine::{Intrinsics, Resolution};
 use nalgebra::{Isometry3, Rotation3, Vector3};
 
@@ -26,7 +26,8 @@ pub struct Frame {
     pub intensity: Vec<f32>,
     /// Object id at the pixel centre, 0 for table, floor and drop box.
     pub object: Vec<u16>,
-    /// Smallest depth seen (metres), for the adaptive time step.
+    /// Smallest depth of a surface fixed in the world (metres), for the adaptive time step;
+    /// held objects ride with the camera, so they do not move in the image and are left out.
     pub min_depth: f64,
     /// What the ray through each pixel centre met (scratch of the render).
     centres: Vec<Sample>,
@@ -43,8 +44,9 @@ struct Sample {
 pub struct Renderer {
     pub resolution: Resolution,
     pub intrinsics: Intrinsics,
-    /// Bearing of each pixel centre at depth 1 in the camera frame.
-    bearings: Vec<Vector3<f64>>,
+    /// Bearing x of each column's and y of each row's pixel centres at depth 1 (camera frame).
+    columns: Vec<f64>,
+    rows: Vec<f64>,
     /// Threads a render uses (the frame does not depend on it).
     threads: usize,
 }
@@ -60,16 +62,17 @@ const OFFSETS: [(f64, f64); 4] = [
 impl Renderer {
     /// A renderer using `rows::default_threads()` threads (`FLOWGRASP_SIM_THREADS`).
     pub fn new(resolution: Resolution, intrinsics: Intrinsics) -> Self {
-        let mut bearings = Vec::with_capacity(resolution.pixels());
-        for v in 0..resolution.height {
-            for u in 0..resolution.width {
-                bearings.push(intrinsics.back_project(u as f64, v as f64));
-            }
-        }
+        let columns = (0..resolution.width)
+            .map(|u| intrinsics.back_project(u as f64, 0.0).x)
+            .collect();
+        let rows = (0..resolution.height)
+            .map(|v| intrinsics.back_project(0.0, v as f64).y)
+            .collect();
         Renderer {
             resolution,
             intrinsics,
-            bearings,
+            columns,
+            rows,
             threads: rows::default_threads(),
         }
     }
@@ -136,7 +139,8 @@ impl Renderer {
         rows::run(jobs);
     }
 
-    /// Pass 1 over `rows`: key, object and radiance at each pixel centre; the smallest depth.
+    /// Pass 1 over `rows`: key, object and radiance at each pixel centre; the smallest depth
+    /// of a world-fixed surface.
     fn trace_centres(
         &self,
         env: &TraceEnv,
@@ -147,18 +151,31 @@ impl Renderer {
         let w = self.resolution.width as usize;
         let mut min_depth = f64::INFINITY;
         let mut spans = Vec::new();
+        let m = rotation.matrix();
+        // The ray through (x, y, 1) is x * column 0 + (y * column 1 + column 2): along a row
+        // only x changes.
+        let along: Vector3<f64> = m.column(0).into();
         for (r, v) in rows.enumerate() {
             env.spans_in_row(v as i32, &mut spans);
-            let bearings = &self.bearings[v * w..(v + 1) * w];
+            let (lo, hi) = TraceEnv::covered(&spans);
+            let start: Vector3<f64> = m.column(1) * self.rows[v] + m.column(2);
             let out = &mut out[r * w..(r + 1) * w];
-            for (u, (bearing, sample)) in bearings.iter().zip(out).enumerate() {
-                let hit: Hit = env.trace(&spans, u as i32, &(rotation * bearing));
+            for (u, (&x, sample)) in self.columns.iter().zip(out).enumerate() {
+                let dir = start + along * x;
+                let u = u as i32;
+                let hit: Hit = if u < lo || u > hi {
+                    env.background(&dir)
+                } else {
+                    env.trace(&spans, u, &dir)
+                };
                 *sample = Sample {
                     key: hit.key,
                     object: hit.object,
                     radiance: hit.radiance as f32,
                 };
-                min_depth = min_depth.min(hit.depth);
+                if !hit.held {
+                    min_depth = min_depth.min(hit.depth);
+                }
             }
         }
         min_depth
@@ -263,6 +280,7 @@ impl Renderer {
                     albedo: o.albedo,
                     planes,
                     bbox,
+                    held: matches!(o.state, ObjectState::Held(_)),
                 }
             })
             .collect()
@@ -306,6 +324,28 @@ mod tests {
         assert!((8000..11000).contains(&count), "{count}");
         // Every log value is finite.
         assert!(frame.log.iter().all(|l| l.is_finite()));
+    }
+
+    #[test]
+    fn a_held_object_is_drawn_but_left_out_of_the_flow_depth() {
+        let spec = SceneSpec::preset("single").expect("preset");
+        let mut scene = build_scene(&spec, 1, Lighting::Normal, Reach::default()).expect("scene");
+        // Held with its top face 25 cm below the camera; nothing else stands on the table.
+        let object = &mut scene.objects[0];
+        object.pose = Isometry3::translation(0.7, 0.0, 0.2);
+        object.state = ObjectState::Held(Isometry3::identity());
+        let r = Renderer::new(
+            Resolution::DAVIS346,
+            flowgrasp_engine::CameraGeometry::davis346_ideal().intrinsics,
+        );
+        let mut frame = Frame::default();
+        r.render(&scene, &looking_down(0.7, 0.0, 0.5), &mut frame);
+        assert_eq!(frame.object[130 * 346 + 173], 1);
+        // The table, 0.5 m below, is the nearest surface fixed in the world.
+        assert!((frame.min_depth - 0.5).abs() < 1e-9, "{}", frame.min_depth);
+        scene.objects[0].state = ObjectState::OnTable;
+        r.render(&scene, &looking_down(0.7, 0.0, 0.5), &mut frame);
+        assert!((frame.min_depth - 0.25).abs() < 1e-9, "{}", frame.min_depth);
     }
 
     #[test]

@@ -23,6 +23,8 @@ pub(super) struct PreparedObject {
     pub planes: Vec<(Vector3<f64>, f64, f64)>,
     /// Pixel bounding box [u0, u1] x [v0, v1] (inclusive).
     pub bbox: [i32; 4],
+    /// Held in the hand: it rides with the camera, so its image does not move.
+    pub held: bool,
 }
 
 /// An object whose bounding box spans the current row, with its column range (inclusive).
@@ -39,6 +41,8 @@ pub(super) struct Hit {
     pub object: u16,
     pub radiance: f64,
     pub depth: f64,
+    /// The surface rides with the camera (a held object): no image motion.
+    pub held: bool,
 }
 
 /// Per-render constants of `trace`.
@@ -67,16 +71,19 @@ impl TraceEnv<'_> {
         );
     }
 
+    /// The column range [lo, hi] that some object's bounding box covers in this row (empty
+    /// when lo > hi): outside it only the table and the floor can be hit (`background`).
+    pub fn covered(row: &[Span]) -> (i32, i32) {
+        row.iter().fold((i32::MAX, i32::MIN), |(lo, hi), s| {
+            (lo.min(s.u0), hi.max(s.u1))
+        })
+    }
+
     /// The surface a world-frame ray from the camera centre through column `u` meets first;
     /// `row` are the objects spanning the ray's row (`spans_in_row`).
     #[inline]
     pub fn trace(&self, row: &[Span], u: i32, dir: &Vector3<f64>) -> Hit {
-        let mut best = Hit {
-            key: SURFACE_FLOOR,
-            object: 0,
-            radiance: self.scale * FLOOR_RADIANCE,
-            depth: f64::INFINITY,
-        };
+        let mut best: Option<Hit> = None;
         for span in row.iter().filter(|s| s.u0 <= u && u <= s.u1) {
             let o = &self.objects[span.index];
             let (mut enter, mut exit, mut face) = (0.0f64, f64::INFINITY, usize::MAX);
@@ -105,26 +112,49 @@ impl TraceEnv<'_> {
             }
             // Depth along the optical axis: the bearing has z = 1 in the camera frame, and
             // `dir` is that bearing rotated, so the ray parameter is the depth.
-            if face != usize::MAX && enter < best.depth {
-                best = Hit {
+            if face != usize::MAX && best.as_ref().is_none_or(|b| enter < b.depth) {
+                best = Some(Hit {
                     key: o.id * 16 + face as u16,
                     object: o.id,
                     radiance: self.scale * o.albedo * o.planes[face].2,
                     depth: enter,
-                };
+                    held: o.held,
+                });
             }
         }
-        // The table plane z = 0, if the ray goes down towards it before any object hit.
+        match best {
+            Some(hit) => self.table_before(hit, dir),
+            None => self.background(dir),
+        }
+    }
+
+    /// The table or the floor: what a ray that meets no object sees.
+    #[inline(always)]
+    pub fn background(&self, dir: &Vector3<f64>) -> Hit {
+        let floor = Hit {
+            key: SURFACE_FLOOR,
+            object: 0,
+            radiance: self.scale * FLOOR_RADIANCE,
+            depth: f64::INFINITY,
+            held: false,
+        };
+        self.table_before(floor, dir)
+    }
+
+    /// The table plane z = 0 if the ray goes down towards it before `hit`, else `hit`.
+    #[inline(always)]
+    fn table_before(&self, hit: Hit, dir: &Vector3<f64>) -> Hit {
         if dir.z < -1e-12 {
             let s = -self.origin.z / dir.z;
-            if s > 0.0 && s < best.depth {
+            if s > 0.0 && s < hit.depth {
                 return self.table_hit(s, dir);
             }
         }
-        best
+        hit
     }
 
     /// What the ray meets on the plane z = 0 at ray parameter `s`.
+    #[inline(always)]
     fn table_hit(&self, s: f64, dir: &Vector3<f64>) -> Hit {
         let (x, y) = (self.origin.x + s * dir.x, self.origin.y + s * dir.y);
         let scene = self.scene;
@@ -144,6 +174,7 @@ impl TraceEnv<'_> {
             object: 0,
             radiance: self.scale * albedo * shade,
             depth: s,
+            held: false,
         }
     }
 }

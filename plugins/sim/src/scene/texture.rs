@@ -38,7 +38,8 @@ impl NoiseTexture {
     }
 
     /// Bilinear lookup; clamps at the border.
-    #[inline]
+    // Always inlined: the renderer calls it once per table pixel in its innermost loop.
+    #[inline(always)]
     pub fn sample(&self, x: f64, y: f64) -> f32 {
         let fx = ((x - self.origin.0) * self.inv_cell).clamp(0.0, self.max_fx);
         let fy = ((y - self.origin.1) * self.inv_cell).clamp(0.0, self.max_fy);
