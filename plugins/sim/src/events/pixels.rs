@@ -35,6 +35,57 @@ pub struct EventSim {
     started: bool,
 }
 
+/// Pixels per chunk of the event step (its scratch lives on the stack).
+const CHUNK: usize = 1024;
+
+/// A pixel that fires in this step: where it is, its ON and OFF thresholds, its log level at
+/// the start and at the end of the step.
+struct Pixel {
+    x: u16,
+    y: u16,
+    thresholds: (f32, f32),
+    levels: (f32, f32),
+}
+
+/// Emits the threshold crossings of `pixel` from `reference` over the step (t0, t1,
+/// refractory period) into `events`; returns the new reference.
+fn crossings(
+    pixel: &Pixel,
+    mut reference: f32,
+    last_event: &mut u64,
+    (t0, t1, refractory): (u64, u64, u64),
+    events: &mut Vec<Event>,
+) -> f32 {
+    let (c_on, c_off) = pixel.thresholds;
+    let (l0, l1) = pixel.levels;
+    let span = (t1 - t0) as f64;
+    // A pixel fires at most a few dozen events per step; the cap guards odd inputs.
+    for _ in 0..256 {
+        let diff = l1 - reference;
+        let polarity = if diff >= c_on {
+            reference += c_on;
+            true
+        } else if diff <= -c_off {
+            reference -= c_off;
+            false
+        } else {
+            break;
+        };
+        let tau = if (l1 - l0).abs() > 1e-9 {
+            ((reference - l0) / (l1 - l0)).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        let te = (t0 + (tau as f64 * span) as u64).min(t1 - 1);
+        let last = *last_event;
+        if last == 0 || te + 1 >= last + refractory {
+            *last_event = te + 1;
+            events.push(Event::new(te, pixel.x, pixel.y, polarity));
+        }
+    }
+    reference
+}
+
 impl EventSim {
     pub fn new(
         config: EventConfig,
@@ -126,54 +177,56 @@ impl EventSim {
         };
         let refractory = self.config.refractory_us;
         let start = events.len();
-        let mut max_change = 0.0f32;
+        let mut max_change = 0u32;
         let w = self.width;
-        let pixels = self
-            .level
-            .iter_mut()
-            .zip(&mut self.reference)
-            .zip(self.on.iter().zip(&self.off))
-            .zip(log.iter().zip(&mut self.last_event));
-        for (i, (((level, reference_slot), (&c_on, &c_off)), (&target, last_event))) in
-            pixels.enumerate()
-        {
-            let l0 = *level;
-            let l1 = l0 + alpha * (target - l0);
-            max_change = max_change.max((l1 - l0).abs());
-            let mut reference = *reference_slot - leak * c_on;
-            // Most pixels do not fire: test that before the crossing loop.
-            if l1 - reference < c_on && l1 - reference > -c_off {
-                *reference_slot = reference;
-                *level = l1;
-                continue;
+        // In chunks: first every pixel's new level, leaked reference and whether it fires
+        // (branch-free, so that it vectorises), then the crossings of the few that fire.
+        let mut before = [0.0f32; CHUNK];
+        let mut fires = [0u8; CHUNK];
+        let n = self.level.len().min(log.len());
+        for first in (0..n).step_by(CHUNK) {
+            let len = CHUNK.min(n - first);
+            let range = first..first + len;
+            let level = &mut self.level[range.clone()];
+            let reference = &mut self.reference[range.clone()];
+            let (on, off) = (&self.on[range.clone()], &self.off[range.clone()]);
+            let target = &log[range];
+            for j in 0..len {
+                let l0 = level[j];
+                let l1 = l0 + alpha * (target[j] - l0);
+                // |x| orders as its bits: an integer maximum, which vectorises.
+                max_change = max_change.max((l1 - l0).abs().to_bits());
+                let r = reference[j] - leak * on[j];
+                let diff = l1 - r;
+                before[j] = l0;
+                level[j] = l1;
+                reference[j] = r;
+                fires[j] = !(diff < on[j] && diff > -off[j]) as u8;
             }
-            // A pixel fires at most a few dozen events per step; the cap guards odd inputs.
-            for _ in 0..256 {
-                let diff = l1 - reference;
-                let polarity = if diff >= c_on {
-                    reference += c_on;
-                    true
-                } else if diff <= -c_off {
-                    reference -= c_off;
-                    false
-                } else {
-                    break;
-                };
-                let tau = if (l1 - l0).abs() > 1e-9 {
-                    ((reference - l0) / (l1 - l0)).clamp(0.0, 1.0)
-                } else {
-                    1.0
-                };
-                let te = (t0 + (tau as f64 * span) as u64).min(t1 - 1);
-                let last = *last_event;
-                if last == 0 || te + 1 >= last + refractory {
-                    *last_event = te + 1;
-                    events.push(Event::new(te, (i % w) as u16, (i / w) as u16, polarity));
+            for (word, flags) in fires[..len].chunks(8).enumerate() {
+                if flags.iter().all(|&f| f == 0) {
+                    continue;
+                }
+                for (k, _) in flags.iter().enumerate().filter(|(_, f)| **f != 0) {
+                    let j = word * 8 + k;
+                    let i = first + j;
+                    let pixel = Pixel {
+                        x: (i % w) as u16,
+                        y: (i / w) as u16,
+                        thresholds: (on[j], off[j]),
+                        levels: (before[j], level[j]),
+                    };
+                    reference[j] = crossings(
+                        &pixel,
+                        reference[j],
+                        &mut self.last_event[i],
+                        (t0, t1, refractory),
+                        events,
+                    );
                 }
             }
-            *reference_slot = reference;
-            *level = l1;
         }
+        let max_change = f32::from_bits(max_change);
         self.add_shot_noise(t0, t1, events);
         events[start..].sort_unstable_by_key(|e| (e.t, e.y, e.x, e.polarity));
         labels.extend(events[start..].iter().map(|e| {

@@ -1,6 +1,9 @@
 //! The eye-in-hand camera and the renderer of log intensity seen from it.
 
+mod block;
 mod camera;
+mod log;
+mod outline;
 mod raster;
 mod rows;
 mod trace;

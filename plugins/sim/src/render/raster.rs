@@ -6,11 +6,13 @@
 //! boundary get four rotated-grid sub-samples, so that edges move smoothly across pixels and
 //! the event generator sees continuous intensity instead of jumps.
 
+use super::block::{BlockOut, Grid, render_block};
+use super::outline::Outline;
 use super::rows;
-use super::trace::{AMBIENT, Hit, PreparedObject, TraceEnv};
+use super::trace::{AMBIENT, PreparedObject, TraceEnv};
 use crate::scene::{ObjectState, Scene};
 use flowgrasp_engine::{Intrinsics, Resolution};
-use nalgebra::{Isometry3, Rotation3, Vector3};
+use nalgebra::Isometry3;
 
 pub use super::trace::{SURFACE_DROP_BOX, SURFACE_FLOOR};
 
@@ -18,8 +20,8 @@ pub use super::trace::{SURFACE_DROP_BOX, SURFACE_FLOOR};
 pub const LOG_EPS: f64 = 1e-3;
 
 /// One render: log intensity, linear intensity and the object id per pixel (row-major).
-/// `log` is always ln(intensity + LOG_EPS) of the same pixel: a render recomputes the
-/// logarithm only where the intensity changed.
+/// `log` is ln(intensity + LOG_EPS) of the same pixel (the renderer's vectorised logarithm,
+/// within a few f32 ulps of the library's).
 #[derive(Clone, Debug, Default)]
 pub struct Frame {
     pub log: Vec<f32>,
@@ -29,16 +31,6 @@ pub struct Frame {
     /// Smallest depth of a surface fixed in the world (metres), for the adaptive time step;
     /// held objects ride with the camera, so they do not move in the image and are left out.
     pub min_depth: f64,
-    /// What the ray through each pixel centre met (scratch of the render).
-    centres: Vec<Sample>,
-}
-
-/// The surface key, object and radiance at a pixel centre.
-#[derive(Clone, Copy, Debug, Default)]
-struct Sample {
-    key: u16,
-    object: u16,
-    radiance: f32,
 }
 
 pub struct Renderer {
@@ -50,14 +42,6 @@ pub struct Renderer {
     /// Threads a render uses (the frame does not depend on it).
     threads: usize,
 }
-
-/// Rotated-grid super-sampling pattern (4 samples) of edge pixels.
-const OFFSETS: [(f64, f64); 4] = [
-    (-0.125, -0.375),
-    (0.375, -0.125),
-    (0.125, 0.375),
-    (-0.375, 0.125),
-];
 
 impl Renderer {
     /// A renderer using `rows::default_threads()` threads (`FLOWGRASP_SIM_THREADS`).
@@ -94,13 +78,9 @@ impl Renderer {
             self.resolution.width as usize,
             self.resolution.height as usize,
         );
-        if frame.intensity.len() != n || frame.log.len() != n {
-            // NaN matches no intensity, so every logarithm is computed on the first render.
-            frame.intensity = vec![f32::NAN; n];
-            frame.log = vec![0.0; n];
-        }
+        frame.intensity.resize(n, 0.0);
+        frame.log.resize(n, 0.0);
         frame.object.resize(n, 0);
-        frame.centres.resize(n, Sample::default());
         let objects = self.prepare(scene, camera);
         let rotation = camera.rotation.to_rotation_matrix();
         let env = TraceEnv {
@@ -110,133 +90,37 @@ impl Renderer {
             scale: scene.lighting.scale(),
             table_shade: AMBIENT + (1.0 - AMBIENT) * scene.light_dir.z.max(0.0),
         };
+        let grid = Grid {
+            intrinsics: &self.intrinsics,
+            columns: &self.columns,
+            rows: &self.rows,
+        };
         let blocks = rows::blocks(h, self.threads);
-        // Pass 1: the ray through every pixel centre.
-        let (env, rotation) = (&env, &rotation);
-        let jobs: Vec<_> = blocks
-            .iter()
-            .zip(rows::split(&mut frame.centres, w, &blocks))
-            .map(|(rows, out)| {
-                let rows = rows.clone();
-                move || self.trace_centres(env, rotation, rows, out)
-            })
-            .collect();
-        frame.min_depth = rows::run(jobs).into_iter().fold(f64::INFINITY, f64::min);
-        // Pass 2: anti-aliasing of edge pixels, intensity, logarithm and object id.
-        let centres = &frame.centres;
         let outputs = rows::split(&mut frame.intensity, w, &blocks)
             .into_iter()
             .zip(rows::split(&mut frame.log, w, &blocks))
             .zip(rows::split(&mut frame.object, w, &blocks));
+        let (env, rotation, grid) = (&env, &rotation, &grid);
         let jobs: Vec<_> = blocks
             .iter()
             .zip(outputs)
             .map(|(rows, ((intensity, log), object))| {
                 let rows = rows.clone();
-                move || self.resolve(env, rotation, centres, rows, intensity, log, object)
+                let out = BlockOut {
+                    intensity,
+                    log,
+                    object,
+                };
+                move || render_block(env, rotation, grid, LOG_EPS as f32, rows, out)
             })
             .collect();
-        rows::run(jobs);
-    }
-
-    /// Pass 1 over `rows`: key, object and radiance at each pixel centre; the smallest depth
-    /// of a world-fixed surface.
-    fn trace_centres(
-        &self,
-        env: &TraceEnv,
-        rotation: &Rotation3<f64>,
-        rows: std::ops::Range<usize>,
-        out: &mut [Sample],
-    ) -> f64 {
-        let w = self.resolution.width as usize;
-        let mut min_depth = f64::INFINITY;
-        let mut spans = Vec::new();
-        let m = rotation.matrix();
-        // The ray through (x, y, 1) is x * column 0 + (y * column 1 + column 2): along a row
-        // only x changes.
-        let along: Vector3<f64> = m.column(0).into();
-        for (r, v) in rows.enumerate() {
-            env.spans_in_row(v as i32, &mut spans);
-            let (lo, hi) = TraceEnv::covered(&spans);
-            let start: Vector3<f64> = m.column(1) * self.rows[v] + m.column(2);
-            let out = &mut out[r * w..(r + 1) * w];
-            for (u, (&x, sample)) in self.columns.iter().zip(out).enumerate() {
-                let dir = start + along * x;
-                let u = u as i32;
-                let hit: Hit = if u < lo || u > hi {
-                    env.background(&dir)
-                } else {
-                    env.trace(&spans, u, &dir)
-                };
-                *sample = Sample {
-                    key: hit.key,
-                    object: hit.object,
-                    radiance: hit.radiance as f32,
-                };
-                if !hit.held {
-                    min_depth = min_depth.min(hit.depth);
-                }
-            }
-        }
-        min_depth
-    }
-
-    /// Pass 2 over `rows`: a pixel whose neighbour (left, right, up or down) shows another
-    /// surface gets four sub-samples; the logarithm is recomputed where the intensity changed.
-    #[allow(clippy::too_many_arguments)] // the pass's inputs and its three output rows
-    fn resolve(
-        &self,
-        env: &TraceEnv,
-        rotation: &Rotation3<f64>,
-        centres: &[Sample],
-        rows: std::ops::Range<usize>,
-        intensity: &mut [f32],
-        log: &mut [f32],
-        object: &mut [u16],
-    ) {
-        let (w, h) = (
-            self.resolution.width as usize,
-            self.resolution.height as usize,
-        );
-        let first = rows.start;
-        let mut spans = Vec::new();
-        let mut spans_row = usize::MAX;
-        for v in rows {
-            for u in 0..w {
-                let i = v * w + u;
-                let local = i - first * w;
-                let key = centres[i].key;
-                let edge = (u + 1 < w && centres[i + 1].key != key)
-                    || (u > 0 && centres[i - 1].key != key)
-                    || (v + 1 < h && centres[i + w].key != key)
-                    || (v > 0 && centres[i - w].key != key);
-                let value = if edge {
-                    if spans_row != v {
-                        env.spans_in_row(v as i32, &mut spans);
-                        spans_row = v;
-                    }
-                    let mut sum = 0.0;
-                    for (du, dv) in OFFSETS {
-                        let b = self.intrinsics.back_project(u as f64 + du, v as f64 + dv);
-                        sum += env.trace(&spans, u as i32, &(rotation * b)).radiance;
-                    }
-                    (sum / 4.0) as f32
-                } else {
-                    centres[i].radiance
-                };
-                object[local] = centres[i].object;
-                if intensity[local].to_bits() != value.to_bits() {
-                    intensity[local] = value;
-                    log[local] = (value + LOG_EPS as f32).ln();
-                }
-            }
-        }
+        frame.min_depth = rows::run(jobs).into_iter().fold(f64::INFINITY, f64::min);
     }
 
     fn prepare(&self, scene: &Scene, camera: &Isometry3<f64>) -> Vec<PreparedObject> {
         let origin = camera.translation.vector;
         let to_camera = camera.inverse();
-        let (w, h) = (self.resolution.width as i32, self.resolution.height as i32);
+        let h = self.resolution.height as i32;
         let light = scene.light_dir;
         scene
             .objects
@@ -257,29 +141,36 @@ impl Renderer {
                         )
                     })
                     .collect();
-                // Project the corners; a corner behind the camera makes the box the whole image.
-                let mut bbox = [w, -1, h, -1];
+                // Project the corners; a corner behind the camera leaves the object no
+                // outline: every pixel may see it.
+                let mut corners = Vec::with_capacity(o.shape.points().len());
                 let mut behind = false;
                 for p in o.shape.points() {
                     let c = to_camera * (o.pose * p);
                     match self.intrinsics.project(&c) {
-                        Some(px) if c.z > 1e-3 => {
-                            bbox[0] = bbox[0].min(px.x.floor() as i32 - 1);
-                            bbox[1] = bbox[1].max(px.x.ceil() as i32 + 1);
-                            bbox[2] = bbox[2].min(px.y.floor() as i32 - 1);
-                            bbox[3] = bbox[3].max(px.y.ceil() as i32 + 1);
-                        }
+                        Some(px) if c.z > 1e-3 => corners.push([px.x, px.y]),
                         _ => behind = true,
                     }
                 }
-                if behind {
-                    bbox = [0, w - 1, 0, h - 1];
-                }
+                let (outline, rows) = if behind {
+                    (None, [0, h - 1])
+                } else {
+                    let (v0, v1) = corners
+                        .iter()
+                        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), c| {
+                            (a.min(c[1]), b.max(c[1]))
+                        });
+                    (
+                        Some(Outline::of(&corners)),
+                        [v0.floor() as i32 - 1, v1.ceil() as i32 + 1],
+                    )
+                };
                 PreparedObject {
                     id: o.id as u16,
                     albedo: o.albedo,
                     planes,
-                    bbox,
+                    rows,
+                    outline,
                     held: matches!(o.state, ObjectState::Held(_)),
                 }
             })
@@ -370,7 +261,7 @@ mod tests {
         assert_eq!(one.object, three.object);
         assert_eq!(one.min_depth, three.min_depth);
         for (l, i) in one.log.iter().zip(&one.intensity) {
-            assert_eq!(*l, (i + LOG_EPS as f32).ln());
+            assert_eq!(*l, super::super::log::ln(i + LOG_EPS as f32));
         }
         // The two views differ (else the reuse would prove nothing).
         let mut other = Frame::default();

@@ -2,6 +2,7 @@
 //! planes: entering faces raise the lower bound, leaving faces lower the upper bound) and the
 //! table plane z = 0 with its drop box and texture.
 
+use super::outline::Outline;
 use crate::scene::Scene;
 use nalgebra::Vector3;
 
@@ -21,19 +22,37 @@ pub(super) struct PreparedObject {
     pub albedo: f64,
     /// (normal, offset relative to the camera centre, shading factor)
     pub planes: Vec<(Vector3<f64>, f64, f64)>,
-    /// Pixel bounding box [u0, u1] x [v0, v1] (inclusive).
-    pub bbox: [i32; 4],
+    /// Rows [v0, v1] (inclusive) the object may cover.
+    pub rows: [i32; 2],
+    /// Its image outline; `None` when a corner lies behind the camera (then every column).
+    pub outline: Option<Outline>,
     /// Held in the hand: it rides with the camera, so its image does not move.
     pub held: bool,
 }
 
-/// An object whose bounding box spans the current row, with its column range (inclusive).
-/// Kept in object order, so that equal depths resolve as before: the first object wins.
+/// An object that may cover columns [u0, u1] (inclusive) of the current row; `first` indexes
+/// its planes' coefficients in `Row::along_planes`. Kept in object order, so that equal depths
+/// resolve as before: the first object wins.
 #[derive(Clone, Copy)]
 pub(super) struct Span {
     index: usize,
     u0: i32,
     u1: i32,
+    first: usize,
+}
+
+/// The rays of one image row, dir(x) = start + along * x for the bearing x of a column, and
+/// the objects they may meet.
+#[derive(Default)]
+pub(super) struct Row {
+    pub spans: Vec<Span>,
+    /// Per span and plane: (n . start, n . along), so that n . dir(x) costs one multiply-add.
+    along_planes: Vec<(f64, f64)>,
+    start: Vector3<f64>,
+    along: Vector3<f64>,
+    /// The columns some span covers: outside them only the table and the floor are seen.
+    lo: i32,
+    hi: i32,
 }
 
 pub(super) struct Hit {
@@ -54,74 +73,121 @@ pub(super) struct TraceEnv<'a> {
     pub table_shade: f64,
 }
 
-impl TraceEnv<'_> {
-    /// The objects whose bounding box spans row `v`.
-    pub fn spans_in_row(&self, v: i32, out: &mut Vec<Span>) {
-        out.clear();
-        out.extend(
-            self.objects
-                .iter()
-                .enumerate()
-                .filter(|(_, o)| (o.bbox[2]..=o.bbox[3]).contains(&v))
-                .map(|(index, o)| Span {
-                    index,
-                    u0: o.bbox[0],
-                    u1: o.bbox[1],
-                }),
-        );
-    }
-
-    /// The column range [lo, hi] that some object's bounding box covers in this row (empty
-    /// when lo > hi): outside it only the table and the floor can be hit (`background`).
-    pub fn covered(row: &[Span]) -> (i32, i32) {
-        row.iter().fold((i32::MAX, i32::MIN), |(lo, hi), s| {
-            (lo.min(s.u0), hi.max(s.u1))
-        })
-    }
-
-    /// The surface a world-frame ray from the camera centre through column `u` meets first;
-    /// `row` are the objects spanning the ray's row (`spans_in_row`).
-    #[inline]
-    pub fn trace(&self, row: &[Span], u: i32, dir: &Vector3<f64>) -> Hit {
-        let mut best: Option<Hit> = None;
-        for span in row.iter().filter(|s| s.u0 <= u && u <= s.u1) {
-            let o = &self.objects[span.index];
-            let (mut enter, mut exit, mut face) = (0.0f64, f64::INFINITY, usize::MAX);
-            for (k, (normal, offset, _)) in o.planes.iter().enumerate() {
-                let nb = normal.dot(dir);
-                if nb.abs() < 1e-12 {
-                    if *offset < 0.0 {
-                        face = usize::MAX;
-                        break;
-                    }
-                    continue;
-                }
-                let t = offset / nb;
-                if nb < 0.0 {
-                    if t > enter {
-                        enter = t;
-                        face = k;
-                    }
-                } else if t < exit {
-                    exit = t;
-                }
-                if enter > exit {
-                    face = usize::MAX;
-                    break;
-                }
+/// Where a ray meets a convex object, from (n . dir, offset) of each face plane: the entering
+/// face and the ray parameter there, `None` if it misses. Entering faces raise the lower
+/// bound, leaving faces lower the upper bound.
+#[inline(always)]
+fn entry(planes: impl Iterator<Item = (f64, f64)>) -> Option<(usize, f64)> {
+    let (mut enter, mut exit, mut face) = (0.0f64, f64::INFINITY, None);
+    for (k, (nb, offset)) in planes.enumerate() {
+        if nb.abs() < 1e-12 {
+            if offset < 0.0 {
+                return None;
             }
-            // Depth along the optical axis: the bearing has z = 1 in the camera frame, and
-            // `dir` is that bearing rotated, so the ray parameter is the depth.
-            if face != usize::MAX && best.as_ref().is_none_or(|b| enter < b.depth) {
-                best = Some(Hit {
-                    key: o.id * 16 + face as u16,
-                    object: o.id,
-                    radiance: self.scale * o.albedo * o.planes[face].2,
-                    depth: enter,
-                    held: o.held,
-                });
-            }
+            continue;
         }
+        let t = offset / nb;
+        if nb < 0.0 {
+            if t > enter {
+                enter = t;
+                face = Some(k);
+            }
+        } else if t < exit {
+            exit = t;
+        }
+        if enter > exit {
+            return None;
+        }
+    }
+    face.map(|f| (f, enter))
+}
+
+impl TraceEnv<'_> {
+    /// Row `v`'s rays (`start + along * x`) and the objects whose outline reaches the row.
+    pub fn row(&self, v: i32, start: Vector3<f64>, along: Vector3<f64>, row: &mut Row) {
+        row.spans.clear();
+        row.along_planes.clear();
+        (row.start, row.along) = (start, along);
+        (row.lo, row.hi) = (i32::MAX, i32::MIN);
+        for (index, o) in self.objects.iter().enumerate() {
+            if !(o.rows[0]..=o.rows[1]).contains(&v) {
+                continue;
+            }
+            let columns = match &o.outline {
+                Some(outline) => outline.columns(v),
+                None => Some((i32::MIN, i32::MAX)),
+            };
+            let Some((u0, u1)) = columns else { continue };
+            row.spans.push(Span {
+                index,
+                u0,
+                u1,
+                first: row.along_planes.len(),
+            });
+            (row.lo, row.hi) = (row.lo.min(u0), row.hi.max(u1));
+            row.along_planes.extend(
+                o.planes
+                    .iter()
+                    .map(|(n, _, _)| (n.dot(&start), n.dot(&along))),
+            );
+        }
+    }
+
+    /// What the ray of column `u` (bearing x) of `row` meets first.
+    #[inline(always)]
+    pub fn trace_in_row(&self, row: &Row, u: i32, x: f64) -> Hit {
+        let dir = row.start + row.along * x;
+        if u < row.lo || u > row.hi {
+            return self.background(&dir);
+        }
+        let mut best = None;
+        for span in row.spans.iter().filter(|s| s.u0 <= u && u <= s.u1) {
+            let o = &self.objects[span.index];
+            let coefficients = &row.along_planes[span.first..span.first + o.planes.len()];
+            let planes = o.planes.iter().zip(coefficients);
+            let hit = entry(planes.map(|((_, offset, _), (a, b))| (a + b * x, *offset)));
+            best = self.nearer(best, o, hit);
+        }
+        self.finish(best, &dir)
+    }
+
+    /// What a world-frame ray `dir` from the camera centre meets first; `row` is the row of
+    /// the pixel `u` it passes through (its spans cover the whole pixel).
+    #[inline]
+    pub fn trace(&self, row: &Row, u: i32, dir: &Vector3<f64>) -> Hit {
+        let mut best = None;
+        for span in row.spans.iter().filter(|s| s.u0 <= u && u <= s.u1) {
+            let o = &self.objects[span.index];
+            let hit = entry(o.planes.iter().map(|(n, offset, _)| (n.dot(dir), *offset)));
+            best = self.nearer(best, o, hit);
+        }
+        self.finish(best, dir)
+    }
+
+    /// `best` or the object `o` met at (face, depth), whichever is nearer. Depth along the
+    /// optical axis: the bearing has z = 1 in the camera frame, and the ray is that bearing
+    /// rotated, so the ray parameter is the depth.
+    #[inline(always)]
+    fn nearer(
+        &self,
+        best: Option<Hit>,
+        o: &PreparedObject,
+        hit: Option<(usize, f64)>,
+    ) -> Option<Hit> {
+        match hit {
+            Some((face, depth)) if best.as_ref().is_none_or(|b| depth < b.depth) => Some(Hit {
+                key: o.id * 16 + face as u16,
+                object: o.id,
+                radiance: self.scale * o.albedo * o.planes[face].2,
+                depth,
+                held: o.held,
+            }),
+            _ => best,
+        }
+    }
+
+    #[inline(always)]
+    fn finish(&self, best: Option<Hit>, dir: &Vector3<f64>) -> Hit {
         match best {
             Some(hit) => self.table_before(hit, dir),
             None => self.background(dir),
