@@ -500,11 +500,7 @@ impl World {
         let depth = self.frame.min_depth.clamp(0.05, 10.0);
         let res = self.camera.geometry.resolution;
         let corner = (res.width as f64 / 2.0).hypot(res.height as f64 / 2.0) / f;
-        // A point at depth Z and normalised image position p moves at f / Z * |v_xy - p v_z|
-        // (camera-frame velocity v) from translation, at most f |w| (1 + |p|^2) from rotation.
-        let v_cam = cam.rotation.inverse() * linear;
-        let translation = v_cam.xy().norm() + corner * v_cam.z.abs();
-        let flow = f * (translation / depth + omega.norm() * (1.0 + corner * corner));
+        let flow = f * (linear.norm() / depth + omega.norm() * (1.0 + corner * corner));
         let mut dt = if flow > 1e-9 {
             self.config.lambda_flow_px / flow
         } else {
