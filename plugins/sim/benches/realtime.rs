@@ -1,10 +1,17 @@
 //! Real-time factor of the simulated cell: one second of camera motion at 0.1 m/s over the
 //! `three_boxes` scene (events included). RTF = simulated time / wall time; the issue's
 //! target is RTF >= 1. The renderer uses `FLOWGRASP_SIM_THREADS` threads (default: the
-//! cores, at most 4); CPU time is the whole process's. The single-render benchmarks compare
-//! one thread with the default. Run: `cargo bench -p flowgrasp-sim --bench realtime`.
+//! cores, at most 4); the timed run's CPU time is the whole process's. The criterion groups
+//! measure this thread's CPU time (`FLOWGRASP_BENCH_WALL=1`: wall clock), as the machine is
+//! shared: the one-thread render and the event step are all on this thread; the default-thread
+//! render then counts only the caller's share (compare it in wall-clock mode).
+//! Run: `cargo bench -p flowgrasp-sim --bench realtime`.
 
-use criterion::{Criterion, criterion_group, criterion_main};
+#[path = "../../formats/benches/support/thread_cpu.rs"]
+mod thread_cpu;
+
+use criterion::Criterion;
+use criterion::measurement::Measurement;
 use flowgrasp_sim::events::{EventConfig, EventSim};
 use flowgrasp_sim::render::{Frame, Renderer};
 use flowgrasp_sim::scene::{Lighting, SceneSpec};
@@ -35,7 +42,7 @@ fn process_cpu_seconds() -> Option<f64> {
     Some(ticks / 100.0)
 }
 
-fn bench(c: &mut Criterion) {
+fn bench<M: Measurement>(c: &mut Criterion<M>) {
     // One timed run first, for the figures the note reports.
     for lighting in [Lighting::Normal, Lighting::Low] {
         let start = Instant::now();
@@ -111,5 +118,6 @@ fn bench(c: &mut Criterion) {
     parts.finish();
 }
 
-criterion_group!(benches, bench);
-criterion_main!(benches);
+fn main() {
+    thread_cpu::run(bench, bench);
+}
