@@ -4,17 +4,57 @@
 //! stamped within [start, end). Slices that produce no command give no sample. Rendering the
 //! slice is not included (it happens before the poll returns); the dataflow's whole
 //! perception-to-command path, exchanges between workers included, is.
+//!
+//! Beside the wall time, the CPU time of the thread over the same interval, when the thread
+//! that emitted the slice also received its last command (one worker): on a shared machine
+//! the wall time also counts the waits for a core, which this leaves out.
 
+use std::thread::ThreadId;
 use std::time::Instant;
+
+/// A point of the measurement: wall clock, and the CPU time of the thread there.
+#[derive(Clone, Copy, Debug)]
+struct Mark {
+    at: Instant,
+    thread: ThreadId,
+    cpu_us: f64,
+}
+
+impl Mark {
+    fn now(at: Instant) -> Self {
+        Mark {
+            at,
+            thread: std::thread::current().id(),
+            cpu_us: thread_cpu_us(),
+        }
+    }
+}
+
+/// CPU time of the calling thread, microseconds (NaN if the clock cannot be read).
+fn thread_cpu_us() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes only the timespec it is given.
+    let ok = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) } == 0;
+    if ok {
+        ts.tv_sec as f64 * 1e6 + ts.tv_nsec as f64 * 1e-3
+    } else {
+        f64::NAN
+    }
+}
 
 /// The slice in flight and the latency samples of the slices before it.
 #[derive(Debug, Default)]
 pub struct Latency {
-    /// The slice emitted last: its time span, when it was emitted, and the latest arrival of
-    /// a command stamped within it.
-    current: Option<(u64, u64, Instant, Option<Instant>)>,
+    /// The slice emitted last: its time span, its emission, and the latest arrival of a
+    /// command stamped within it.
+    current: Option<(u64, u64, Mark, Option<Mark>)>,
     /// Microseconds, one per slice that produced a command.
     samples: Vec<f64>,
+    /// The thread's CPU microseconds over the same intervals, where one thread did both ends.
+    cpu_samples: Vec<f64>,
 }
 
 /// Percentiles of the samples, microseconds (nearest rank).
@@ -24,6 +64,9 @@ pub struct LatencyStats {
     pub p50_us: f64,
     pub p99_us: f64,
     pub max_us: f64,
+    /// p50 and p99 of the thread CPU time, when every sample had one (one worker).
+    pub cpu_p50_us: Option<f64>,
+    pub cpu_p99_us: Option<f64>,
 }
 
 impl Latency {
@@ -31,7 +74,7 @@ impl Latency {
     /// polls again only once the sinks have consumed every time before `start`).
     pub fn emitted(&mut self, start: u64, end: u64, at: Instant) {
         self.close();
-        self.current = Some((start, end, at, None));
+        self.current = Some((start, end, Mark::now(at), None));
     }
 
     /// `sim.robot` received a command stamped `stamp` at `at`.
@@ -39,33 +82,53 @@ impl Latency {
         if let Some((start, end, _, last)) = &mut self.current
             && (*start..*end).contains(&stamp)
         {
-            *last = Some(last.map_or(at, |l| l.max(at)));
+            if last.is_none_or(|l| at >= l.at) {
+                *last = Some(Mark::now(at));
+            }
         }
     }
 
     fn close(&mut self) {
         if let Some((_, _, emitted, Some(last))) = self.current.take() {
             self.samples
-                .push(last.saturating_duration_since(emitted).as_secs_f64() * 1e6);
+                .push(last.at.saturating_duration_since(emitted.at).as_secs_f64() * 1e6);
+            let cpu = last.cpu_us - emitted.cpu_us;
+            if last.thread == emitted.thread && cpu.is_finite() {
+                self.cpu_samples.push(cpu.max(0.0));
+            }
         }
     }
 
     /// The statistics of the slices so far; closes the slice in flight (at the end of a run).
     pub fn stats(&mut self) -> Option<LatencyStats> {
         self.close();
-        let mut sorted = self.samples.clone();
-        sorted.sort_by(f64::total_cmp);
-        let rank = |p: f64| {
-            let k = ((p * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
-            sorted[k - 1]
-        };
+        let sorted = sorted(&self.samples);
+        let cpu = sorted_if(&self.cpu_samples, self.cpu_samples.len() == sorted.len());
         (!sorted.is_empty()).then(|| LatencyStats {
             samples: sorted.len(),
-            p50_us: rank(0.50),
-            p99_us: rank(0.99),
+            p50_us: rank(&sorted, 0.50),
+            p99_us: rank(&sorted, 0.99),
             max_us: sorted[sorted.len() - 1],
+            cpu_p50_us: cpu.as_ref().map(|c| rank(c, 0.50)),
+            cpu_p99_us: cpu.as_ref().map(|c| rank(c, 0.99)),
         })
     }
+}
+
+fn sorted(samples: &[f64]) -> Vec<f64> {
+    let mut sorted = samples.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    sorted
+}
+
+fn sorted_if(samples: &[f64], complete: bool) -> Option<Vec<f64>> {
+    (complete && !samples.is_empty()).then(|| sorted(samples))
+}
+
+/// Nearest-rank percentile `p` of a sorted, non-empty list.
+fn rank(sorted: &[f64], p: f64) -> f64 {
+    let k = ((p * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
+    sorted[k - 1]
 }
 
 #[cfg(test)]
@@ -92,6 +155,10 @@ mod tests {
         assert!((s.p50_us - 2000.0).abs() < 1.0, "{s:?}");
         assert!((s.max_us - 3000.0).abs() < 1.0, "{s:?}");
         assert_eq!(s.p99_us, s.max_us);
+        // One thread did both ends: its CPU time is known, and far below the (made-up) 3 ms
+        // of wall time, as the test thread spent it almost all idle between the marks.
+        let cpu = s.cpu_p99_us.expect("cpu samples");
+        assert!((0.0..1000.0).contains(&cpu), "{s:?}");
         assert!(Latency::default().stats().is_none());
     }
 

@@ -213,6 +213,8 @@ impl RunLog {
                 "p50_us": l.p50_us,
                 "p99_us": l.p99_us,
                 "max_us": l.max_us,
+                "cpu_p50_us": l.cpu_p50_us,
+                "cpu_p99_us": l.cpu_p99_us,
             })),
         })
     }
@@ -263,8 +265,16 @@ impl RunLog {
         if l.is_null() {
             text.push_str("control latency: no command was produced\n");
         } else {
+            let cpu = match (l["cpu_p50_us"].as_f64(), l["cpu_p99_us"].as_f64()) {
+                (Some(p50), Some(p99)) => {
+                    format!(
+                        "; worker thread CPU over the same span p50 {p50:.0} us, p99 {p99:.0} us"
+                    )
+                }
+                _ => String::new(),
+            };
             text.push_str(&format!(
-                "control latency (slice emitted -> its last command at sim.robot): p50 {:.0} us, p99 {:.0} us, max {:.0} us over {} slices\n",
+                "control latency (slice emitted -> its last command at sim.robot): p50 {:.0} us, p99 {:.0} us, max {:.0} us over {} slices{cpu}\n",
                 num(&l["p50_us"]),
                 num(&l["p99_us"]),
                 num(&l["max_us"]),
