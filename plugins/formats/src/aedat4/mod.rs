@@ -2,15 +2,17 @@
 //! `info`. Spec: iniVation "AEDAT 4.0" file format documentation and the DV flatbuffer
 //! schemas (`IOHeader`, `EventPacket`, `FileDataTable`).
 
+mod events;
 mod flatbuf;
 pub mod header;
+mod lz4block;
 mod lz4frame;
 pub mod packet;
 mod reader;
 mod writer;
 
 pub use header::Compression;
-pub use reader::{Aedat4Reader, OnError, StreamCounts};
+pub use reader::{Aedat4Reader, FILE_BUFFER, OnError, StreamCounts};
 pub use writer::Aedat4Writer;
 
 use crate::format::{Format, Options};
@@ -19,6 +21,7 @@ use flowgrasp_engine::replay::EventReader;
 use flowgrasp_engine::spec::ParamSpec;
 use serde_json::{Value, json};
 use std::fs::File;
+use std::io::BufReader;
 use std::path::Path;
 
 pub fn format() -> Format {
@@ -70,8 +73,8 @@ fn params() -> Vec<ParamSpec> {
     ]
 }
 
-pub fn open(path: &Path, options: &Options) -> Result<Aedat4Reader<File>, OpError> {
-    let file = crate::format::open_file(path)?;
+pub fn open(path: &Path, options: &Options) -> Result<Aedat4Reader<BufReader<File>>, OpError> {
+    let file = BufReader::with_capacity(FILE_BUFFER, crate::format::open_file(path)?);
     let stream = options
         .get("stream")
         .and_then(|v| v.as_i64())
