@@ -456,18 +456,25 @@ impl Sequencer {
                 .unwrap_or(target.xy);
             let top = self.top_at(xy);
             self.arm(ArmCommand::Stop { deceleration: 2.0 });
-            let _ = k;
+            // The short side as seen now, centred and whole, if larger than at selection
+            // (where the object may have lain at the image's edge): the preshape opening
+            // comes from it, and one too small lands the fingers on the object.
+            let seen_short = extent(&events)
+                .map(|x| x.minor * (cam.translation.z - top).max(0.05) / k.fx)
+                .filter(|s| s.is_finite())
+                .unwrap_or(0.0);
+            let short = target.short_m.max(seen_short);
             match barrett::plan(
                 &self.hand,
                 target.number,
                 xy,
                 top,
                 axis,
-                target.short_m,
+                short,
                 tool_x_yaw(&tcp),
             ) {
                 Ok(plan) => {
-                    self.record(serde_json::json!({"type": "aligned", "t": self.now, "object": target.number, "pixel": pixel, "xy": xy, "top": top, "axis_deg": axis.to_degrees(), "corners": self.track.as_ref().map(|t| t.corner_count())}));
+                    self.record(serde_json::json!({"type": "aligned", "t": self.now, "object": target.number, "pixel": pixel, "xy": xy, "top": top, "axis_deg": axis.to_degrees(), "short_cm": short * 100.0, "corners": self.track.as_ref().map(|t| t.corner_count())}));
                     self.out.plans.push(plan.clone());
                     self.gripper(GripperCommand::Preshape(plan.aperture));
                     let mut pre = plan.pose;
