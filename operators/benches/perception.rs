@@ -1,11 +1,9 @@
 //! Speed of the perception cores (issue 5 figures). Run with
 //! `cargo bench -p flowgrasp-operators --bench perception`.
 
-mod common {
-    pub mod cpu_time;
-}
+#[path = "../../plugins/formats/benches/support/thread_cpu.rs"]
+mod thread_cpu;
 
-use common::cpu_time::ThreadCpuTime;
 use criterion::measurement::Measurement;
 use criterion::{Criterion, Throughput};
 use flowgrasp_engine::{Event, Resolution};
@@ -245,15 +243,5 @@ fn run<M: Measurement>(c: &mut Criterion<M>) {
 /// CPU time of the benchmark thread by default (the machine is shared); wall-clock time with
 /// `FLOWGRASP_BENCH_WALL=1`.
 fn main() {
-    if std::env::var_os("FLOWGRASP_BENCH_WALL").is_some() {
-        let mut c = Criterion::default().configure_from_args();
-        run(&mut c);
-        c.final_summary();
-    } else {
-        let mut c = Criterion::default()
-            .with_measurement(ThreadCpuTime)
-            .configure_from_args();
-        run(&mut c);
-        c.final_summary();
-    }
+    thread_cpu::run(run, run);
 }

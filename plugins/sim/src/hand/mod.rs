@@ -25,11 +25,8 @@ pub enum FingerMotion {
         from: f64,
         stop_at: f64,
     },
-    Opening {
-        start_us: u64,
-        from: f64,
-    },
-    /// Moving to the `to` closure since `start_us` (a preshape: no grasp).
+    /// Moving to the `to` closure since `start_us`, without grasping: opening (to 0) or a
+    /// preshape.
     Moving {
         start_us: u64,
         from: f64,
@@ -121,9 +118,10 @@ impl BarrettHand {
             }
             GripperCommand::Open => {
                 self.closed = false;
-                self.motion = FingerMotion::Opening {
+                self.motion = FingerMotion::Moving {
                     start_us: now_us,
                     from: self.closure,
+                    to: 0.0,
                 };
                 Ok(HandAction::Open)
             }
@@ -184,18 +182,13 @@ impl BarrettHand {
                     self.motion = FingerMotion::Still;
                 }
             }
-            FingerMotion::Opening { start_us, from } => {
-                let t = now_us.saturating_sub(start_us) as f64 * 1e-6;
-                self.closure = (from - rate * t).max(0.0);
-                if self.closure <= 0.0 {
-                    self.motion = FingerMotion::Still;
-                }
-            }
             FingerMotion::Moving { start_us, from, to } => {
                 let step = rate * now_us.saturating_sub(start_us) as f64 * 1e-6;
-                self.closure = from + (to - from).clamp(-step, step);
-                if self.closure == to {
+                if step >= (to - from).abs() {
+                    self.closure = to;
                     self.motion = FingerMotion::Still;
+                } else {
+                    self.closure = from + step * (to - from).signum();
                 }
             }
         }
