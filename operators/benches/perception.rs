@@ -25,15 +25,7 @@ fn three_object_events(duration_us: u64) -> Vec<Event> {
             ..r
         })
         .collect();
-    let scene = SceneConfig {
-        width: 346,
-        height: 260,
-        duration_us,
-        step_us: 100,
-        events_per_crossing: 1,
-        noise_rate_hz: 20_000.0,
-        seed: 11,
-    };
+    let scene = SceneConfig::davis346(duration_us, 11);
     events_of(&render(&rects, &scene))
 }
 

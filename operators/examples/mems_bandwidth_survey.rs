@@ -12,15 +12,7 @@ use flowgrasp_operators::synthetic::{SceneConfig, render, three_objects};
 use std::time::Instant;
 
 fn main() {
-    let scene = SceneConfig {
-        width: 346,
-        height: 260,
-        duration_us: 120_000,
-        step_us: 100,
-        events_per_crossing: 1,
-        noise_rate_hz: 20_000.0,
-        seed: 1,
-    };
+    let scene = SceneConfig::davis346(120_000, 1);
     let window: Vec<_> = render(&three_objects(), &scene)
         .into_iter()
         .filter(|l| l.event.t >= 30_000 && l.event.t < 60_000)

@@ -27,15 +27,7 @@ struct Row {
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out_dir = std::path::PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| ".".into()));
     std::fs::create_dir_all(&out_dir)?;
-    let scene = SceneConfig {
-        width: 346,
-        height: 260,
-        duration_us: 150_000,
-        step_us: 100,
-        events_per_crossing: 1,
-        noise_rate_hz: 20_000.0,
-        seed: 7,
-    };
+    let scene = SceneConfig::davis346(150_000, 7);
     let labeled = render(&three_objects(), &scene);
     let windows: Vec<(Vec<Event>, Vec<u32>)> = (0..5u64)
         .map(|k| {

@@ -90,6 +90,22 @@ pub struct SceneConfig {
     pub seed: u64,
 }
 
+impl SceneConfig {
+    /// The DAVIS346 sensor, 100 µs steps, one event per edge crossing and 20 kHz of
+    /// background noise: the scene the MEMS tests, examples and benchmarks share.
+    pub fn davis346(duration_us: u64, seed: u64) -> Self {
+        SceneConfig {
+            width: 346,
+            height: 260,
+            duration_us,
+            step_us: 100,
+            events_per_crossing: 1,
+            noise_rate_hz: 20_000.0,
+            seed,
+        }
+    }
+}
+
 /// Renders the events of `rects` over the scene's duration, sorted by time; each event
 /// carries the label of the rectangle that caused it (0 for noise).
 pub fn render(rects: &[MovingRect], scene: &SceneConfig) -> Vec<LabeledEvent> {

@@ -87,15 +87,7 @@ fn scene_batches(scene: &str) -> Vec<(usize, u64, Payload)> {
     let mut batches = Vec::new();
     match scene {
         "three_objects" => {
-            let config = SceneConfig {
-                width: 346,
-                height: 260,
-                duration_us: 120_000,
-                step_us: 100,
-                events_per_crossing: 1,
-                noise_rate_hz: 20_000.0,
-                seed: 1,
-            };
+            let config = SceneConfig::davis346(120_000, 1);
             for chunk in events_of(&render(&three_objects(), &config)).chunks(2000) {
                 batches.push((0, chunk[0].t, Payload::Events(chunk.to_vec())));
             }

@@ -4,15 +4,7 @@ use crate::synthetic::{SceneConfig, render, three_objects};
 use crate::test_support::context_with_defaults;
 
 pub(crate) fn scene(seed: u64) -> Vec<LabeledEvent> {
-    let config = SceneConfig {
-        width: 346,
-        height: 260,
-        duration_us: 120_000,
-        step_us: 100,
-        events_per_crossing: 1,
-        noise_rate_hz: 20_000.0,
-        seed,
-    };
+    let config = SceneConfig::davis346(120_000, seed);
     render(&three_objects(), &config)
 }
 

@@ -337,21 +337,21 @@ impl Sequencer {
     /// there are scattered false depths that a median picks up), refined to the mean of that
     /// bin and its neighbours.
     fn top_at(&self, xy: [f64; 2]) -> f64 {
+        // 1 cm bins from 2 cm (above the table) up: 28 of them, to 30 cm.
         const BIN_M: f64 = 0.01;
-        const RANGE_M: (f64, f64) = (0.02, 0.3);
+        const LOWEST_M: f64 = 0.02;
+        const BINS: usize = 28;
         let z: Vec<f64> = self
             .cloud
             .iter()
             .filter(|p| near([p[0], p[1]], xy, self.p.depth_radius_m))
             .map(|p| p[2])
-            .filter(|z| (RANGE_M.0..RANGE_M.1).contains(z))
+            .filter(|&z| z >= LOWEST_M && ((z - LOWEST_M) / BIN_M) < BINS as f64)
             .collect();
-        let bin = |z: f64| ((z - RANGE_M.0) / BIN_M) as usize;
-        let mut counts = [0usize; 28];
+        let bin = |z: f64| ((z - LOWEST_M) / BIN_M) as usize;
+        let mut counts = [0usize; BINS];
         for &v in &z {
-            if let Some(c) = counts.get_mut(bin(v)) {
-                *c += 1;
-            }
+            counts[bin(v)] += 1;
         }
         let Some((fullest, &n)) = counts
             .iter()
