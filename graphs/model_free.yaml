@@ -37,11 +37,10 @@ nodes:
   - id: segment
     op: mems
     inputs: { events: denoise.events }
-    params: { alpha: 0.35, beta: 4, window_us: 30000 }
-  - id: orientation
-    op: orientation.pca
-    inputs: { clusters: segment.clusters }
-    params: { robust: false }
+    # min_cluster_size 25 (default 50): the medium box of `sizes` (albedo 0.65 on the 0.35
+    # table, the weakest contrast) dropped out of the clusters in most windows while the
+    # hand turned above it, and the track lost it three times (seed 2).
+    params: { alpha: 0.35, beta: 4, window_us: 30000, min_cluster_size: 25 }
   - id: corners
     op: corners.eharris
     inputs: { events: denoise.events }
@@ -50,7 +49,7 @@ nodes:
     inputs:
       robot_state: cell.robot_state
       camera: cell.camera
-      clusters: orientation.clusters
+      clusters: segment.clusters
       corners: corners.stable
       depth: depth.cloud
     params: { mode: model_free }

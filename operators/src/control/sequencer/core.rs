@@ -17,8 +17,9 @@ use super::super::evs::{EvsCore, EvsStage, Measurement, speedl};
 use super::super::geometry::{camera_pose, image_angle_to_world_yaw, pixel_on_plane, tool_x_yaw};
 use super::super::kinematics::Joints;
 use super::super::pbvs::{PbvsCore, speedj};
+use super::outline::Outline;
 use super::params::Params;
-use super::target::{Candidate, Candidates, OrientationHistogram, Track, extent};
+use super::target::{Candidates, OrientationHistogram, Track, extent};
 use flowgrasp_engine::payload::{
     ArmCommand, Cluster, Command, GraspPlan, GripperCommand, ObjectEstimate, Pose, Record,
     RobotState,
@@ -111,6 +112,8 @@ pub struct Sequencer {
     searches: u32,
     track: Option<Track>,
     hist: OrientationHistogram,
+    /// The target's events over the last dither circle, for its principal axis.
+    outline: Outline,
     evs: EvsCore,
     pbvs: PbvsCore,
     cloud: Vec<[f64; 3]>,
@@ -159,6 +162,7 @@ impl Sequencer {
         let evs = EvsCore::new(p.servo);
         let pbvs = p.pbvs.core();
         let hand = p.hand;
+        let outline_us = (p.slosh_period_s * 1e6) as u64;
         Sequencer {
             model_based: p.mode == "model_based",
             p,
@@ -178,6 +182,7 @@ impl Sequencer {
             searches: 0,
             track: None,
             hist: OrientationHistogram::default(),
+            outline: Outline::new(outline_us),
             evs,
             pbvs,
             cloud: Vec::new(),
@@ -380,14 +385,8 @@ impl Sequencer {
         self.now = self.now.max(time);
         match self.phase {
             Phase::Slosh if self.elapsed() >= self.p.slosh_period_s => {
-                let (Some(camera), Some(tcp)) = (&self.camera, self.tcp()) else {
-                    return;
-                };
-                let cam = camera_pose(camera, &tcp);
                 self.candidates
-                    .add(clusters, self.p.gate_px, self.p.min_cluster_events, |a| {
-                        image_angle_to_world_yaw(&cam, a)
-                    });
+                    .add(clusters, self.p.gate_px, self.p.min_cluster_events);
             }
             Phase::Servo => self.servo(clusters),
             _ => {}
@@ -415,18 +414,21 @@ impl Sequencer {
             track.pixel[1] * s + raw[1] * (1.0 - s),
         ];
         track.pixel = pixel;
-        // Orientation samples only while the motion is mostly the circular dither (a straight
-        // motion hides the edges parallel to it and biases the PCA).
-        // And only near the image centre: off-centre, the camera sees the object's side
-        // faces, whose edges skew the PCA by a few degrees.
+        // Orientation samples only near the image centre: off-centre, the camera sees the
+        // object's side faces, whose edges skew the PCA by a few degrees. The PCA is over the
+        // outline of the last dither circle, and only once the translation has converged or
+        // moves slower than the dither (a straight motion hides the edges parallel to it).
         let (tw, _) = self.servo_twist;
         let k = camera.intrinsics;
         let central = (pixel[0] - k.cx).hypot(pixel[1] - k.cy) <= CENTRAL_PX;
-        // The principal axis (a PCA over the track's events) only when it is sampled.
-        if central
-            && tw[0].hypot(tw[1]) < self.p.dither_speed
-            && let Some(x) = extent(&events)
-        {
+        if central {
+            self.outline.add(&events, pixel, self.now);
+        } else {
+            self.outline.clear();
+        }
+        let settled =
+            self.evs.stage() != EvsStage::Translate || tw[0].hypot(tw[1]) < self.p.dither_speed;
+        if let Some(x) = self.outline.extent(self.now).filter(|_| settled) {
             self.hist.add(image_angle_to_world_yaw(&cam, x.angle));
         }
         let axis = self.hist.robust().filter(|_| self.hist.count() >= 5);
@@ -459,7 +461,10 @@ impl Sequencer {
             // The short side as seen now, centred and whole, if larger than at selection
             // (where the object may have lain at the image's edge): the preshape opening
             // comes from it, and one too small lands the fingers on the object.
-            let seen_short = extent(&events)
+            let seen_short = self
+                .outline
+                .extent(self.now)
+                .or_else(|| extent(&events))
                 .map(|x| x.minor * (cam.translation.z - top).max(0.05) / k.fx)
                 .filter(|s| s.is_finite())
                 .unwrap_or(0.0);
@@ -545,7 +550,7 @@ impl Sequencer {
         self.candidates = Candidates::default();
         for c in seen {
             let (major, minor) = (c.major(), c.minor());
-            let Candidate { centroid, hist, .. } = c;
+            let centroid = c.centroid;
             let Some(p) = pixel_on_plane(
                 &camera,
                 &cam,
@@ -588,7 +593,10 @@ impl Sequencer {
             let radius = (0.55 * major.hypot(minor)).max(self.p.gate_px);
             self.track =
                 Some(Track::new(centroid, self.now, self.p.corner_span_us).with_radius(radius));
-            self.hist = hist;
+            // The axis comes from the servo's outlines only: the slosh windows' clusters hold
+            // parts of outlines and table texture, their axes scatter (see `outline`).
+            self.hist = OrientationHistogram::default();
+            self.outline.clear();
             self.evs.reset();
             self.enter(Phase::Servo);
             return;

@@ -4,6 +4,7 @@
 //! usable alone) run inside it and the loop closes through the simulated (or real) cell.
 
 mod core;
+mod outline;
 mod params;
 mod target;
 

@@ -20,17 +20,23 @@ pub struct Extent {
 
 /// PCA of the event coordinates, with robust spans; None below 10 events or if degenerate.
 pub fn extent(events: &[Event]) -> Option<Extent> {
-    if events.len() < 10 {
+    let points: Vec<[f64; 2]> = events.iter().map(|e| [e.x as f64, e.y as f64]).collect();
+    extent_of(&points)
+}
+
+/// PCA of image points, with robust spans; None below 10 points or if degenerate.
+pub fn extent_of(points: &[[f64; 2]]) -> Option<Extent> {
+    if points.len() < 10 {
         return None;
     }
-    let n = events.len() as f64;
-    let (mx, my) = events
+    let n = points.len() as f64;
+    let (mx, my) = points
         .iter()
-        .fold((0.0, 0.0), |(x, y), e| (x + e.x as f64, y + e.y as f64));
+        .fold((0.0, 0.0), |(x, y), p| (x + p[0], y + p[1]));
     let (mx, my) = (mx / n, my / n);
     let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
-    for e in events {
-        let (dx, dy) = (e.x as f64 - mx, e.y as f64 - my);
+    for p in points {
+        let (dx, dy) = (p[0] - mx, p[1] - my);
         sxx += dx * dx;
         syy += dy * dy;
         sxy += dx * dy;
@@ -41,13 +47,13 @@ pub fn extent(events: &[Event]) -> Option<Extent> {
         return None;
     }
     let (c, s) = (angle.cos(), angle.sin());
-    let mut a: Vec<f64> = events
+    let mut a: Vec<f64> = points
         .iter()
-        .map(|e| (e.x as f64 - mx) * c + (e.y as f64 - my) * s)
+        .map(|p| (p[0] - mx) * c + (p[1] - my) * s)
         .collect();
-    let mut b: Vec<f64> = events
+    let mut b: Vec<f64> = points
         .iter()
-        .map(|e| -(e.x as f64 - mx) * s + (e.y as f64 - my) * c)
+        .map(|p| -(p[0] - mx) * s + (p[1] - my) * c)
         .collect();
     let span = |v: &mut Vec<f64>| {
         v.sort_by(f64::total_cmp);
@@ -71,8 +77,6 @@ pub struct Candidate {
     /// Per-window (major, minor) spans, pixels.
     spans: Vec<(f64, f64)>,
     pub seen: u32,
-    /// World yaws of its principal axis while sloshing (all edges fire in a circle).
-    pub hist: OrientationHistogram,
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -104,18 +108,10 @@ pub struct Candidates {
 }
 
 impl Candidates {
-    /// Adds a window's clusters; `to_world_yaw` maps an image angle to a world yaw.
-    pub fn add(
-        &mut self,
-        clusters: &[Cluster],
-        gate_px: f64,
-        min_events: usize,
-        to_world_yaw: impl Fn(f64) -> f64,
-    ) {
+    /// Adds a window's clusters.
+    pub fn add(&mut self, clusters: &[Cluster], gate_px: f64, min_events: usize) {
         for c in clusters.iter().filter(|c| c.events.len() >= min_events) {
             let Some(x) = extent(&c.events) else { continue };
-            let angle = c.orientation_deg.map(f64::to_radians).unwrap_or(x.angle);
-            let yaw = to_world_yaw(angle);
             let near = self.list.iter_mut().find(|k| {
                 (k.centroid[0] - x.centroid[0]).hypot(k.centroid[1] - x.centroid[1]) < gate_px
             });
@@ -129,16 +125,12 @@ impl Candidates {
                     ];
                     k.spans.push((x.major, x.minor));
                     k.seen += 1;
-                    k.hist.add(yaw);
                 }
                 None => {
-                    let mut hist = OrientationHistogram::default();
-                    hist.add(yaw);
                     self.list.push(Candidate {
                         centroid: x.centroid,
                         spans: vec![(x.major, x.minor)],
                         seen: 1,
-                        hist,
                     });
                 }
             }
@@ -451,12 +443,11 @@ mod tests {
         let big = outline_cluster(1, 100.0, 100.0, 60.0, 40.0);
         let small = outline_cluster(2, 250.0, 100.0, 30.0, 20.0);
         let mut c = Candidates::default();
-        c.add(&[small.clone(), big.clone()], 30.0, 10, |a| a);
-        c.add(&[small, big], 30.0, 10, |a| a);
+        c.add(&[small.clone(), big.clone()], 30.0, 10);
+        c.add(&[small, big], 30.0, 10);
         let s = c.sorted(2);
         assert_eq!(s.len(), 2);
         assert!((s[0].centroid[0] - 100.0).abs() < 1.0);
-        assert!(s[0].hist.robust().expect("angle").abs() < 0.06);
     }
 
     #[test]
