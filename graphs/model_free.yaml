@@ -21,10 +21,15 @@ nodes:
       # six scans of the fixture box; rms error of its estimates 5.99 mm -> 0.15 mm).
       hand_eye_calibration: [0.003196, 0.078869, -0.149440, 0.395587, -0.399508, 0.024532]
       duration_s: 100
+  # Noise filter: support over 20 ms (the sloshing camera's edges move about 1 px per
+  # 20 ms, so dv-processing's 2 ms left half of them unsupported), and as many supporters
+  # as the measured shot noise makes unlikely: one in normal light, four in low light
+  # (v2e's 5 Hz per pixel, which one supporter in 2 ms passed 8% of, a thousand noise
+  # events per MEMS window that widened every cluster; tests/perception_sim.rs).
   - id: denoise
     op: noise.background_activity
     inputs: { events: cell.events }
-    params: { dt_us: 2000 }
+    params: { dt_us: 20000, max_noise_pass: 0.01 }
   # Depth exploration: EMVS over the first window (the exploration move); the sequencer
   # freezes the first cloud.
   - id: emvs

@@ -6,7 +6,7 @@
 //! with `cargo test --release --test perception_sim`.
 
 use flowgrasp_engine::payload::{ObjectEstimate, StampedPose};
-use flowgrasp_engine::{CameraGeometry, Event};
+use flowgrasp_engine::{CameraGeometry, Event, Resolution};
 use flowgrasp_operators::corners_eharris::detector::{EHarris, EHarrisConfig};
 use flowgrasp_operators::mems::metrics::accuracy;
 use flowgrasp_operators::mems::{MemsConfig, segment};
@@ -24,26 +24,65 @@ struct Observation {
     poses: Vec<StampedPose>,
     objects: Vec<ObjectEstimate>,
     camera: CameraGeometry,
+    duration_us: u64,
+    /// After each slice: its end, the filter's noise estimate (Hz) and support count.
+    filter_trace: Vec<(u64, Option<f64>, u8)>,
 }
 
+/// The cell's scripted run: scene, lighting, camera trajectory and its speed (m/s).
+struct Run<'a> {
+    scene: &'a str,
+    lighting: &'a str,
+    trajectory: &'a str,
+    speed: f64,
+    duration_us: u64,
+}
+
+const LINEAR_THREE_BOXES: Run = Run {
+    scene: "three_boxes",
+    lighting: "normal",
+    trajectory: "linear",
+    speed: 0.1,
+    duration_us: 600_000,
+};
+
 fn observe(scene: &str, duration_us: u64) -> Observation {
+    let run = Run {
+        scene,
+        duration_us,
+        ..LINEAR_THREE_BOXES
+    };
+    observe_run(&run, |resolution| {
+        BackgroundActivityFilter::new(resolution, 2000)
+    })
+}
+
+/// Runs the cell and passes its events through the noise filter `make_filter` builds.
+fn observe_run(
+    run: &Run,
+    make_filter: impl Fn(Resolution) -> BackgroundActivityFilter,
+) -> Observation {
     let mut params = CellParams::defaults();
-    params.scene = scene.to_owned();
-    params.trajectory = "linear".to_owned();
+    params.scene = run.scene.to_owned();
+    params.lighting = run.lighting.to_owned();
+    params.trajectory = run.trajectory.to_owned();
+    params.speed = run.speed;
     // The poses are ground truth here, not what the robot believes.
     params.true_poses = true;
     let config = params.world_config(Path::new(".")).expect("cell config");
     let mut world = World::new(config).expect("world");
     let camera = world.geometry();
-    let mut filter = BackgroundActivityFilter::new(camera.resolution, 2000);
+    let mut filter = make_filter(camera.resolution);
     let mut obs = Observation {
         events: Vec::new(),
         labels: Vec::new(),
         poses: Vec::new(),
         objects: Vec::new(),
         camera,
+        duration_us: run.duration_us,
+        filter_trace: Vec::new(),
     };
-    while world.now_us() < duration_us {
+    while world.now_us() < run.duration_us {
         let slice = world.step(params.slice_us);
         assert_eq!(slice.events.len(), slice.labels.len());
         let kept = filter.filter(&slice.events).expect("time-ordered events");
@@ -58,25 +97,17 @@ fn observe(scene: &str, duration_us: u64) -> Observation {
         }
         obs.poses.extend(slice.poses);
         obs.objects = slice.objects;
+        obs.filter_trace
+            .push((world.now_us(), filter.noise_rate_hz(), filter.support()));
     }
     obs
 }
 
-/// F1 of MEMS against the labels, per 30 ms window (the pipeline's window and strategies).
-#[test]
-fn mems_segments_the_three_boxes_as_the_cell_labels_them() {
-    let obs = observe("three_boxes", 600_000);
-    let objects = obs.labels.iter().filter(|&&l| l > 0).count();
-    assert!(
-        obs.events.len() > 20_000 && objects * 2 > obs.events.len(),
-        "{} events, {objects} on objects",
-        obs.events.len()
-    );
-    // The cell labels an event by the surface its pixel sees after the change, so the events
-    // of a box's trailing edges come labelled as table (0): give events within 2 px of a
-    // box's true image outline that box's id.
-    let truth: Vec<u32> = obs
-        .events
+/// The cell labels an event by the surface its pixel sees after the change, so the events
+/// of a box's trailing edges come labelled as table (0): this gives events within 2 px of a
+/// box's true image outline that box's id.
+fn truth_labels(obs: &Observation) -> Vec<u32> {
+    obs.events
         .iter()
         .zip(&obs.labels)
         .map(|(e, &label)| {
@@ -92,7 +123,20 @@ fn mems_segments_the_three_boxes_as_the_cell_labels_them() {
                 })
                 .map_or(0, |o| o.id)
         })
-        .collect();
+        .collect()
+}
+
+/// F1 of MEMS against the labels, per 30 ms window (the pipeline's window and strategies).
+#[test]
+fn mems_segments_the_three_boxes_as_the_cell_labels_them() {
+    let obs = observe("three_boxes", 600_000);
+    let objects = obs.labels.iter().filter(|&&l| l > 0).count();
+    assert!(
+        obs.events.len() > 20_000 && objects * 2 > obs.events.len(),
+        "{} events, {objects} on objects",
+        obs.events.len()
+    );
+    let truth = truth_labels(&obs);
     let relabelled = obs
         .labels
         .iter()
@@ -110,22 +154,7 @@ fn mems_segments_the_three_boxes_as_the_cell_labels_them() {
         cell_size: 48.0,
         ..MemsConfig::default()
     };
-    let (mut f1s, mut start) = (Vec::new(), 0);
-    for window_end in (30_000..=600_000).step_by(30_000) {
-        let end = start + obs.events[start..].partition_point(|e| e.t < window_end);
-        let (events, truth) = (&obs.events[start..end], &truth[start..end]);
-        start = end;
-        // Windows must see all three boxes to count (the camera starts still).
-        let mut seen: Vec<u32> = truth.iter().copied().filter(|&l| l > 0).collect();
-        seen.sort_unstable();
-        seen.dedup();
-        if seen.len() < 3 {
-            continue;
-        }
-        let seg = segment(events, &config);
-        let acc = accuracy(truth, &seg.labels);
-        f1s.push(acc.f1);
-    }
+    let f1s = window_f1s(&obs, &truth, &config, 3);
     let mean = f1s.iter().sum::<f64>() / f1s.len() as f64;
     let worst = f1s.iter().copied().fold(f64::INFINITY, f64::min);
     eprintln!(
@@ -139,6 +168,31 @@ fn mems_segments_the_three_boxes_as_the_cell_labels_them() {
         f1s.len()
     );
     assert!(mean >= 0.95, "mean F1 {mean:.4} over {} windows", f1s.len());
+}
+
+/// MEMS F1 of each 30 ms window that sees at least `min_objects` objects.
+fn window_f1s(
+    obs: &Observation,
+    truth: &[u32],
+    config: &MemsConfig,
+    min_objects: usize,
+) -> Vec<f64> {
+    let (mut f1s, mut start) = (Vec::new(), 0);
+    for window_end in (30_000..=obs.duration_us).step_by(30_000) {
+        let end = start + obs.events[start..].partition_point(|e| e.t < window_end);
+        let (events, truth) = (&obs.events[start..end], &truth[start..end]);
+        start = end;
+        // Windows must see the objects to count (the camera starts still).
+        let mut seen: Vec<u32> = truth.iter().copied().filter(|&l| l > 0).collect();
+        seen.sort_unstable();
+        seen.dedup();
+        if seen.len() < min_objects {
+            continue;
+        }
+        let seg = segment(events, config);
+        f1s.push(accuracy(truth, &seg.labels).f1);
+    }
+    f1s
 }
 
 /// The camera pose nearest to `t` (poses come every 2 ms tick; the image moves about
@@ -328,4 +382,133 @@ fn eharris_fires_at_the_true_corners_of_moving_boxes() {
     );
     // The corners along the motion are found a little inside: within 3 px.
     assert!(rate(all, 1) >= 0.9, "all corners: {all:?}");
+}
+
+/// Scratch: low-light statistics per filter and bandwidth.
+#[test]
+#[ignore]
+fn low_light_sweep() {
+    use flowgrasp_operators::control::sequencer::extent;
+    use flowgrasp_operators::noise_background_activity::BackgroundActivityOptions;
+    let lighting = std::env::var("LL_LIGHTING").unwrap_or("low".into());
+    let run = Run {
+        scene: "sizes",
+        lighting: &lighting,
+        trajectory: "circle",
+        speed: 0.08,
+        duration_us: 900_000,
+    };
+    let variants: Vec<(u64, u8, f64)> = std::env::var("LL_FILTERS")
+        .unwrap_or("2000:1:0,20000:1:0.01".into())
+        .split(',')
+        .map(|v| {
+            let f: Vec<&str> = v.split(':').collect();
+            (
+                f[0].parse().unwrap(),
+                f[1].parse().unwrap(),
+                f[2].parse().unwrap(),
+            )
+        })
+        .collect();
+    for (dt, support, pass) in variants {
+        let obs = observe_run(&run, |r| {
+            BackgroundActivityFilter::with_options(
+                r,
+                dt,
+                BackgroundActivityOptions {
+                    min_support: support,
+                    max_noise_pass: pass,
+                    ..Default::default()
+                },
+            )
+        });
+        let truth = truth_labels(&obs);
+        let noise = truth.iter().filter(|&&l| l == 0).count();
+        let per_window = 30_000.0 / run.duration_us as f64;
+        let trace: Vec<String> = obs
+            .filter_trace
+            .iter()
+            .step_by(5)
+            .map(|(t, r, k)| format!("{}ms:{:.2}Hz/{k}", t / 1000, r.unwrap_or(-1.0)))
+            .collect();
+        eprintln!("  trace {}", trace.join(" "));
+        let late = obs.events.partition_point(|e| e.t < 100_000);
+        let late_noise = truth[late..].iter().filter(|&&l| l == 0).count();
+        eprintln!(
+            "  after 100 ms: {:.0} signal, {:.0} noise per window",
+            (truth.len() - late - late_noise) as f64 * 30_000.0
+                / (run.duration_us - 100_000) as f64,
+            late_noise as f64 * 30_000.0 / (run.duration_us - 100_000) as f64
+        );
+        eprintln!(
+            "filter dt {dt} support {support} pass {pass}: {:.0} signal, {:.0} noise per window",
+            (obs.events.len() - noise) as f64 * per_window,
+            noise as f64 * per_window,
+        );
+        for bw in [32.0, 48.0] {
+            let config = MemsConfig {
+                alpha: 0.35,
+                beta: 4,
+                bandwidth: bw,
+                cell_size: bw,
+                ..MemsConfig::default()
+            };
+            let f1s = window_f1s(&obs, &truth, &config, 3);
+            let mean = f1s.iter().sum::<f64>() / f1s.len().max(1) as f64;
+            // Span ratios and mixing of the clusters of >= 40 events.
+            let (mut ratios, mut mixed, mut clusters, mut start) = (Vec::new(), 0, 0, 0);
+            for window_end in (30_000..=obs.duration_us).step_by(30_000) {
+                let end = start + obs.events[start..].partition_point(|e| e.t < window_end);
+                let (events, tr) = (&obs.events[start..end], &truth[start..end]);
+                start = end;
+                let seg = segment(events, &config);
+                for (k, m) in seg.modes.iter().enumerate() {
+                    if m.events.len() < 40 {
+                        continue;
+                    }
+                    clusters += 1;
+                    let mut counts = [0usize; 8];
+                    for (l, &t) in seg.labels.iter().zip(tr) {
+                        if *l as usize == k + 1 {
+                            counts[t.min(7) as usize] += 1;
+                        }
+                    }
+                    let (best, &nbest) =
+                        counts[1..].iter().enumerate().max_by_key(|c| *c.1).unwrap();
+                    let second = counts[1..]
+                        .iter()
+                        .filter(|&&c| c != nbest)
+                        .max()
+                        .copied()
+                        .unwrap_or(0);
+                    if second * 10 > nbest {
+                        mixed += 1;
+                    }
+                    let own: Vec<Event> = events
+                        .iter()
+                        .zip(tr)
+                        .filter(|&(_, &t)| t as usize == best + 1)
+                        .map(|(e, _)| *e)
+                        .collect();
+                    if let (Some(a), Some(b)) = (extent(&m.events), extent(&own)) {
+                        ratios.push(a.major / b.major.max(1.0));
+                    }
+                }
+            }
+            ratios.sort_by(f64::total_cmp);
+            let q = |f: f64| {
+                ratios
+                    .get(((ratios.len() as f64 - 1.0) * f) as usize)
+                    .copied()
+                    .unwrap_or(0.0)
+            };
+            eprintln!(
+                "  bw {bw}: mean F1 {mean:.3} over {} windows; {clusters} clusters, {mixed} mixed; major span / true: median {:.2}, p90 {:.2}, max {:.2}",
+                f1s.len(),
+                q(0.5),
+                q(0.9),
+                q(1.0)
+            );
+        }
+    }
 }

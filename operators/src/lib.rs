@@ -13,6 +13,7 @@ pub mod filter_polarity;
 pub mod filter_roi;
 pub mod mems;
 pub mod noise_background_activity;
+pub mod noise_rate;
 pub mod orientation_pca;
 pub mod per_batch;
 pub mod register_inexact_model;

@@ -6,12 +6,17 @@
 //! ignored) has fired before and `t - t_last < dt` (strictly); then the event's own pixel
 //! records `t`, kept or not. Polarity plays no part.
 //!
-//! Two options from libcaer's filter (both off by default, so the default output is exactly
-//! dv-processing's): a refractory period that drops an event whose own pixel fired less than
+//! Options (all off by default, so the default output is exactly dv-processing's): a support
+//! count, `min_support` neighbours that fired within `dt` instead of one (uncorrelated noise
+//! at rate r per pixel finds one supporter with probability about 8 r dt but two with about
+//! (8 r dt)^2 / 2, while a moving edge's pixel has its neighbours along the edge and behind
+//! it), or, with `max_noise_pass`, the count that the measured noise rate reaches with at
+//! most that chance (`noise_rate`), and two from libcaer's filter: a refractory period that drops an event whose own pixel fired less than
 //! `refractory_us` before, and hot-pixel learning that counts events per pixel during the
 //! first `hot_pixel_learn_us` of the stream and from then on drops every event of a pixel
 //! that fired at least `hot_pixel_count` times in that time.
 
+use crate::noise_rate::{NoiseRate, support_for};
 use flowgrasp_engine::spec::{Exchange, OperatorSpec, ParamSpec, PortSpec};
 use flowgrasp_engine::{
     BuildContext, Event, OpError, Operator, Output, Payload, PortKind, Resolution,
@@ -21,6 +26,12 @@ use serde::Deserialize;
 /// Options of the filter beyond the neighbourhood rule.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct BackgroundActivityOptions {
+    /// Keep an event when at least this many of its 8 neighbours fired within dt (0 and 1
+    /// both mean one, dv-processing's rule).
+    pub min_support: u8,
+    /// When > 0: the support count adapts to the measured noise rate, the smallest that
+    /// passes at most this fraction of uncorrelated noise (never below `min_support`).
+    pub max_noise_pass: f64,
     /// Drop an event whose own pixel fired less than this many µs before (0 = off).
     pub refractory_us: u64,
     /// Pixels with at least this many events during the learning time are hot (0 = off).
@@ -42,6 +53,9 @@ pub struct BackgroundActivityFilter {
     deadlines: Vec<u64>,
     options: BackgroundActivityOptions,
     hot: HotPixels,
+    /// The noise estimate and the support count it gives (adaptive mode only).
+    noise: Option<NoiseRate>,
+    support: u8,
 }
 
 /// Hot-pixel learning state.
@@ -75,6 +89,8 @@ impl BackgroundActivityFilter {
             stride,
             deadlines: vec![0; stride * rows],
             options,
+            noise: (options.max_noise_pass > 0.0).then(|| NoiseRate::new(resolution, dt_us)),
+            support: options.min_support.max(1),
             hot: HotPixels {
                 counts: vec![0; hot_len],
                 hot: vec![false; hot_len],
@@ -97,7 +113,10 @@ impl BackgroundActivityFilter {
                 e.x, e.y, self.resolution.width, self.resolution.height
             )));
         }
-        let plain = self.options.refractory_us == 0 && self.options.hot_pixel_count == 0;
+        let plain = self.options.min_support <= 1
+            && self.noise.is_none()
+            && self.options.refractory_us == 0
+            && self.options.hot_pixel_count == 0;
         if plain {
             self.filter_plain(events, kept);
         } else {
@@ -166,7 +185,16 @@ impl BackgroundActivityFilter {
             centre + stride,
             centre + stride + 1,
         ];
-        let pass = neighbours.iter().any(|&i| t < map[i]);
+        let support = neighbours.iter().filter(|&&i| t < map[i]).count();
+        if let Some(noise) = &mut self.noise {
+            if noise.record(t, support) {
+                let rate = noise.rate_hz().unwrap_or(0.0);
+                let adaptive =
+                    support_for(rate, self.dt_us as f64 * 1e-6, self.options.max_noise_pass);
+                self.support = adaptive.max(self.options.min_support.max(1));
+            }
+        }
+        let pass = support >= self.support as usize;
         let own = map[centre];
         // The own pixel's previous time is deadline - dt; 0 means it never fired.
         let refractory = self.options.refractory_us > 0
@@ -200,6 +228,16 @@ impl BackgroundActivityFilter {
         self.hot.hot[index]
     }
 
+    /// The support count in force (adaptive mode: from the last noise estimate).
+    pub fn support(&self) -> u8 {
+        self.support
+    }
+
+    /// The measured noise rate per pixel, Hz (adaptive mode, after the first block).
+    pub fn noise_rate_hz(&self) -> Option<f64> {
+        self.noise.as_ref().and_then(NoiseRate::rate_hz)
+    }
+
     /// Pixels found hot so far (after the learning time).
     pub fn hot_pixels(&self) -> usize {
         self.hot.hot.iter().filter(|&&h| h).count()
@@ -209,6 +247,8 @@ impl BackgroundActivityFilter {
 #[derive(Deserialize)]
 struct Params {
     dt_us: u64,
+    min_support: u8,
+    max_noise_pass: f64,
     width: u16,
     height: u16,
     refractory_us: u64,
@@ -247,6 +287,8 @@ impl Operator for NoiseOperator {
 fn build(ctx: &mut BuildContext) -> Result<Box<dyn Operator>, OpError> {
     let p: Params = ctx.params()?;
     let options = BackgroundActivityOptions {
+        min_support: p.min_support,
+        max_noise_pass: p.max_noise_pass,
         refractory_us: p.refractory_us,
         hot_pixel_count: p.hot_pixel_count,
         hot_pixel_learn_us: p.hot_pixel_learn_us,
@@ -269,6 +311,14 @@ pub fn spec() -> OperatorSpec {
     .input(PortSpec::new("events", PortKind::Events, "events in time order"))
     .output(PortSpec::new("events", PortKind::Events, "the events that passed"))
     .param(ParamSpec::int("dt_us", 2000, "neighbour support time, µs (dv-processing default 2000)").range(1.0, 1e9))
+    .param(
+        ParamSpec::int("min_support", 1, "neighbours that must have fired within dt (1 = dv-processing; 2 passes about 8 r dt / 2 as much uncorrelated noise of rate r per pixel)")
+            .range(1.0, 8.0),
+    )
+    .param(
+        ParamSpec::float("max_noise_pass", 0.0, "when > 0, the support count adapts to the measured noise rate: the smallest passing at most this fraction of uncorrelated noise (0 = off, min_support alone)")
+            .range(0.0, 1.0),
+    )
     .param(ParamSpec::int("width", 346, "sensor width, pixels").range(1.0, 65535.0))
     .param(ParamSpec::int("height", 260, "sensor height, pixels").range(1.0, 65535.0))
     .param(
@@ -290,6 +340,17 @@ mod tests {
 
     fn ev(t: u64, x: u16, y: u16) -> Event {
         Event::new(t, x, y, true)
+    }
+
+    fn small_with(options: BackgroundActivityOptions) -> BackgroundActivityFilter {
+        BackgroundActivityFilter::with_options(
+            Resolution {
+                width: 10,
+                height: 8,
+            },
+            2000,
+            options,
+        )
     }
 
     fn small() -> BackgroundActivityFilter {
@@ -399,18 +460,115 @@ mod tests {
             refractory_us: 100,
             ..Default::default()
         };
-        let mut f = BackgroundActivityFilter::with_options(
-            Resolution {
-                width: 10,
-                height: 8,
-            },
-            2000,
-            options,
-        );
+        let mut f = small_with(options);
         let kept = f
             .filter(&[ev(0, 4, 4), ev(10, 5, 4), ev(50, 5, 4), ev(500, 5, 4)])
             .unwrap();
         assert_eq!(kept, vec![ev(10, 5, 4), ev(500, 5, 4)]);
+    }
+
+    #[test]
+    fn min_support_counts_the_neighbours_that_fired_within_dt() {
+        let options = BackgroundActivityOptions {
+            min_support: 2,
+            ..Default::default()
+        };
+        let mut f = small_with(options);
+        let kept = f
+            .filter(&[
+                ev(0, 4, 4),
+                ev(10, 5, 4),   // one supporter, (4,4): dropped
+                ev(20, 6, 4),   // one, (5,4): dropped
+                ev(30, 5, 5),   // (4,4), (5,4) and (6,4): kept
+                ev(2015, 5, 3), // (4,4) and (5,4) fired dt or more before, (6,4) not: dropped
+                ev(2016, 6, 3), // (6,4) and the dropped (5,3), which still supports: kept
+            ])
+            .unwrap();
+        assert_eq!(kept, vec![ev(30, 5, 5), ev(2016, 6, 3)]);
+    }
+
+    /// Uniform noise of `rate_hz` per pixel for `seconds` on a `w` x `h` sensor (an LCG, so
+    /// the test is reproducible).
+    fn shot_noise(w: u16, h: u16, rate_hz: f64, seconds: f64) -> Vec<Event> {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut uniform = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        let total = rate_hz * w as f64 * h as f64;
+        let (mut t, mut events) = (0.0, Vec::new());
+        loop {
+            t += -uniform().ln() / total;
+            if t >= seconds {
+                return events;
+            }
+            let x = (uniform() * w as f64) as u16;
+            let y = (uniform() * h as f64) as u16;
+            events.push(ev((t * 1e6) as u64, x.min(w - 1), y.min(h - 1)));
+        }
+    }
+
+    #[test]
+    fn adaptive_support_measures_the_noise_and_drops_it() {
+        let resolution = Resolution {
+            width: 100,
+            height: 80,
+        };
+        let options = BackgroundActivityOptions {
+            max_noise_pass: 0.01,
+            ..Default::default()
+        };
+        let mut f = BackgroundActivityFilter::with_options(resolution, 20_000, options);
+        let noise = shot_noise(100, 80, 5.0, 0.5);
+        let split = noise.partition_point(|e| e.t < 100_000);
+        f.filter(&noise[..split]).unwrap();
+        let rate = f.noise_rate_hz().unwrap();
+        assert!((rate - 5.0).abs() < 0.5, "{rate} Hz");
+        assert_eq!(f.support(), 4);
+        let kept = f.filter(&noise[split..]).unwrap();
+        let pass = kept.len() as f64 / (noise.len() - split) as f64;
+        assert!(
+            pass < 0.01,
+            "{} of {} passed",
+            kept.len(),
+            noise.len() - split
+        );
+        // One supporter would have passed 1 - exp(-8 r dt) = 55% of it.
+        let mut plain = BackgroundActivityFilter::new(resolution, 20_000);
+        let plain_pass = plain.filter(&noise).unwrap().len() as f64 / noise.len() as f64;
+        assert!(plain_pass > 0.5, "{plain_pass}");
+    }
+
+    #[test]
+    fn adaptive_support_stays_at_one_without_noise() {
+        let options = BackgroundActivityOptions {
+            max_noise_pass: 0.01,
+            ..Default::default()
+        };
+        let mut f = BackgroundActivityFilter::with_options(
+            Resolution {
+                width: 100,
+                height: 80,
+            },
+            20_000,
+            options,
+        );
+        // A vertical edge sweeping right at 1 px per 5 ms: every event has its neighbours
+        // along the edge and behind it.
+        let edge: Vec<Event> = (0..400u64)
+            .flat_map(|i| (10..70u16).map(move |y| ev(i * 1000 + y as u64, (i / 5) as u16, y)))
+            .collect();
+        let kept = f.filter(&edge).unwrap();
+        assert_eq!(f.noise_rate_hz(), Some(0.0));
+        assert_eq!(f.support(), 1);
+        assert!(
+            kept.len() * 100 >= edge.len() * 95,
+            "{} of {}",
+            kept.len(),
+            edge.len()
+        );
     }
 
     #[test]
@@ -420,14 +578,7 @@ mod tests {
             hot_pixel_learn_us: 1000,
             ..Default::default()
         };
-        let mut f = BackgroundActivityFilter::with_options(
-            Resolution {
-                width: 10,
-                height: 8,
-            },
-            2000,
-            options,
-        );
+        let mut f = small_with(options);
         let mut events: Vec<Event> = (0..10).map(|i| ev(i * 10, 3, 3)).collect();
         events.push(ev(1100, 4, 4)); // supported by (3,3) but not hot itself
         events.push(ev(1200, 3, 3)); // hot: dropped though (4,4) supports it
@@ -440,7 +591,7 @@ mod tests {
     fn operator_builds_with_defaults_and_filters() {
         let mut ctx = BuildContext::for_test(
             "denoise",
-            serde_json::json!({"dt_us": 2000, "width": 346, "height": 260, "refractory_us": 0,
+            serde_json::json!({"dt_us": 2000, "min_support": 1, "max_noise_pass": 0.0, "width": 346, "height": 260, "refractory_us": 0,
                 "hot_pixel_count": 0, "hot_pixel_learn_us": 1000000}),
         );
         let mut op = build(&mut ctx).unwrap();
