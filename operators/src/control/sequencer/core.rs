@@ -423,9 +423,10 @@ impl Sequencer {
         let k = camera.intrinsics;
         let central = (pixel[0] - k.cx).hypot(pixel[1] - k.cy) <= CENTRAL_PX;
         // The principal axis (a PCA over the track's events) only when it is sampled.
+        track.remember(&events, centre, self.now);
         if central
             && tw[0].hypot(tw[1]) < self.p.dither_speed
-            && let Some(x) = extent(&events)
+            && let Some(x) = extent(&track.outline())
         {
             self.hist.add(image_angle_to_world_yaw(&cam, x.angle));
         }
@@ -586,8 +587,11 @@ impl Sequencer {
             // The target's reach in the image: half its diagonal, with a margin (the spans
             // are 5..95 percentiles), never under the gate.
             let radius = (0.55 * major.hypot(minor)).max(self.p.gate_px);
-            self.track =
-                Some(Track::new(centroid, self.now, self.p.corner_span_us).with_radius(radius));
+            self.track = Some(
+                Track::new(centroid, self.now, self.p.corner_span_us)
+                    .with_radius(radius)
+                    .with_outline_span((self.p.slosh_period_s * 0.5e6) as u64),
+            );
             self.hist = hist;
             self.evs.reset();
             self.enter(Phase::Servo);

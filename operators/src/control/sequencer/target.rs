@@ -227,6 +227,10 @@ pub struct Track {
     /// The target's half diagonal in the image, pixels (from its extent when selected):
     /// clusters and events farther from the track belong to other objects.
     pub radius_px: Option<f64>,
+    /// The target's events of the last `outline_span_us` (window end, the events' box
+    /// centre, events).
+    recent: std::collections::VecDeque<(u64, [f64; 2], Vec<Event>)>,
+    pub outline_span_us: u64,
 }
 
 impl Track {
@@ -238,7 +242,53 @@ impl Track {
             corners: Vec::new(),
             span_us,
             radius_px: None,
+            recent: Default::default(),
+            outline_span_us: 0,
         }
+    }
+
+    /// Keeps the target's events of the last `span_us` for `outline` (0: the last window's).
+    pub fn with_outline_span(mut self, span_us: u64) -> Self {
+        self.outline_span_us = span_us;
+        self
+    }
+
+    /// Adds a window's target events and their box centre (from `update`) to the outline,
+    /// dropping the windows older than the outline span.
+    pub fn remember(&mut self, events: &[Event], centre: [f64; 2], now: u64) {
+        self.recent.push_back((now, centre, events.to_vec()));
+        let keep_from = now.saturating_sub(self.outline_span_us);
+        while self
+            .recent
+            .front()
+            .is_some_and(|(t, _, _)| *t < keep_from || *t > now)
+        {
+            self.recent.pop_front();
+        }
+    }
+
+    /// The target's events over the outline span. A window sees mostly the edges across
+    /// the camera's motion, so one window's principal axis follows the motion as much as
+    /// the object (a 15 x 10 cm box's flips by 90 degrees in about a third of the windows);
+    /// half a dither circle turns the motion through 180 degrees, and every edge fires in
+    /// proportion to its length. Each window's events are moved by its centre's offset from
+    /// the last one's, so that the servo's own motion does not smear the outline.
+    pub fn outline(&self) -> Vec<Event> {
+        let Some(&(_, last, _)) = self.recent.back() else {
+            return Vec::new();
+        };
+        let shift = |v: u16, d: f64| (v as f64 + d).round().clamp(0.0, u16::MAX as f64) as u16;
+        self.recent
+            .iter()
+            .flat_map(|(_, c, events)| {
+                let (dx, dy) = (last[0] - c[0], last[1] - c[1]);
+                events.iter().map(move |e| Event {
+                    x: shift(e.x, dx),
+                    y: shift(e.y, dy),
+                    ..*e
+                })
+            })
+            .collect()
     }
 
     /// Bounds the target to `radius_px` around the track (its size seen when selected).
@@ -444,6 +494,35 @@ mod tests {
             "{x:?}"
         );
         assert!(extent(&[]).is_none());
+    }
+
+    #[test]
+    fn outline_joins_the_windows_edges_where_the_last_window_saw_the_target() {
+        let edges = |cx: f64, cy: f64, long: bool| -> Vec<Event> {
+            // rect_outline gives per step the two long edges, then the two short ones.
+            rect_outline(cx, cy, 90.0, 60.0, 0.0)
+                .into_iter()
+                .enumerate()
+                .filter(|(i, _)| (i % 4 < 2) == long)
+                .map(|(_, e)| e)
+                .collect()
+        };
+        let angle = |events: &[Event]| extent(events).expect("extent").angle.to_degrees();
+        // Motion across the long edges shows only them: the axis comes out across the box.
+        let (a, b) = (edges(100.0, 100.0, true), edges(110.0, 104.0, false));
+        assert!((angle(&a).abs() - 90.0).abs() < 1.0, "{}", angle(&a));
+        let mut track = Track::new([100.0, 100.0], 0, 1000).with_outline_span(100_000);
+        track.remember(&a, [100.0, 100.0], 30_000);
+        track.remember(&b, [110.0, 104.0], 60_000);
+        let outline = track.outline();
+        assert_eq!(outline.len(), a.len() + b.len());
+        let x = extent(&outline).expect("extent");
+        assert!(x.angle.to_degrees().abs() < 1.0, "{}", x.angle.to_degrees());
+        assert!((x.centroid[0] - 110.0).abs() < 1.0 && (x.centroid[1] - 104.0).abs() < 1.0);
+        assert!((x.major - 90.0).abs() < 6.0, "{x:?}");
+        // Windows older than the span are dropped.
+        track.remember(&b, [110.0, 104.0], 140_000);
+        assert_eq!(track.outline().len(), 2 * b.len());
     }
 
     #[test]
