@@ -23,9 +23,10 @@ nodes:
       duration_s: 100
   # Noise filter: support over 20 ms (the sloshing camera's edges move about 1 px per
   # 20 ms, so dv-processing's 2 ms left half of them unsupported), and as many supporters
-  # as the measured shot noise makes unlikely: one in normal light, four in low light
-  # (v2e's 5 Hz per pixel, which one supporter in 2 ms passed 8% of, a thousand noise
-  # events per MEMS window that widened every cluster; tests/perception_sim.rs).
+  # as the measured shot noise makes unlikely (max_noise_pass): one in normal light, four
+  # in low light (v2e's 5 Hz per pixel, which one supporter in 2 ms passed 8% of: a
+  # thousand noise events per MEMS window that doubled every cluster's span;
+  # tests/perception_low_light.rs). So --set cell.lighting=low needs nothing else.
   - id: denoise
     op: noise.background_activity
     inputs: { events: cell.events }
