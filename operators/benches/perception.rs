@@ -9,7 +9,9 @@ use criterion::{Criterion, Throughput};
 use flowgrasp_engine::{Event, Resolution};
 use flowgrasp_operators::corners_eharris::detector::{EHarris, EHarrisConfig};
 use flowgrasp_operators::mems::{MemsConfig, segment};
-use flowgrasp_operators::noise_background_activity::BackgroundActivityFilter;
+use flowgrasp_operators::noise_background_activity::{
+    BackgroundActivityFilter, BackgroundActivityOptions,
+};
 use flowgrasp_operators::synthetic::{
     MovingRect, Rng, SceneConfig, events_of, render, three_objects,
 };
@@ -47,6 +49,21 @@ fn noise_filter<M: Measurement>(c: &mut Criterion<M>) {
     let mut kept = Vec::with_capacity(events.len());
     group.bench_function("background_activity_davis346", |b| {
         let mut filter = BackgroundActivityFilter::new(Resolution::DAVIS346, 2000);
+        b.iter(|| {
+            kept.clear();
+            filter.filter_into(black_box(&events), &mut kept).unwrap();
+            black_box(kept.len())
+        })
+    });
+    // graphs/model_free.yaml's configuration: support counted over 20 ms, its threshold
+    // from the measured noise rate (every event takes the counting path).
+    group.bench_function("adaptive_support_davis346", |b| {
+        let options = BackgroundActivityOptions {
+            max_noise_pass: 0.01,
+            ..Default::default()
+        };
+        let mut filter =
+            BackgroundActivityFilter::with_options(Resolution::DAVIS346, 20_000, options);
         b.iter(|| {
             kept.clear();
             filter.filter_into(black_box(&events), &mut kept).unwrap();
