@@ -1,66 +1,18 @@
 //! MEMS and e-Harris on the simulated cell's data (issue 5), judged from the cell's ground
 //! truth: its per-event object labels and the true poses of the objects and the camera. The
 //! camera flies the `linear` trajectory (0.1 m/s along y) over the three-box scene, so the
-//! boxes move across the image; the events go through the pipeline's noise filter first, as
-//! in `graphs/model_free.yaml`. Slow in a debug build (the cell renders every frame): run
-//! with `cargo test --release --test perception_sim`.
+//! boxes move across the image; the events go through dv-processing's noise filter (2 ms)
+//! first (tests/perception_low_light.rs compares the pipeline's). Slow in a debug build
+//! (the cell renders every frame): run with `cargo test --release --test perception_sim`.
+
+mod sim_truth;
 
 use flowgrasp_engine::payload::{ObjectEstimate, StampedPose};
 use flowgrasp_engine::{CameraGeometry, Event};
 use flowgrasp_operators::corners_eharris::detector::{EHarris, EHarrisConfig};
-use flowgrasp_operators::mems::metrics::accuracy;
-use flowgrasp_operators::mems::{MemsConfig, segment};
-use flowgrasp_operators::noise_background_activity::BackgroundActivityFilter;
-use flowgrasp_sim::plugin::CellParams;
-use flowgrasp_sim::world::World;
+use flowgrasp_operators::mems::MemsConfig;
 use nalgebra::Point3;
-use std::path::Path;
-
-/// What the cell observed: denoised events with their object labels (0 = noise or table),
-/// the true camera poses and the objects (static here).
-struct Observation {
-    events: Vec<Event>,
-    labels: Vec<u32>,
-    poses: Vec<StampedPose>,
-    objects: Vec<ObjectEstimate>,
-    camera: CameraGeometry,
-}
-
-fn observe(scene: &str, duration_us: u64) -> Observation {
-    let mut params = CellParams::defaults();
-    params.scene = scene.to_owned();
-    params.trajectory = "linear".to_owned();
-    // The poses are ground truth here, not what the robot believes.
-    params.true_poses = true;
-    let config = params.world_config(Path::new(".")).expect("cell config");
-    let mut world = World::new(config).expect("world");
-    let camera = world.geometry();
-    let mut filter = BackgroundActivityFilter::new(camera.resolution, 2000);
-    let mut obs = Observation {
-        events: Vec::new(),
-        labels: Vec::new(),
-        poses: Vec::new(),
-        objects: Vec::new(),
-        camera,
-    };
-    while world.now_us() < duration_us {
-        let slice = world.step(params.slice_us);
-        assert_eq!(slice.events.len(), slice.labels.len());
-        let kept = filter.filter(&slice.events).expect("time-ordered events");
-        // The kept events are a subsequence of the slice: walk both to keep their labels.
-        let mut labelled = slice.labels.iter();
-        for e in kept {
-            let l = labelled
-                .find(|l| l.event == e)
-                .expect("a kept event is one of the slice");
-            obs.events.push(e);
-            obs.labels.push(l.label);
-        }
-        obs.poses.extend(slice.poses);
-        obs.objects = slice.objects;
-    }
-    obs
-}
+use sim_truth::{observe, pose_at, truth_labels, window_f1s};
 
 /// F1 of MEMS against the labels, per 30 ms window (the pipeline's window and strategies).
 #[test]
@@ -72,27 +24,7 @@ fn mems_segments_the_three_boxes_as_the_cell_labels_them() {
         "{} events, {objects} on objects",
         obs.events.len()
     );
-    // The cell labels an event by the surface its pixel sees after the change, so the events
-    // of a box's trailing edges come labelled as table (0): give events within 2 px of a
-    // box's true image outline that box's id.
-    let truth: Vec<u32> = obs
-        .events
-        .iter()
-        .zip(&obs.labels)
-        .map(|(e, &label)| {
-            if label > 0 {
-                return label;
-            }
-            let pose = pose_at(&obs.poses, e.t);
-            obs.objects
-                .iter()
-                .find(|o| {
-                    let hull = outline(o, pose, &obs.camera);
-                    distance_to_polygon(&hull, (e.x as f64, e.y as f64)) <= 2.0
-                })
-                .map_or(0, |o| o.id)
-        })
-        .collect();
+    let truth = truth_labels(&obs);
     let relabelled = obs
         .labels
         .iter()
@@ -110,22 +42,7 @@ fn mems_segments_the_three_boxes_as_the_cell_labels_them() {
         cell_size: 48.0,
         ..MemsConfig::default()
     };
-    let (mut f1s, mut start) = (Vec::new(), 0);
-    for window_end in (30_000..=600_000).step_by(30_000) {
-        let end = start + obs.events[start..].partition_point(|e| e.t < window_end);
-        let (events, truth) = (&obs.events[start..end], &truth[start..end]);
-        start = end;
-        // Windows must see all three boxes to count (the camera starts still).
-        let mut seen: Vec<u32> = truth.iter().copied().filter(|&l| l > 0).collect();
-        seen.sort_unstable();
-        seen.dedup();
-        if seen.len() < 3 {
-            continue;
-        }
-        let seg = segment(events, &config);
-        let acc = accuracy(truth, &seg.labels);
-        f1s.push(acc.f1);
-    }
+    let f1s = window_f1s(&obs, &truth, &config, 3);
     let mean = f1s.iter().sum::<f64>() / f1s.len() as f64;
     let worst = f1s.iter().copied().fold(f64::INFINITY, f64::min);
     eprintln!(
@@ -139,78 +56,6 @@ fn mems_segments_the_three_boxes_as_the_cell_labels_them() {
         f1s.len()
     );
     assert!(mean >= 0.95, "mean F1 {mean:.4} over {} windows", f1s.len());
-}
-
-/// The camera pose nearest to `t` (poses come every 2 ms tick; the image moves about
-/// 0.2 px in that time here).
-fn pose_at(poses: &[StampedPose], t: u64) -> &StampedPose {
-    let i = poses.partition_point(|p| p.t < t).min(poses.len() - 1);
-    if i > 0 && t - poses[i - 1].t < poses[i].t.saturating_sub(t) {
-        &poses[i - 1]
-    } else {
-        &poses[i]
-    }
-}
-
-/// The convex outline of `object`'s 8 projected corners seen from `pose`, counter-clockwise
-/// in image coordinates (empty when a corner is behind the camera).
-fn outline(
-    object: &ObjectEstimate,
-    pose: &StampedPose,
-    camera: &CameraGeometry,
-) -> Vec<(f64, f64)> {
-    let half = object.size.map(|s| s / 2.0);
-    let mut points = Vec::new();
-    for i in 0..8 {
-        let local = [0, 1, 2].map(|a| if i >> a & 1 == 1 { half[a] } else { -half[a] });
-        let world = object.pose * Point3::from(local);
-        match camera
-            .intrinsics
-            .project(&pose.pose.inverse_transform_point(&world))
-        {
-            Some(p) => points.push((p.x, p.y)),
-            None => return Vec::new(),
-        }
-    }
-    // Andrew's monotone chain.
-    points.sort_by(|a, b| a.partial_cmp(b).expect("finite projections"));
-    let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| {
-        (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
-    };
-    let mut hull: Vec<(f64, f64)> = Vec::new();
-    for pass in [points.clone(), points.iter().rev().copied().collect()] {
-        let base = hull.len();
-        for p in pass {
-            while hull.len() >= base + 2
-                && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0
-            {
-                hull.pop();
-            }
-            hull.push(p);
-        }
-        hull.pop();
-    }
-    hull
-}
-
-/// 0 inside the convex polygon, else the distance to its boundary.
-fn distance_to_polygon(polygon: &[(f64, f64)], p: (f64, f64)) -> f64 {
-    if polygon.len() < 3 {
-        return f64::INFINITY;
-    }
-    let edges = || (0..polygon.len()).map(|i| (polygon[i], polygon[(i + 1) % polygon.len()]));
-    let inside = edges().all(|(a, b)| (b.0 - a.0) * (p.1 - a.1) - (b.1 - a.1) * (p.0 - a.0) >= 0.0);
-    if inside {
-        return 0.0;
-    }
-    edges()
-        .map(|(a, b)| {
-            let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-            let t = (((p.0 - a.0) * dx + (p.1 - a.1) * dy) / (dx * dx + dy * dy).max(1e-12))
-                .clamp(0.0, 1.0);
-            (p.0 - a.0 - t * dx).hypot(p.1 - a.1 - t * dy)
-        })
-        .fold(f64::INFINITY, f64::min)
 }
 
 /// The image positions of the top-face corners of `object` seen from `pose`, if in view.
