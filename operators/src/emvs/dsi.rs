@@ -11,6 +11,7 @@
 //! A DSI may hold only a range of the planes (the work of one timely worker); the partial
 //! maxima of several ranges merge into the same result as one DSI with all planes.
 
+use super::plane::{Affine, take_maximum, vote_plane};
 use flowgrasp_engine::CameraGeometry;
 use flowgrasp_engine::payload::Pose;
 use nalgebra::Vector3;
@@ -66,7 +67,14 @@ fn undistort(camera: &CameraGeometry, xd: f64, yd: f64) -> [f64; 2] {
     }
 }
 
-/// The votes of a range of depth planes of one reference view.
+/// The rays of one window and the range of depth planes they vote into, on one reference
+/// view.
+///
+/// Voting is deferred to `maxima`, which votes plane by plane: all rays into one plane's
+/// slab of `width x height` votes, then that plane's per-pixel maximum, then the next plane
+/// in the same slab. The slab (360 kB for 346 x 260) stays in L2 while the rays stream by,
+/// where the whole DSI (18 MB for half of 100 planes) would not; and each voxel still sums
+/// its votes in event order, so the result is the same as voting event by event.
 pub struct Dsi {
     pub width: usize,
     pub height: usize,
@@ -75,10 +83,13 @@ pub struct Dsi {
     pub first: usize,
     pub count: usize,
     pub depths: Vec<f64>,
-    /// `votes[(y * width + x) * count + plane - first]`: the planes of a pixel side by side,
-    /// since a ray's votes on successive planes fall on the same or neighbouring pixels (so
-    /// they stay in a few cache lines instead of one per plane).
-    pub votes: Vec<f32>,
+    /// Every ray's pixel position on plane 0 (the farthest), in packet order.
+    x0: Vec<f32>,
+    y0: Vec<f32>,
+    /// Per packet: the end of its rays in `x0`/`y0`, and from `coefficients`, its
+    /// per-plane affine map (`packet * count + plane - first`).
+    packet_ends: Vec<usize>,
+    coefficients: Vec<Affine>,
     fx: f64,
     fy: f64,
     cx: f64,
@@ -116,7 +127,10 @@ impl Dsi {
             first,
             count,
             depths,
-            votes: vec![0.0; count * width * height],
+            x0: Vec::new(),
+            y0: Vec::new(),
+            packet_ends: Vec::new(),
+            coefficients: Vec::new(),
             fx: k.fx,
             fy: k.fy,
             cx: k.cx,
@@ -125,9 +139,10 @@ impl Dsi {
         }
     }
 
-    /// Votes the rays of `bearings` (normalised, undistorted) seen from camera pose `pose`
-    /// (camera to world). The event camera and the reference camera share the intrinsics.
-    pub fn vote_packet(&mut self, pose: &Pose, bearings: impl Iterator<Item = [f64; 2]>) {
+    /// Adds the rays of `bearings` (normalised, undistorted) seen from camera pose `pose`
+    /// (camera to world) as one packet. The event camera and the reference camera share the
+    /// intrinsics.
+    pub fn add_packet(&mut self, pose: &Pose, bearings: impl Iterator<Item = [f64; 2]>) {
         if self.count == 0 {
             return;
         }
@@ -137,22 +152,23 @@ impl Dsi {
         let c: Vector3<f64> = relative.translation.vector;
         let z0 = self.depths[0];
         // Per-plane affine coefficients (x_i = x0 * a_i + bx_i, y_i = y0 * a_i + by_i).
-        let coefficients: Vec<(f32, f32, f32)> = (self.first..self.first + self.count)
-            .map(|i| {
+        self.coefficients
+            .extend((self.first..self.first + self.count).map(|i| {
                 let zi = self.depths[i];
                 let d = zi * (z0 - c.z);
                 if d.abs() < 1e-12 {
-                    return (f32::NAN, 0.0, 0.0);
+                    return Affine {
+                        a: f32::NAN,
+                        bx: 0.0,
+                        by: 0.0,
+                    };
                 }
-                let a = z0 * (zi - c.z) / d;
-                let bx = (z0 - zi) * (c.x * self.fx + c.z * self.cx) / d;
-                let by = (z0 - zi) * (c.y * self.fy + c.z * self.cy) / d;
-                (a as f32, bx as f32, by as f32)
-            })
-            .collect();
-        let (w, h) = (self.width, self.height);
-        let n = self.count;
-        let (wm, hm) = ((w - 1) as f32, (h - 1) as f32);
+                Affine {
+                    a: (z0 * (zi - c.z) / d) as f32,
+                    bx: ((z0 - zi) * (c.x * self.fx + c.z * self.cx) / d) as f32,
+                    by: ((z0 - zi) * (c.y * self.fy + c.z * self.cy) / d) as f32,
+                }
+            }));
         for b in bearings {
             let ray = r * Vector3::new(b[0], b[1], 1.0);
             if ray.z.abs() < 1e-12 {
@@ -163,44 +179,37 @@ impl Dsi {
                 continue;
             }
             let p = c + ray * lambda;
-            let x0 = (self.fx * p.x / z0 + self.cx) as f32;
-            let y0 = (self.fy * p.y / z0 + self.cy) as f32;
-            for (k, &(a, bx, by)) in coefficients.iter().enumerate() {
-                let xi = x0 * a + bx;
-                let yi = y0 * a + by;
-                // Also false for NaN.
-                if !(xi >= 0.0 && yi >= 0.0 && xi < wm && yi < hm) {
-                    continue;
-                }
-                // Truncation is the floor here (both are non-negative), without the libm call
-                // that `floor` is on baseline x86-64.
-                let (xf, yf) = (xi as usize, yi as usize);
-                let (dx, dy) = (xi - xf as f32, yi - yf as f32);
-                let base = (yf * w + xf) * n + k;
-                let below = base + w * n;
-                self.votes[base] += (1.0 - dx) * (1.0 - dy);
-                self.votes[base + n] += dx * (1.0 - dy);
-                self.votes[below] += (1.0 - dx) * dy;
-                self.votes[below + n] += dx * dy;
-            }
+            self.x0.push((self.fx * p.x / z0 + self.cx) as f32);
+            self.y0.push((self.fy * p.y / z0 + self.cy) as f32);
         }
+        self.packet_ends.push(self.x0.len());
     }
 
-    /// Per pixel, the largest vote over the planes held and its plane index (global).
+    /// Votes every ray into the planes held and returns, per pixel, the largest vote over
+    /// them and its plane index (global; the lowest among equal votes).
     pub fn maxima(&self) -> (Vec<f32>, Vec<u16>) {
         let pixels = self.width * self.height;
         let mut best = vec![0f32; pixels];
         let mut index = vec![0u16; pixels];
-        if self.count == 0 {
+        if self.count == 0 || self.width < 2 || self.height < 2 {
             return (best, index);
         }
-        for (i, planes) in self.votes.chunks_exact(self.count).enumerate() {
-            for (k, &v) in planes.iter().enumerate() {
-                if v > best[i] {
-                    best[i] = v;
-                    index[i] = (self.first + k) as u16;
-                }
+        let mut slab = vec![0f32; pixels];
+        for k in 0..self.count {
+            let mut start = 0;
+            for (packet, &end) in self.packet_ends.iter().enumerate() {
+                let map = self.coefficients[packet * self.count + k];
+                vote_plane(
+                    &mut slab,
+                    self.width,
+                    self.height,
+                    &self.x0[start..end],
+                    &self.y0[start..end],
+                    map,
+                );
+                start = end;
             }
+            take_maximum(&mut slab, &mut best, &mut index, (self.first + k) as u16);
         }
         (best, index)
     }
@@ -217,3 +226,7 @@ pub fn merge_maxima(into: &mut (Vec<f32>, Vec<u16>), other: &(Vec<f32>, Vec<u16>
         }
     }
 }
+
+#[cfg(test)]
+#[path = "dsi_tests.rs"]
+mod tests;

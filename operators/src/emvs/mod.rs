@@ -11,6 +11,7 @@
 
 pub mod depth;
 pub mod dsi;
+mod plane;
 pub mod poses;
 
 use crate::event_windows::TumblingWindows;
@@ -102,8 +103,8 @@ pub fn vote_window(
             Err(_) if config.skip_missing_poses => continue,
             Err(gap) => return Err(gap),
         };
-        // In pixel order: neighbouring pixels' rays vote into neighbouring voxels, so that
-        // consecutive rays find their voxels in cache (the DSI is far larger than it).
+        // In pixel order: neighbouring pixels' rays vote into neighbouring voxels of a plane,
+        // so that consecutive rays find their voxels in L1 (the plane's slab is in L2).
         pixels.clear();
         pixels.extend(
             packet
@@ -112,7 +113,7 @@ pub fn vote_window(
                 .map(|e| e.y as u32 * w as u32 + e.x as u32),
         );
         pixels.sort_unstable();
-        dsi.vote_packet(&pose, pixels.iter().map(|&i| bearings[i as usize]));
+        dsi.add_packet(&pose, pixels.iter().map(|&i| bearings[i as usize]));
     }
     let (confidence, plane) = dsi.maxima();
     Ok(PartialMaxima {
