@@ -11,7 +11,7 @@
 //! A DSI may hold only a range of the planes (the work of one timely worker); the partial
 //! maxima of several ranges merge into the same result as one DSI with all planes.
 
-use super::plane::{Affine, take_maximum, vote_plane};
+use super::plane::{Affine, GROUP, Kernels, RAY_LANES};
 use flowgrasp_engine::CameraGeometry;
 use flowgrasp_engine::payload::Pose;
 use nalgebra::Vector3;
@@ -70,11 +70,11 @@ fn undistort(camera: &CameraGeometry, xd: f64, yd: f64) -> [f64; 2] {
 /// The rays of one window and the range of depth planes they vote into, on one reference
 /// view.
 ///
-/// Voting is deferred to `maxima`, which votes plane by plane: all rays into one plane's
-/// slab of `width x height` votes, then that plane's per-pixel maximum, then the next plane
-/// in the same slab. The slab (360 kB for 346 x 260) stays in L2 while the rays stream by,
-/// where the whole DSI (18 MB for half of 100 planes) would not; and each voxel still sums
-/// its votes in event order, so the result is the same as voting event by event.
+/// Voting is deferred to `maxima`, which votes a few planes at a time: all rays into the
+/// planes' slabs of `width x height` votes, then their per-pixel maxima, then the next
+/// planes in the same slabs. The slabs (4 x 360 kB for 346 x 260) stay in L2 while the rays
+/// stream by, where the whole DSI (18 MB for half of 100 planes) would not; and each voxel
+/// still sums its votes in event order, so the result is the same as voting event by event.
 pub struct Dsi {
     pub width: usize,
     pub height: usize,
@@ -182,34 +182,46 @@ impl Dsi {
             self.x0.push((self.fx * p.x / z0 + self.cx) as f32);
             self.y0.push((self.fy * p.y / z0 + self.cy) as f32);
         }
-        self.packet_ends.push(self.x0.len());
+        // Whole vectors of rays for the kernels; NaN votes nowhere.
+        let padded = self.x0.len().next_multiple_of(RAY_LANES);
+        self.x0.resize(padded, f32::NAN);
+        self.y0.resize(padded, f32::NAN);
+        self.packet_ends.push(padded);
     }
 
     /// Votes every ray into the planes held and returns, per pixel, the largest vote over
     /// them and its plane index (global; the lowest among equal votes).
     pub fn maxima(&self) -> (Vec<f32>, Vec<u16>) {
+        self.maxima_with(Kernels::best())
+    }
+
+    fn maxima_with(&self, kernels: Kernels) -> (Vec<f32>, Vec<u16>) {
         let pixels = self.width * self.height;
         let mut best = vec![0f32; pixels];
         let mut index = vec![0u16; pixels];
         if self.count == 0 || self.width < 2 || self.height < 2 {
             return (best, index);
         }
-        let mut slab = vec![0f32; pixels];
-        for k in 0..self.count {
+        let mut slabs = vec![0f32; GROUP * pixels];
+        for group in (0..self.count).step_by(GROUP) {
+            let planes = GROUP.min(self.count - group);
             let mut start = 0;
             for (packet, &end) in self.packet_ends.iter().enumerate() {
-                let map = self.coefficients[packet * self.count + k];
-                vote_plane(
-                    &mut slab,
+                let maps = &self.coefficients[packet * self.count + group..][..planes];
+                kernels.vote(
+                    &mut slabs,
                     self.width,
                     self.height,
                     &self.x0[start..end],
                     &self.y0[start..end],
-                    map,
+                    maps,
                 );
                 start = end;
             }
-            take_maximum(&mut slab, &mut best, &mut index, (self.first + k) as u16);
+            for (p, slab) in slabs.chunks_exact_mut(pixels).take(planes).enumerate() {
+                let plane = (self.first + group + p) as u16;
+                kernels.take_maximum(slab, &mut best, &mut index, plane);
+            }
         }
         (best, index)
     }

@@ -2,6 +2,7 @@
 //! plane of a whole DSI, as EMVS states it.
 
 use super::*;
+use crate::emvs::plane::Kernels;
 use crate::emvs::poses::Trajectory;
 use crate::synthetic::{box_edges, scan_events};
 
@@ -63,15 +64,17 @@ fn plane_by_plane_votes_equal_event_by_event_votes() {
             dsi.add_packet(&pose, rays);
         }
         assert!(dsi.x0.len() > 10_000, "{} rays", dsi.x0.len());
-        let (best, index) = dsi.maxima();
         let (want_best, want_index) = event_by_event(&dsi);
-        assert!(best.iter().filter(|v| **v > 0.0).count() > 5_000);
-        assert!(
-            best.iter()
-                .zip(&want_best)
-                .all(|(a, b)| a.to_bits() == b.to_bits()),
-            "votes differ for planes {first}+{count}"
-        );
-        assert_eq!(index, want_index, "planes {first}+{count}");
+        assert!(want_best.iter().filter(|v| **v > 0.0).count() > 5_000);
+        for kernels in Kernels::available() {
+            let (best, index) = dsi.maxima_with(kernels);
+            assert!(
+                best.iter()
+                    .zip(&want_best)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()),
+                "votes differ for planes {first}+{count} with {kernels:?}"
+            );
+            assert_eq!(index, want_index, "planes {first}+{count} with {kernels:?}");
+        }
     }
 }

@@ -12,6 +12,8 @@
 pub mod depth;
 pub mod dsi;
 mod plane;
+#[cfg(target_arch = "x86_64")]
+mod plane_x86;
 pub mod poses;
 
 use crate::event_windows::TumblingWindows;

@@ -1,5 +1,7 @@
-//! The two kernels of voting one depth plane: the bilinear scatter of rays into the plane's
-//! slab of votes, and the per-pixel running maximum over planes that consumes the slab.
+//! The two kernels of voting depth planes: the bilinear scatter of rays into the planes'
+//! slabs of votes, and the per-pixel running maximum over planes that consumes a slab.
+//! Portable versions here; on x86_64 with AVX2, `plane_x86.rs` computes the same bits eight
+//! rays or pixels at a time (the unit tests hold it to these).
 
 /// A ray's position on a plane from its position (x0, y0) on plane 0:
 /// (x0 a + bx, y0 a + by). `a` is NaN when the plane is degenerate for the packet's pose.
@@ -10,47 +12,140 @@ pub struct Affine {
     pub by: f32,
 }
 
-/// Votes the rays at `x0`, `y0` (plane-0 pixels) bilinearly into `slab` (`width x height`,
-/// row-major) at their positions under `map`; rays outside the image vote nowhere.
-pub fn vote_plane(
-    slab: &mut [f32],
-    width: usize,
-    height: usize,
-    x0: &[f32],
-    y0: &[f32],
-    map: Affine,
-) {
-    let (wm, hm) = ((width - 1) as f32, (height - 1) as f32);
-    let Affine { a, bx, by } = map;
-    for (&x, &y) in x0.iter().zip(y0) {
-        let xi = x * a + bx;
-        let yi = y * a + by;
-        // Also false for NaN.
-        if !(xi >= 0.0 && yi >= 0.0 && xi < wm && yi < hm) {
-            continue;
+/// Rays come in multiples of this (padded with NaN, which votes nowhere), the AVX2 width.
+pub const RAY_LANES: usize = 8;
+
+/// Planes voted in one pass over the rays. Within a plane, consecutive rays (neighbouring
+/// pixels) often add to the same voxels, a chain of additions through memory; the planes'
+/// chains are independent, so the CPU overlaps them.
+pub const GROUP: usize = 4;
+
+/// Which implementation of the kernels runs; all give the same bits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kernels {
+    Portable,
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+}
+
+impl Kernels {
+    /// The fastest the CPU runs.
+    pub fn best() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return Kernels::Avx2;
         }
-        // Truncation is the floor here (both are non-negative), without the libm call that
-        // `floor` is on baseline x86-64.
-        let (xf, yf) = (xi as usize, yi as usize);
-        let (dx, dy) = (xi - xf as f32, yi - yf as f32);
-        let base = yf * width + xf;
-        // xf <= width - 2 and yf <= height - 2: the two rows are inside the slab.
-        let cell = &mut slab[base..base + width + 2];
-        cell[0] += (1.0 - dx) * (1.0 - dy);
-        cell[1] += dx * (1.0 - dy);
-        cell[width] += (1.0 - dx) * dy;
-        cell[width + 1] += dx * dy;
+        Kernels::Portable
+    }
+
+    /// Every implementation the CPU runs (for the tests).
+    #[cfg(test)]
+    pub fn available() -> Vec<Self> {
+        let mut all = vec![Kernels::Portable];
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            all.push(Kernels::Avx2);
+        }
+        all
+    }
+
+    /// Votes the rays at `x0`, `y0` (plane-0 pixels) bilinearly into the first `maps.len()`
+    /// slabs of `slabs` (each `width x height` with width and height at least 2, row-major,
+    /// one after the other) at their positions under each plane's map; rays outside the
+    /// image vote nowhere. Each voxel adds its votes in ray order.
+    pub fn vote(
+        self,
+        slabs: &mut [f32],
+        width: usize,
+        height: usize,
+        x0: &[f32],
+        y0: &[f32],
+        maps: &[Affine],
+    ) {
+        match self {
+            Kernels::Portable => vote(slabs, width, height, x0, y0, maps),
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `Avx2` is only chosen (`best`, `available`) when the CPU has AVX2.
+            Kernels::Avx2 => unsafe { super::plane_x86::vote(slabs, width, height, x0, y0, maps) },
+        }
+    }
+
+    /// Where a pixel's vote in `slab` beats `best` (strictly, so that the lowest plane wins
+    /// among equal votes when planes come in order), takes it and `plane`; zeroes the slab
+    /// for the next plane. The three have the same length.
+    pub fn take_maximum(self, slab: &mut [f32], best: &mut [f32], index: &mut [u16], plane: u16) {
+        match self {
+            Kernels::Portable => take_maximum(slab, best, index, plane),
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as in `vote`.
+            Kernels::Avx2 => unsafe { super::plane_x86::take_maximum(slab, best, index, plane) },
+        }
     }
 }
 
-/// Where a pixel's vote in `slab` beats `best` (strictly, so that the lowest plane wins
-/// among equal votes when planes come in order), takes it and `plane`; zeroes the slab for
-/// the next plane.
-pub fn take_maximum(slab: &mut [f32], best: &mut [f32], index: &mut [u16], plane: u16) {
+/// The votes of one ray on one plane: the index of the top-left voxel and the weights of
+/// it, its right, lower and lower-right neighbours; `None` outside the image (or NaN).
+/// `wm`, `hm` are width - 1 and height - 1.
+#[inline]
+pub fn bilinear(
+    x: f32,
+    y: f32,
+    map: Affine,
+    width: usize,
+    wm: f32,
+    hm: f32,
+) -> Option<(usize, [f32; 4])> {
+    let xi = x * map.a + map.bx;
+    let yi = y * map.a + map.by;
+    // Also false for NaN.
+    if !(xi >= 0.0 && yi >= 0.0 && xi < wm && yi < hm) {
+        return None;
+    }
+    // Truncation is the floor here (both are non-negative and below 2^31).
+    let (xf, yf) = (xi as i32, yi as i32);
+    let (dx, dy) = (xi - xf as f32, yi - yf as f32);
+    let weights = [
+        (1.0 - dx) * (1.0 - dy),
+        dx * (1.0 - dy),
+        (1.0 - dx) * dy,
+        dx * dy,
+    ];
+    Some((yf as usize * width + xf as usize, weights))
+}
+
+/// Adds `weights` to the voxel at `base` of `slab`, its right, lower and lower-right
+/// neighbours (`base` is at most width - 2 and height - 2 in its slab).
+#[inline]
+pub fn scatter(slab: &mut [f32], base: usize, width: usize, weights: [f32; 4]) {
+    let cell = &mut slab[base..base + width + 2];
+    cell[0] += weights[0];
+    cell[1] += weights[1];
+    cell[width] += weights[2];
+    cell[width + 1] += weights[3];
+}
+
+fn vote(slabs: &mut [f32], width: usize, height: usize, x0: &[f32], y0: &[f32], maps: &[Affine]) {
+    let pixels = width * height;
+    let (wm, hm) = ((width - 1) as f32, (height - 1) as f32);
+    for (&x, &y) in x0.iter().zip(y0) {
+        for (p, &map) in maps.iter().enumerate() {
+            if let Some((base, weights)) = bilinear(x, y, map, width, wm, hm) {
+                scatter(slabs, p * pixels + base, width, weights);
+            }
+        }
+    }
+}
+
+pub(super) fn take_maximum(slab: &mut [f32], best: &mut [f32], index: &mut [u16], plane: u16) {
     for ((v, b), i) in slab.iter_mut().zip(best.iter_mut()).zip(index.iter_mut()) {
-        let beats = *v > *b;
-        *b = if beats { *v } else { *b };
-        *i = if beats { plane } else { *i };
+        if *v > *b {
+            *b = *v;
+            *i = plane;
+        }
         *v = 0.0;
     }
 }
+
+#[cfg(test)]
+#[path = "plane_tests.rs"]
+mod tests;
