@@ -11,7 +11,7 @@
 //! A DSI may hold only a range of the planes (the work of one timely worker); the partial
 //! maxima of several ranges merge into the same result as one DSI with all planes.
 
-use super::plane::{Affine, GROUP, Kernels, RAY_LANES};
+use super::plane::{Affine, GROUP, Kernels, RAY_LANES, Slabs};
 use flowgrasp_engine::CameraGeometry;
 use flowgrasp_engine::payload::Pose;
 use nalgebra::Vector3;
@@ -202,23 +202,21 @@ impl Dsi {
         if self.count == 0 || self.width < 2 || self.height < 2 {
             return (best, index);
         }
-        let mut slabs = vec![0f32; GROUP * pixels];
+        let mut votes = vec![0f32; GROUP * pixels];
         for group in (0..self.count).step_by(GROUP) {
             let planes = GROUP.min(self.count - group);
+            let mut slabs = Slabs {
+                votes: &mut votes,
+                width: self.width,
+                height: self.height,
+            };
             let mut start = 0;
             for (packet, &end) in self.packet_ends.iter().enumerate() {
                 let maps = &self.coefficients[packet * self.count + group..][..planes];
-                kernels.vote(
-                    &mut slabs,
-                    self.width,
-                    self.height,
-                    &self.x0[start..end],
-                    &self.y0[start..end],
-                    maps,
-                );
+                kernels.vote(&mut slabs, &self.x0[start..end], &self.y0[start..end], maps);
                 start = end;
             }
-            for (p, slab) in slabs.chunks_exact_mut(pixels).take(planes).enumerate() {
+            for (p, slab) in votes.chunks_exact_mut(pixels).take(planes).enumerate() {
                 let plane = (self.first + group + p) as u16;
                 kernels.take_maximum(slab, &mut best, &mut index, plane);
             }

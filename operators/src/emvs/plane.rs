@@ -50,23 +50,14 @@ impl Kernels {
     }
 
     /// Votes the rays at `x0`, `y0` (plane-0 pixels) bilinearly into the first `maps.len()`
-    /// slabs of `slabs` (each `width x height` with width and height at least 2, row-major,
-    /// one after the other) at their positions under each plane's map; rays outside the
-    /// image vote nowhere. Each voxel adds its votes in ray order.
-    pub fn vote(
-        self,
-        slabs: &mut [f32],
-        width: usize,
-        height: usize,
-        x0: &[f32],
-        y0: &[f32],
-        maps: &[Affine],
-    ) {
+    /// slabs of `slabs` at their positions under each plane's map; rays outside the image
+    /// vote nowhere. Each voxel adds its votes in ray order.
+    pub fn vote(self, slabs: &mut Slabs, x0: &[f32], y0: &[f32], maps: &[Affine]) {
         match self {
-            Kernels::Portable => vote(slabs, width, height, x0, y0, maps),
+            Kernels::Portable => vote(slabs, x0, y0, maps),
             #[cfg(target_arch = "x86_64")]
             // SAFETY: `Avx2` is only chosen (`best`, `available`) when the CPU has AVX2.
-            Kernels::Avx2 => unsafe { super::plane_x86::vote(slabs, width, height, x0, y0, maps) },
+            Kernels::Avx2 => unsafe { super::plane_x86::vote(slabs, x0, y0, maps) },
         }
     }
 
@@ -113,24 +104,34 @@ pub fn bilinear(
     Some((yf as usize * width + xf as usize, weights))
 }
 
-/// Adds `weights` to the voxel at `base` of `slab`, its right, lower and lower-right
-/// neighbours (`base` is at most width - 2 and height - 2 in its slab).
-#[inline]
-pub fn scatter(slab: &mut [f32], base: usize, width: usize, weights: [f32; 4]) {
-    let cell = &mut slab[base..base + width + 2];
-    cell[0] += weights[0];
-    cell[1] += weights[1];
-    cell[width] += weights[2];
-    cell[width + 1] += weights[3];
+/// Slabs of votes, one per plane, one after the other, each `width x height` row-major
+/// (width and height at least 2).
+pub struct Slabs<'a> {
+    pub votes: &'a mut [f32],
+    pub width: usize,
+    pub height: usize,
 }
 
-fn vote(slabs: &mut [f32], width: usize, height: usize, x0: &[f32], y0: &[f32], maps: &[Affine]) {
-    let pixels = width * height;
-    let (wm, hm) = ((width - 1) as f32, (height - 1) as f32);
+impl Slabs<'_> {
+    /// Adds `weights` to the voxel at `base` of slab `plane`, its right, lower and
+    /// lower-right neighbours (`base` is at most width - 2 and height - 2 in its slab).
+    #[inline]
+    pub fn scatter(&mut self, plane: usize, base: usize, weights: [f32; 4]) {
+        let (w, start) = (self.width, plane * self.width * self.height + base);
+        let cell = &mut self.votes[start..start + w + 2];
+        cell[0] += weights[0];
+        cell[1] += weights[1];
+        cell[w] += weights[2];
+        cell[w + 1] += weights[3];
+    }
+}
+
+fn vote(slabs: &mut Slabs, x0: &[f32], y0: &[f32], maps: &[Affine]) {
+    let (wm, hm) = ((slabs.width - 1) as f32, (slabs.height - 1) as f32);
     for (&x, &y) in x0.iter().zip(y0) {
         for (p, &map) in maps.iter().enumerate() {
-            if let Some((base, weights)) = bilinear(x, y, map, width, wm, hm) {
-                scatter(slabs, p * pixels + base, width, weights);
+            if let Some((base, weights)) = bilinear(x, y, map, slabs.width, wm, hm) {
+                slabs.scatter(p, base, weights);
             }
         }
     }

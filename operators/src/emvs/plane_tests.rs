@@ -4,9 +4,19 @@
 use super::*;
 use crate::synthetic::Rng;
 
+const WIDTH: usize = 13;
+const HEIGHT: usize = 7;
+
+fn slabs(votes: &mut [f32]) -> Slabs<'_> {
+    Slabs {
+        votes,
+        width: WIDTH,
+        height: HEIGHT,
+    }
+}
+
 #[test]
 fn every_vote_kernel_gives_the_same_votes() {
-    let (width, height) = (13, 7);
     let mut rng = Rng::new(9);
     // Rays inside, on and beyond the bounds, and NaN.
     let mut x0: Vec<f32> = (0..203)
@@ -36,14 +46,14 @@ fn every_vote_kernel_gives_the_same_votes() {
             by: 0.0,
         },
     ];
-    let pixels = width * height;
+    let pixels = WIDTH * HEIGHT;
     let mut want = vec![0f32; maps.len() * pixels];
-    Kernels::Portable.vote(&mut want, width, height, &x0, &y0, &maps);
+    Kernels::Portable.vote(&mut slabs(&mut want), &x0, &y0, &maps);
     assert!(want[..pixels].iter().sum::<f32>() > 50.0);
     assert!(want[2 * pixels..].iter().all(|v| *v == 0.0));
     for kernels in Kernels::available() {
         let mut got = vec![0f32; maps.len() * pixels];
-        kernels.vote(&mut got, width, height, &x0, &y0, &maps);
+        kernels.vote(&mut slabs(&mut got), &x0, &y0, &maps);
         let bits = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&got), bits(&want), "{kernels:?}");
     }

@@ -6,7 +6,7 @@
 //! Why by hand: the compiler keeps the portable loop scalar, and its saturating `as`
 //! conversions cost a dozen instructions a ray.
 
-use super::plane::{Affine, RAY_LANES, scatter};
+use super::plane::{Affine, RAY_LANES, Slabs};
 use std::arch::x86_64::*;
 
 /// `Kernels::vote` on AVX2; rays beyond the last multiple of `RAY_LANES` are ignored (the
@@ -15,15 +15,8 @@ use std::arch::x86_64::*;
 /// # Safety
 /// The CPU must have AVX2.
 #[target_feature(enable = "avx2")]
-pub unsafe fn vote(
-    slabs: &mut [f32],
-    width: usize,
-    height: usize,
-    x0: &[f32],
-    y0: &[f32],
-    maps: &[Affine],
-) {
-    let pixels = width * height;
+pub unsafe fn vote(slabs: &mut Slabs, x0: &[f32], y0: &[f32], maps: &[Affine]) {
+    let (width, height) = (slabs.width, slabs.height);
     let zero = _mm256_setzero_ps();
     let one = _mm256_set1_ps(1.0);
     let wm = _mm256_set1_ps((width - 1) as f32);
@@ -68,12 +61,11 @@ pub unsafe fn vote(
                     base,
                 ))
             };
-            let offset = p * pixels;
             while lanes != 0 {
                 let l = lanes.trailing_zeros() as usize;
                 lanes &= lanes - 1;
                 let w = [weights[0][l], weights[1][l], weights[2][l], weights[3][l]];
-                scatter(slabs, offset + base[l] as usize, width, w);
+                slabs.scatter(p, base[l] as usize, w);
             }
         }
     }
