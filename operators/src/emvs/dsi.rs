@@ -72,7 +72,7 @@ fn undistort(camera: &CameraGeometry, xd: f64, yd: f64) -> [f64; 2] {
 ///
 /// Voting is deferred to `maxima`, which votes a few planes at a time: all rays into the
 /// planes' slabs of `width x height` votes, then their per-pixel maxima, then the next
-/// planes in the same slabs. The slabs (4 x 360 kB for 346 x 260) stay in L2 while the rays
+/// planes in the same slabs. The slabs (2 x 360 kB for 346 x 260) stay in L2 while the rays
 /// stream by, where the whole DSI (18 MB for half of 100 planes) would not; and each voxel
 /// still sums its votes in event order, so the result is the same as voting event by event.
 pub struct Dsi {

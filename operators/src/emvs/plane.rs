@@ -17,8 +17,10 @@ pub const RAY_LANES: usize = 8;
 
 /// Planes voted in one pass over the rays. Within a plane, consecutive rays (neighbouring
 /// pixels) often add to the same voxels, a chain of additions through memory; the planes'
-/// chains are independent, so the CPU overlaps them.
-pub const GROUP: usize = 4;
+/// chains are independent, so the CPU overlaps them. More planes' slabs no longer fit in L2
+/// with the rays and the maxima (share of two workers, DAVIS346, 100 planes: 1 plane
+/// 5.15 M ev/s, 2 planes 5.4, 4 planes 4.85, 8 planes 4.85).
+pub const GROUP: usize = 2;
 
 /// Which implementation of the kernels runs; all give the same bits.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -119,10 +121,15 @@ impl Slabs<'_> {
     pub fn scatter(&mut self, plane: usize, base: usize, weights: [f32; 4]) {
         let (w, start) = (self.width, plane * self.width * self.height + base);
         let cell = &mut self.votes[start..start + w + 2];
-        cell[0] += weights[0];
-        cell[1] += weights[1];
-        cell[w] += weights[2];
-        cell[w + 1] += weights[3];
+        for (i, weight) in [0, 1, w, w + 1].into_iter().zip(weights) {
+            let voxel = &mut cell[i];
+            // One f32 at a time. The compiler would otherwise add the left and right voxels
+            // as one 8-byte pair, and a pair half over the previous ray's pair (a ray one
+            // pixel to the right) cannot take its value from the pending store: the load
+            // waits until that store has reached the cache.
+            // SAFETY: `voxel` is a valid, aligned, exclusive reference.
+            unsafe { std::ptr::write_volatile(voxel, std::ptr::read_volatile(voxel) + weight) }
+        }
     }
 }
 
