@@ -44,7 +44,11 @@ trait Vector: Copy {
     unsafe fn gt8(a: Self, b: Self) -> Self;
     unsafe fn sub8(a: Self, b: Self) -> Self;
     unsafe fn sum32(v: Self) -> i32;
-    unsafe fn sum8(v: Self) -> i32;
+    /// Wrapping i8 `a + b`.
+    unsafe fn add8(a: Self, b: Self) -> Self;
+    /// How many of the byte sums of `c1`, `c2`, `c3` (each below 2^16) are below `n`
+    /// (`n` < 2^15).
+    unsafe fn below3(c1: Self, c2: Self, c3: Self, n: i32) -> u32;
 }
 
 /// The impl of one width: each operation is one intrinsic, named for SSE2 (`_mm_`) or AVX2
@@ -53,7 +57,7 @@ macro_rules! vector {
     ($t:ty, $feature:literal, $lanes:expr, $load:ident, $set32:ident, $set16:ident, $set8:ident, $gt32:ident,
      $sub32:ident, $add32:ident, $and:ident, $andnot:ident, $or:ident, $packs:ident,
      $packus:ident, $xor:ident, $srli:ident, $subs:ident, $adds:ident, $sub16:ident,
-     $gt8:ident, $sub8:ident, $fold:expr, $sad:expr) => {
+     $gt8:ident, $sub8:ident, $add8:ident, $slli64:ident, $fold:expr, $sad:expr) => {
         impl Vector for $t {
             const U32: usize = $lanes;
             #[inline]
@@ -150,8 +154,19 @@ macro_rules! vector {
             }
             #[inline]
             #[target_feature(enable = $feature)]
-            unsafe fn sum8(v: Self) -> i32 {
-                fold_u64($fold($sad(v)))
+            unsafe fn add8(a: Self, b: Self) -> Self {
+                $add8(a, b)
+            }
+            #[inline]
+            #[target_feature(enable = $feature)]
+            unsafe fn below3(c1: Self, c2: Self, c3: Self, n: i32) -> u32 {
+                // The three sums side by side in 16-bit fields of the u64 lanes, one fold
+                // for all three, one compare.
+                let fields = $or(
+                    $or($sad(c1), $slli64::<16>($sad(c2))),
+                    $slli64::<32>($sad(c3)),
+                );
+                below_fields(fold_u64($fold(fields)), n)
             }
         }
     };
@@ -166,11 +181,20 @@ fn fold_i32(s: __m128i) -> i32 {
     _mm_cvtsi128_si32(s)
 }
 
-/// Sum of two u64 lanes holding small counts.
+/// The sum of two u64 lanes (no carries cross 32 bits) in the low lane.
 #[inline]
 #[target_feature(enable = "sse2")]
-fn fold_u64(s: __m128i) -> i32 {
-    _mm_cvtsi128_si32(s) + _mm_cvtsi128_si32(_mm_shuffle_epi32::<0b10>(s))
+fn fold_u64(s: __m128i) -> __m128i {
+    _mm_add_epi32(s, _mm_shuffle_epi32::<0b01_00_11_10>(s))
+}
+
+/// How many of the three 16-bit fields in the low lane of `fields` are below `n`.
+#[inline]
+#[target_feature(enable = "sse2")]
+fn below_fields(fields: __m128i, n: i32) -> u32 {
+    // Two mask bits a field.
+    let mask = _mm_movemask_epi8(_mm_cmpgt_epi16(_mm_set1_epi16(n as i16), fields)) as u32;
+    (mask & 1) + (mask >> 2 & 1) + (mask >> 4 & 1)
 }
 
 vector!(
@@ -196,6 +220,8 @@ vector!(
     _mm_sub_epi16,
     _mm_cmpgt_epi8,
     _mm_sub_epi8,
+    _mm_add_epi8,
+    _mm_slli_epi64,
     |v: __m128i| v,
     |v: __m128i| _mm_sad_epu8(v, _mm_setzero_si128())
 );
@@ -222,6 +248,8 @@ vector!(
     _mm256_sub_epi16,
     _mm256_cmpgt_epi8,
     _mm256_sub_epi8,
+    _mm256_add_epi8,
+    _mm256_slli_epi64,
     |v: __m256i| _mm_add_epi32(_mm256_castsi256_si128(v), _mm256_extracti128_si256::<1>(v)),
     |v: __m256i| _mm256_sad_epu8(v, _mm256_setzero_si256())
 );
@@ -263,8 +291,13 @@ unsafe fn search_bytes<V: Vector>(bytes: &[V; MAX_BYTES], count: usize, n: i32, 
         let mut shift = bits.next_multiple_of(2);
         while shift > 0 {
             shift -= 2;
-            let probe = |k: u32| V::splat8(((prefix | (k << shift)) as u8 ^ 0x80) as i8);
-            let (p1, p2, p3) = (probe(1), probe(2), probe(3));
+            // Probes prefix | k << shift, k = 1, 2, 3, biased: prefix's bits below `shift`
+            // are 0 and the bias (^ 0x80) is + 0x80 mod 256, so they are a biased base
+            // plus k steps in wrapping byte arithmetic. One broadcast depends on `prefix`.
+            let step = V::splat8((1u32 << shift) as u8 as i8);
+            let p1 = V::add8(V::splat8((prefix as u8 ^ 0x80) as i8), step);
+            let p2 = V::add8(p1, step);
+            let p3 = V::add8(p2, step);
             let zero = V::splat8(0);
             let (mut c1, mut c2, mut c3) = (zero, zero, zero);
             for &b in &bytes[..count] {
@@ -272,8 +305,7 @@ unsafe fn search_bytes<V: Vector>(bytes: &[V; MAX_BYTES], count: usize, n: i32, 
                 c2 = V::sub8(c2, V::gt8(p2, b));
                 c3 = V::sub8(c3, V::gt8(p3, b));
             }
-            let below = |c: V| (V::sum8(c) < n) as u32;
-            prefix |= (below(c1) + below(c2) + below(c3)) << shift;
+            prefix |= V::below3(c1, c2, c3, n) << shift;
         }
         prefix
     }
