@@ -180,9 +180,9 @@ impl Kernels {
             Kernels::Portable => portable::moments(rows, sobel),
             // SAFETY (all): as in `nth_newest`.
             #[cfg(target_arch = "x86_64")]
-            Kernels::Sse2 => unsafe { x86::sse2::moments(rows, sobel) },
+            Kernels::Sse2 => unsafe { x86::moments_sse2(rows, sobel) },
             #[cfg(target_arch = "x86_64")]
-            Kernels::Avx | Kernels::Avx2 => unsafe { x86::avx::moments(rows, sobel) },
+            Kernels::Avx | Kernels::Avx2 => unsafe { x86::moments_avx(rows, sobel) },
         }
     }
 }
