@@ -46,9 +46,11 @@ trait Vector: Copy {
     unsafe fn sum32(v: Self) -> i32;
     /// Wrapping i8 `a + b`.
     unsafe fn add8(a: Self, b: Self) -> Self;
-    /// How many of the byte sums of `c1`, `c2`, `c3` (each below 2^16) are below `n`
-    /// (`n` < 2^15).
-    unsafe fn below3(c1: Self, c2: Self, c3: Self, n: i32) -> u32;
+    /// `base` plus `step` once for each of the byte sums of `c1`, `c2`, `c3` (each below
+    /// 2^16) that is below `n` (`n` < 2^15), in wrapping byte arithmetic.
+    unsafe fn advance(base: Self, step: Self, c1: Self, c2: Self, c3: Self, n: i32) -> Self;
+    /// Byte lane 0.
+    unsafe fn byte0(v: Self) -> u8;
 }
 
 /// The impl of one width: each operation is one intrinsic, named for SSE2 (`_mm_`) or AVX2
@@ -57,7 +59,8 @@ macro_rules! vector {
     ($t:ty, $feature:literal, $lanes:expr, $load:ident, $set32:ident, $set16:ident, $set8:ident, $gt32:ident,
      $sub32:ident, $add32:ident, $and:ident, $andnot:ident, $or:ident, $packs:ident,
      $packus:ident, $xor:ident, $srli:ident, $subs:ident, $adds:ident, $sub16:ident,
-     $gt8:ident, $sub8:ident, $add8:ident, $slli64:ident, $fold:expr, $sad:expr) => {
+     $gt8:ident, $sub8:ident, $add8:ident, $slli64:ident, $fold:expr, $sad:expr,
+     $low:expr, $splat_lane16:expr) => {
         impl Vector for $t {
             const U32: usize = $lanes;
             #[inline]
@@ -159,14 +162,36 @@ macro_rules! vector {
             }
             #[inline]
             #[target_feature(enable = $feature)]
-            unsafe fn below3(c1: Self, c2: Self, c3: Self, n: i32) -> u32 {
+            unsafe fn advance(
+                base: Self,
+                step: Self,
+                c1: Self,
+                c2: Self,
+                c3: Self,
+                n: i32,
+            ) -> Self {
                 // The three sums side by side in 16-bit fields of the u64 lanes, one fold
-                // for all three, one compare.
+                // for all three, one compare; the masks stay in vectors (a detour through
+                // a general register would lengthen the chain of dependent passes).
                 let fields = $or(
                     $or($sad(c1), $slli64::<16>($sad(c2))),
                     $slli64::<32>($sad(c3)),
                 );
-                below_fields(fold_u64($fold(fields)), n)
+                let folded = fold_u64($fold(fields));
+                let below = _mm_cmpgt_epi16(_mm_set1_epi16(n as i16), folded);
+                let steps = |mask: __m128i| $and($splat_lane16(mask), step);
+                $add8(
+                    $add8(base, steps(below)),
+                    $add8(
+                        steps(_mm_srli_si128::<2>(below)),
+                        steps(_mm_srli_si128::<4>(below)),
+                    ),
+                )
+            }
+            #[inline]
+            #[target_feature(enable = $feature)]
+            unsafe fn byte0(v: Self) -> u8 {
+                _mm_cvtsi128_si32($low(v)) as u8
             }
         }
     };
@@ -186,15 +211,6 @@ fn fold_i32(s: __m128i) -> i32 {
 #[target_feature(enable = "sse2")]
 fn fold_u64(s: __m128i) -> __m128i {
     _mm_add_epi32(s, _mm_shuffle_epi32::<0b01_00_11_10>(s))
-}
-
-/// How many of the three 16-bit fields in the low lane of `fields` are below `n`.
-#[inline]
-#[target_feature(enable = "sse2")]
-fn below_fields(fields: __m128i, n: i32) -> u32 {
-    // Two mask bits a field.
-    let mask = _mm_movemask_epi8(_mm_cmpgt_epi16(_mm_set1_epi16(n as i16), fields)) as u32;
-    (mask & 1) + (mask >> 2 & 1) + (mask >> 4 & 1)
 }
 
 vector!(
@@ -223,7 +239,9 @@ vector!(
     _mm_add_epi8,
     _mm_slli_epi64,
     |v: __m128i| v,
-    |v: __m128i| _mm_sad_epu8(v, _mm_setzero_si128())
+    |v: __m128i| _mm_sad_epu8(v, _mm_setzero_si128()),
+    |v: __m128i| v,
+    |m: __m128i| _mm_shuffle_epi32::<0>(_mm_shufflelo_epi16::<0>(m))
 );
 vector!(
     __m256i,
@@ -251,7 +269,9 @@ vector!(
     _mm256_add_epi8,
     _mm256_slli_epi64,
     |v: __m256i| _mm_add_epi32(_mm256_castsi256_si128(v), _mm256_extracti128_si256::<1>(v)),
-    |v: __m256i| _mm256_sad_epu8(v, _mm256_setzero_si256())
+    |v: __m256i| _mm256_sad_epu8(v, _mm256_setzero_si256()),
+    |v: __m256i| _mm256_castsi256_si128(v),
+    |m: __m128i| _mm256_broadcastw_epi16(m)
 );
 
 /// Vectors of u32, u16 and byte lanes for the 80 lanes at the narrowest width (128 bits).
@@ -287,15 +307,16 @@ unsafe fn biased_bytes<V: Vector>(
 #[inline(always)]
 unsafe fn search_bytes<V: Vector>(bytes: &[V; MAX_BYTES], count: usize, n: i32, bits: u32) -> u32 {
     unsafe {
-        let mut prefix = 0u32;
+        // The prefix found so far, biased (^ 0x80), in every byte lane.
+        let mut base = V::splat8(i8::MIN);
         let mut shift = bits.next_multiple_of(2);
         while shift > 0 {
             shift -= 2;
             // Probes prefix | k << shift, k = 1, 2, 3, biased: prefix's bits below `shift`
-            // are 0 and the bias (^ 0x80) is + 0x80 mod 256, so they are a biased base
-            // plus k steps in wrapping byte arithmetic. One broadcast depends on `prefix`.
+            // are 0 and the bias is + 0x80 mod 256, so they are the biased prefix plus k
+            // steps in wrapping byte arithmetic.
             let step = V::splat8((1u32 << shift) as u8 as i8);
-            let p1 = V::add8(V::splat8((prefix as u8 ^ 0x80) as i8), step);
+            let p1 = V::add8(base, step);
             let p2 = V::add8(p1, step);
             let p3 = V::add8(p2, step);
             let zero = V::splat8(0);
@@ -305,9 +326,9 @@ unsafe fn search_bytes<V: Vector>(bytes: &[V; MAX_BYTES], count: usize, n: i32, 
                 c2 = V::sub8(c2, V::gt8(p2, b));
                 c3 = V::sub8(c3, V::gt8(p3, b));
             }
-            prefix |= V::below3(c1, c2, c3, n) << shift;
+            base = V::advance(base, step, c1, c2, c3, n);
         }
-        prefix
+        (V::byte0(base) ^ 0x80) as u32
     }
 }
 
