@@ -19,7 +19,7 @@ use super::super::kinematics::Joints;
 use super::super::pbvs::{PbvsCore, speedj};
 use super::outline::Outline;
 use super::params::Params;
-use super::target::{Candidates, OrientationHistogram, Track, extent};
+use super::target::{Candidates, OrientationHistogram, REACH, Track, extent};
 use flowgrasp_engine::payload::{
     ArmCommand, Cluster, Command, GraspPlan, GripperCommand, ObjectEstimate, Pose, Record,
     RobotState,
@@ -400,6 +400,10 @@ impl Sequencer {
             return;
         };
         let Some(track) = &mut self.track else { return };
+        let k = camera.intrinsics;
+        if (track.pixel[0] - k.cx).hypot(track.pixel[1] - k.cy) <= CENTRAL_PX {
+            track.widen(clusters, self.p.gate_px);
+        }
         let Some((centre, events)) =
             track.update(clusters, self.p.gate_px, self.p.mask_margin_px, self.now)
         else {
@@ -588,9 +592,8 @@ impl Sequencer {
                 continue;
             }
             self.record(serde_json::json!({"type": "target", "t": self.now, "object": self.started, "pixel": centroid, "xy": xy, "top": top, "short_cm": short_m * 100.0, "long_cm": major * depth / camera.intrinsics.fx * 100.0}));
-            // The target's reach in the image: half its diagonal, with a margin (the spans
-            // are 5..95 percentiles), never under the gate.
-            let radius = (0.55 * major.hypot(minor)).max(self.p.gate_px);
+            // The target's reach in the image, never under the gate.
+            let radius = (REACH * major.hypot(minor)).max(self.p.gate_px);
             self.track =
                 Some(Track::new(centroid, self.now, self.p.corner_span_us).with_radius(radius));
             // The axis comes from the servo's outlines only: the slosh windows' clusters hold

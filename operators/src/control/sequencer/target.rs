@@ -207,6 +207,10 @@ impl OrientationHistogram {
 /// little behind the object while the camera moves).
 const EVENT_RADIUS: f64 = 1.25;
 
+/// A target's reach in the image: this fraction of the diagonal of its extent (half, with
+/// a margin, since the spans are 5..95 percentiles).
+pub const REACH: f64 = 0.55;
+
 /// The target while servoing: its last position in the image and the corners that fell in
 /// its mask lately.
 #[derive(Clone, Debug)]
@@ -219,6 +223,8 @@ pub struct Track {
     /// The target's half diagonal in the image, pixels (from its extent when selected):
     /// clusters and events farther from the track belong to other objects.
     pub radius_px: Option<f64>,
+    /// Whether `widen` has measured the target in the middle of the image.
+    widened: bool,
 }
 
 impl Track {
@@ -230,6 +236,7 @@ impl Track {
             corners: Vec::new(),
             span_us,
             radius_px: None,
+            widened: false,
         }
     }
 
@@ -237,6 +244,42 @@ impl Track {
     pub fn with_radius(mut self, radius_px: f64) -> Self {
         self.radius_px = (radius_px.is_finite() && radius_px > 0.0).then_some(radius_px);
         self
+    }
+
+    /// The cluster nearest to the track, if within `gate_px`.
+    fn nearest<'a>(&self, clusters: &'a [Cluster], gate_px: f64) -> Option<&'a Cluster> {
+        let (d, nearest) = clusters
+            .iter()
+            .filter(|c| c.events.len() >= 10)
+            .map(|c| {
+                (
+                    (c.centroid[0] - self.pixel[0]).hypot(c.centroid[1] - self.pixel[1]),
+                    c,
+                )
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0))?;
+        (d <= gate_px).then_some(nearest)
+    }
+
+    /// Widens the target's reach once to half the diagonal of the nearest cluster (with the
+    /// selection's margin), if that is larger. A target first
+    /// seen at the image's edge was cut off there: its reach from that view is too short,
+    /// the track then takes in only the middles of its long sides, which look alike wherever
+    /// along them the track sits, and the servo centred the 15 cm box 3 cm off (sizes,
+    /// seed 1). Called once the target is in the middle of the image, wholly in view.
+    pub fn widen(&mut self, clusters: &[Cluster], gate_px: f64) {
+        if self.widened {
+            return;
+        }
+        let Some(x) = self
+            .nearest(clusters, gate_px)
+            .and_then(|c| extent(&c.events))
+        else {
+            return;
+        };
+        let reach = REACH * x.major.hypot(x.minor);
+        self.radius_px = self.radius_px.map(|r| r.max(reach));
+        self.widened = true;
     }
 
     /// Gathers the clusters of the target: the one nearest to the track within `gate_px`
@@ -251,19 +294,7 @@ impl Track {
         margin: f64,
         now: u64,
     ) -> Option<([f64; 2], Vec<Event>)> {
-        let (d, nearest) = clusters
-            .iter()
-            .filter(|c| c.events.len() >= 10)
-            .map(|c| {
-                (
-                    (c.centroid[0] - self.pixel[0]).hypot(c.centroid[1] - self.pixel[1]),
-                    c,
-                )
-            })
-            .min_by(|a, b| a.0.total_cmp(&b.0))?;
-        if d > gate_px {
-            return None;
-        }
+        let nearest = self.nearest(clusters, gate_px)?;
         // Without a size, the last mask says what belongs to the target; with one, the
         // distance from the track does: a mask that takes in a neighbour's cluster once grows
         // over it for good (its events widen the next mask), biasing centroid and axis.
@@ -509,6 +540,28 @@ mod tests {
         assert!((centre[0] - 100.0).abs() < 1.0 && (centre[1] - 100.0).abs() < 1.0);
         let x = extent(&events).expect("extent");
         assert!(x.angle.abs() < 0.05, "principal axis {}", x.angle);
+    }
+
+    #[test]
+    fn a_track_selected_from_a_cut_off_view_widens_once_to_the_whole_target() {
+        // A 90 x 60 box seen whole; the selection saw a piece of it (reach 30 px: the
+        // middles of the long sides only).
+        let whole = outline_cluster(1, 100.0, 100.0, 90.0, 60.0);
+        let mut t = Track::new([100.0, 100.0], 0, 50_000).with_radius(30.0);
+        let (_, cut) = t
+            .update(std::slice::from_ref(&whole), 30.0, 3.0, 10)
+            .expect("tracked");
+        assert!(cut.len() < whole.events.len() / 2, "{} events", cut.len());
+        t.widen(std::slice::from_ref(&whole), 30.0);
+        let reach = t.radius_px.expect("radius");
+        assert!(reach > 45.0 && reach < 60.0, "reach {reach}");
+        let (_, all) = t
+            .update(std::slice::from_ref(&whole), 30.0, 3.0, 20)
+            .expect("tracked");
+        assert_eq!(all.len(), whole.events.len());
+        // Once only: a larger cluster later (a neighbour merged in) does not widen it again.
+        t.widen(&[outline_cluster(1, 100.0, 100.0, 200.0, 150.0)], 30.0);
+        assert_eq!(t.radius_px, Some(reach));
     }
 
     #[test]
