@@ -552,21 +552,6 @@ impl Sequencer {
         let cam = camera_pose(&camera, &tcp);
         let seen = self.candidates.sorted(self.p.min_seen);
         self.candidates = Candidates::default();
-        // Where every candidate lies on the table: a target's reach stops halfway to the
-        // nearest other one.
-        let places: Vec<[f64; 2]> = seen
-            .iter()
-            .filter_map(|c| {
-                let p = pixel_on_plane(
-                    &camera,
-                    &cam,
-                    c.centroid[0],
-                    c.centroid[1],
-                    self.p.default_top_m,
-                )?;
-                Some([p.x, p.y])
-            })
-            .collect();
         for c in seen {
             let (major, minor) = (c.major(), c.minor());
             let centroid = c.centroid;
@@ -607,22 +592,10 @@ impl Sequencer {
                 continue;
             }
             self.record(serde_json::json!({"type": "target", "t": self.now, "object": self.started, "pixel": centroid, "xy": xy, "top": top, "short_cm": short_m * 100.0, "long_cm": major * depth / camera.intrinsics.fx * 100.0}));
-            // The target's reach in the image, never under the gate; when widened, at most
-            // halfway to the nearest other candidate (in the image from the servo's height).
+            // The target's reach in the image, never under the gate.
             let radius = (REACH * major.hypot(minor)).max(self.p.gate_px);
-            let halfway_px = places
-                .iter()
-                .map(|p| (p[0] - xy[0]).hypot(p[1] - xy[1]))
-                .filter(|d| *d > 0.02)
-                .fold(f64::INFINITY, f64::min)
-                * 0.5
-                * camera.intrinsics.fx
-                / (cam.translation.z - top).max(0.05);
-            self.track = Some(
-                Track::new(centroid, self.now, self.p.corner_span_us)
-                    .with_radius(radius)
-                    .with_max_reach(halfway_px),
-            );
+            self.track =
+                Some(Track::new(centroid, self.now, self.p.corner_span_us).with_radius(radius));
             // The axis comes from the servo's outlines only: the slosh windows' clusters hold
             // parts of outlines and table texture, their axes scatter (see `outline`).
             self.hist = OrientationHistogram::default();

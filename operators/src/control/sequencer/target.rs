@@ -225,8 +225,6 @@ pub struct Track {
     pub radius_px: Option<f64>,
     /// Whether `widen` has measured the target in the middle of the image.
     widened: bool,
-    /// `widen` reaches no farther (a cluster there may hold a neighbour's edges).
-    max_reach_px: f64,
 }
 
 impl Track {
@@ -239,7 +237,6 @@ impl Track {
             span_us,
             radius_px: None,
             widened: false,
-            max_reach_px: f64::INFINITY,
         }
     }
 
@@ -264,14 +261,6 @@ impl Track {
         (d <= gate_px).then_some(nearest)
     }
 
-    /// Bounds how far `widen` may reach, pixels (NaN: no bound).
-    pub fn with_max_reach(mut self, max_reach_px: f64) -> Self {
-        if !max_reach_px.is_nan() {
-            self.max_reach_px = max_reach_px;
-        }
-        self
-    }
-
     /// Widens the target's reach once to half the diagonal of the nearest cluster (with the
     /// selection's margin), if that is larger. A target first
     /// seen at the image's edge was cut off there: its reach from that view is too short,
@@ -288,7 +277,7 @@ impl Track {
         else {
             return;
         };
-        let reach = (REACH * x.major.hypot(x.minor)).min(self.max_reach_px);
+        let reach = REACH * x.major.hypot(x.minor);
         self.radius_px = self.radius_px.map(|r| r.max(reach));
         self.widened = true;
     }
@@ -573,17 +562,6 @@ mod tests {
         // Once only: a larger cluster later (a neighbour merged in) does not widen it again.
         t.widen(&[outline_cluster(1, 100.0, 100.0, 200.0, 150.0)], 30.0);
         assert_eq!(t.radius_px, Some(reach));
-        // Bounded: no farther than allowed (halfway to a neighbour), never narrower.
-        let mut t = Track::new([100.0, 100.0], 0, 50_000)
-            .with_radius(30.0)
-            .with_max_reach(40.0);
-        t.widen(std::slice::from_ref(&whole), 30.0);
-        assert_eq!(t.radius_px, Some(40.0));
-        let mut t = Track::new([100.0, 100.0], 0, 50_000)
-            .with_radius(30.0)
-            .with_max_reach(20.0);
-        t.widen(std::slice::from_ref(&whole), 30.0);
-        assert_eq!(t.radius_px, Some(30.0));
     }
 
     #[test]
