@@ -153,6 +153,11 @@ fn scan_direction(model_based: bool, fraction: f64) -> nalgebra::Vector3<f64> {
     }
 }
 
+/// Whether an image point lies within `CENTRAL_PX` of the principal point.
+fn central(k: &flowgrasp_engine::camera::Intrinsics, pixel: [f64; 2]) -> bool {
+    (pixel[0] - k.cx).hypot(pixel[1] - k.cy) <= CENTRAL_PX
+}
+
 fn near(a: [f64; 2], b: [f64; 2], r: f64) -> bool {
     (a[0] - b[0]).hypot(a[1] - b[1]) < r
 }
@@ -401,7 +406,7 @@ impl Sequencer {
         };
         let Some(track) = &mut self.track else { return };
         let k = camera.intrinsics;
-        if (track.pixel[0] - k.cx).hypot(track.pixel[1] - k.cy) <= CENTRAL_PX {
+        if central(&k, track.pixel) {
             track.widen(clusters, self.p.gate_px);
         }
         let Some((centre, events)) =
@@ -419,20 +424,24 @@ impl Sequencer {
         ];
         track.pixel = pixel;
         // Orientation samples only near the image centre: off-centre, the camera sees the
-        // object's side faces, whose edges skew the PCA by a few degrees. The PCA is over the
-        // outline of the last dither circle, and only once the translation has converged or
-        // moves slower than the dither (a straight motion hides the edges parallel to it).
+        // object's side faces, whose edges skew the axis by a few degrees. Each sample is the
+        // rectangle around the outline of the last dither circle, fitted only once the
+        // translation has converged or moves slower than the dither (a straight motion hides
+        // the edges parallel to it).
         let (tw, _) = self.servo_twist;
-        let k = camera.intrinsics;
-        let central = (pixel[0] - k.cx).hypot(pixel[1] - k.cy) <= CENTRAL_PX;
-        if central {
+        if central(&k, pixel) {
             self.outline.add(&events, pixel, self.now);
         } else {
             self.outline.clear();
         }
         let settled =
             self.evs.stage() != EvsStage::Translate || tw[0].hypot(tw[1]) < self.p.dither_speed;
-        if let Some(x) = self.outline.extent(self.now).filter(|_| settled) {
+        let fitted = if settled {
+            self.outline.extent(self.now)
+        } else {
+            None
+        };
+        if let Some(x) = fitted {
             self.hist.add(image_angle_to_world_yaw(&cam, x.angle));
         }
         let axis = self.hist.robust().filter(|_| self.hist.count() >= 5);
@@ -465,9 +474,7 @@ impl Sequencer {
             // The short side as seen now, centred and whole, if larger than at selection
             // (where the object may have lain at the image's edge): the preshape opening
             // comes from it, and one too small lands the fingers on the object.
-            let seen_short = self
-                .outline
-                .extent(self.now)
+            let seen_short = fitted
                 .or_else(|| extent(&events))
                 .map(|x| x.minor * (cam.translation.z - top).max(0.05) / k.fx)
                 .filter(|s| s.is_finite())

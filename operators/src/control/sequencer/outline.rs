@@ -11,7 +11,7 @@
 //! whatever its aspect ratio; its variance along an axis changes only by (W^2 - H^2) phi^2.
 
 use super::super::geometry::wrap_half_pi;
-use super::target::Extent;
+use super::target::{Extent, percentile_span};
 use flowgrasp_engine::Event;
 use std::collections::VecDeque;
 
@@ -72,13 +72,12 @@ impl Outline {
 /// Coarse search step over the quarter turn, and the refined step, degrees.
 const COARSE_STEP_DEG: f64 = 3.0;
 const FINE_STEP_DEG: f64 = 0.25;
-/// The spans are these percentiles, so stray events (texture, noise) do not widen the box.
-const SPAN_PERCENTILES: (f64, f64) = (0.05, 0.95);
 /// At most this many points are fitted: a bounded cost per window (one circle of the boxes
 /// of the `sizes` scene holds 50 to 1 200 events).
 const MAX_POINTS: usize = 800;
 
-/// Robust spans of the points along `deg` and across it (scratch buffers reused).
+/// Robust (5th..95th percentile) spans of the points along `deg` and across it, so stray
+/// events (texture, noise) do not widen the box; scratch buffers reused.
 fn spans(points: &[[f64; 2]], deg: f64, a: &mut Vec<f64>, b: &mut Vec<f64>) -> (f64, f64) {
     let (s, c) = deg.to_radians().sin_cos();
     a.clear();
@@ -88,17 +87,6 @@ fn spans(points: &[[f64; 2]], deg: f64, a: &mut Vec<f64>, b: &mut Vec<f64>) -> (
         b.push(-p[0] * s + p[1] * c);
     }
     (percentile_span(a), percentile_span(b))
-}
-
-/// The span between the two percentiles; `v` holds at least 10 values (so lo < hi).
-fn percentile_span(v: &mut [f64]) -> f64 {
-    let n = v.len() as f64;
-    let hi_i = ((n * SPAN_PERCENTILES.1) as usize).min(v.len() - 1);
-    let lo_i = (n * SPAN_PERCENTILES.0) as usize;
-    let hi = *v.select_nth_unstable_by(hi_i, f64::total_cmp).1;
-    // Everything before hi_i is now <= hi.
-    let lo = *v[..hi_i].select_nth_unstable_by(lo_i, f64::total_cmp).1;
-    hi - lo
 }
 
 /// The angle (degrees) of the smallest-area rectangle among `degs`, with its spans.

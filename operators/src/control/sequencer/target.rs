@@ -55,18 +55,23 @@ pub fn extent_of(points: &[[f64; 2]]) -> Option<Extent> {
         .iter()
         .map(|p| -(p[0] - mx) * s + (p[1] - my) * c)
         .collect();
-    let span = |v: &mut Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        let lo = v[(v.len() as f64 * 0.05) as usize];
-        let hi = v[((v.len() as f64 * 0.95) as usize).min(v.len() - 1)];
-        hi - lo
-    };
     Some(Extent {
         centroid: [mx, my],
         angle,
-        major: span(&mut a),
-        minor: span(&mut b),
+        major: percentile_span(&mut a),
+        minor: percentile_span(&mut b),
     })
+}
+
+/// The 5th..95th percentile span of at least 10 values (so lo < hi); reorders `v`.
+pub fn percentile_span(v: &mut [f64]) -> f64 {
+    let n = v.len() as f64;
+    let hi_i = ((n * 0.95) as usize).min(v.len() - 1);
+    let lo_i = (n * 0.05) as usize;
+    let hi = *v.select_nth_unstable_by(hi_i, f64::total_cmp).1;
+    // Everything before hi_i is now <= hi.
+    let lo = *v[..hi_i].select_nth_unstable_by(lo_i, f64::total_cmp).1;
+    hi - lo
 }
 
 /// An object seen while sloshing: mean centroid over the windows it was seen in, and the
