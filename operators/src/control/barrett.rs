@@ -16,9 +16,15 @@ pub struct HandConfig {
     /// Distance between the moving fingers and the thumb when open, metres (BH8 opening).
     pub finger_distance: f64,
     /// Clearance on each side of the object while the hand descends, metres: the preshape
-    /// opens the fingers to the short side plus twice this, not wider, so that they pass
-    /// between the target and its neighbours.
+    /// opens the fingers to the short side plus twice this and their thickness, not wider,
+    /// so that they pass between the target and its neighbours.
     pub clearance: f64,
+    /// Radius of a finger, metres: the opening is measured between the fingers' axes, so
+    /// each side's gap to the object is the clearance only once the radius is added. (With
+    /// the 3 cm clearance alone, the BH8's 1.25 cm fingers left 1.75 cm: the octahedron-8,
+    /// whose slope turned from the light is as dark as the table, was seen 7.6 cm wide
+    /// instead of 10 and centred 1.27 cm off, and the fingers landed on it: shapes, seed 5.)
+    pub finger_radius: f64,
     /// Height of the grasp plane as a fraction of the object's height.
     pub height_fraction: f64,
     /// Lowest TCP height allowed (the fingertips above the table), metres.
@@ -30,6 +36,7 @@ impl Default for HandConfig {
         HandConfig {
             finger_distance: 0.30,
             clearance: 0.03,
+            finger_radius: 0.0125,
             height_fraction: 0.5,
             min_height: 0.03,
         }
@@ -76,7 +83,8 @@ pub fn plan(
         object,
         pose: tcp_down(centre[0], centre[1], z, yaw),
         spread: 0.0,
-        aperture: needed,
+        // The clearance between the fingers' surfaces and the object, as far as the hand opens.
+        aperture: (needed + 2.0 * hand.finger_radius).min(hand.finger_distance),
     })
 }
 
@@ -130,6 +138,12 @@ pub fn hand_params() -> Vec<ParamSpec> {
             "grasp plane height as a fraction of the object's height",
         )
         .range(0.05, 1.0),
+        ParamSpec::float(
+            "finger_radius",
+            d.finger_radius,
+            "radius of a finger: the preshape opening adds it on each side, metres",
+        )
+        .range(0.0, 0.1),
         ParamSpec::float("min_height", d.min_height, "lowest TCP height, metres").range(0.0, 1.0),
     ]
 }
@@ -238,8 +252,8 @@ mod tests {
         );
         assert!((p.pose.translation.z - 0.05).abs() < 1e-12);
         assert_eq!(p.object, 2);
-        // Preshape: the 10 cm side plus 3 cm on each side.
-        assert!((p.aperture - 0.16).abs() < 1e-12, "{}", p.aperture);
+        // Preshape: the 10 cm side plus 3 cm of clearance and a 1.25 cm finger on each side.
+        assert!((p.aperture - 0.185).abs() < 1e-12, "{}", p.aperture);
         // A box whose long side is y: the axis is y, the hand closes along x.
         let p = plan_object(
             &HandConfig::default(),
@@ -270,6 +284,21 @@ mod tests {
         )
         .unwrap_err();
         assert!(err.contains("non-finite"));
+    }
+
+    #[test]
+    fn the_preshape_opens_the_clearance_beside_the_fingers_as_far_as_the_hand_opens() {
+        let hand = HandConfig::default();
+        let opening = |short: f64| {
+            plan(&hand, 1, [0.7, 0.0], 0.1, 0.0, short, 0.0)
+                .expect("fits")
+                .aperture
+        };
+        // 7 cm: 7 + 2 x (3 + 1.25) cm between the fingers' axes.
+        assert!((opening(0.07) - 0.155).abs() < 1e-12);
+        // 23 cm fits with 3 cm clearance (29 cm of 30), the fingers' radius no longer: the
+        // hand opens fully.
+        assert_eq!(opening(0.23), hand.finger_distance);
     }
 
     #[test]
