@@ -415,7 +415,7 @@ impl Sequencer {
             return;
         };
         let cam = camera_pose(&camera, &tcp);
-        let raw = track.robust_centroid(centre, self.p.min_corners);
+        let raw = track.robust_centroid(centre, self.p.min_corners, self.p.corner_weight);
         // Exponential smoothing of the centroid: the edges that fire change with the motion.
         let s = self.p.smoothing;
         let pixel = [

@@ -21,6 +21,7 @@ pub struct Params {
     pub gate_px: f64,
     pub mask_margin_px: f64,
     pub min_corners: usize,
+    pub corner_weight: f64,
     pub corner_span_us: u64,
     pub hold_s: f64,
     pub move_speed: f64,
@@ -113,6 +114,17 @@ pub fn params() -> Vec<ParamSpec> {
             "corners needed for the robust centroid (else the cluster centroid)",
         )
         .range(1.0, 1e6),
+        // 0 by default: over the shapes scene (5 seeds) the hot spots' centre was 0.6 to
+        // 1.5 cm off in 5 of 7 alignments where the box centre was within 0.2 cm (a spot
+        // sits mid-edge, or a corner does not fire), and averaging the two gave e_gp 0.52 cm
+        // against 0.33 cm for the box alone (heptahedron 0.36 -> 0.23, octahedron-6
+        // 0.40 -> 0.21, octahedron-8 0.81 -> 0.56).
+        ParamSpec::float(
+            "corner_weight",
+            0.0,
+            "weight of the corners' heat-map centre (SAVE) against the events' box centre in the robust centroid (0.5: their mean)",
+        )
+        .range(0.0, 1.0),
         ParamSpec::int(
             "corner_span_us",
             60_000,

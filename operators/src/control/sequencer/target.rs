@@ -354,17 +354,25 @@ impl Track {
         self.corners.retain(|e| e.t >= keep_from);
     }
 
-    /// The robust centroid (SAVE) from the heat map of the target's recent corners (SALE),
-    /// averaged with the events' box centre; the box centre alone while there are fewer than
-    /// `min_corners` corners or fewer than 4 hot spots. (A median of the corners is no
-    /// centre: a box's corners lie on two x and two y values, the median jumps between them
-    /// as one corner fires more than its opposite.)
-    pub fn robust_centroid(&self, box_centre: [f64; 2], min_corners: usize) -> [f64; 2] {
-        if self.corners.len() < min_corners {
+    /// The robust centroid (SAVE): the events' box centre moved by `weight` towards the
+    /// centre of the heat map of the target's recent corners (SALE); the box centre alone
+    /// with weight 0, while there are fewer than `min_corners` corners or fewer than 4 hot
+    /// spots. (A median of the corners is no centre: a box's corners lie on two x and two y
+    /// values, the median jumps between them as one corner fires more than its opposite.)
+    pub fn robust_centroid(
+        &self,
+        box_centre: [f64; 2],
+        min_corners: usize,
+        weight: f64,
+    ) -> [f64; 2] {
+        if weight <= 0.0 || self.corners.len() < min_corners {
             return box_centre;
         }
         match hot_spots_centre(&self.corners) {
-            Some(c) => [(c[0] + box_centre[0]) / 2.0, (c[1] + box_centre[1]) / 2.0],
+            Some(c) => [
+                box_centre[0] + weight * (c[0] - box_centre[0]),
+                box_centre[1] + weight * (c[1] - box_centre[1]),
+            ],
             None => box_centre,
         }
     }
@@ -591,11 +599,14 @@ mod tests {
         );
         assert_eq!(t.corner_count(), 3);
         // Three corners only: the box centre.
-        assert_eq!(t.robust_centroid([1.0, 0.0], 3), [1.0, 0.0]);
+        assert_eq!(t.robust_centroid([1.0, 0.0], 3, 0.5), [1.0, 0.0]);
         t.add_corners(&[corner(120, 80, 9)], 10);
-        // Four corners: the mean of the spots (100.25, 100), averaged with the box centre.
-        assert_eq!(t.robust_centroid([102.0, 98.0], 3), [101.125, 99.0]);
-        assert_eq!(t.robust_centroid([1.0, 2.0], 5), [1.0, 2.0]);
+        // Four corners: the mean of the spots (100.25, 100), averaged with the box centre
+        // at weight 0.5, a quarter of the way to it at 0.25; the box centre at weight 0.
+        assert_eq!(t.robust_centroid([102.0, 98.0], 3, 0.5), [101.125, 99.0]);
+        assert_eq!(t.robust_centroid([102.0, 98.0], 3, 0.25), [101.5625, 98.5]);
+        assert_eq!(t.robust_centroid([102.0, 98.0], 3, 0.0), [102.0, 98.0]);
+        assert_eq!(t.robust_centroid([1.0, 2.0], 5, 0.5), [1.0, 2.0]);
         let mut far = Track::new([300.0, 200.0], 0, 50_000);
         assert!(far.update(&[c], 30.0, 3.0, 10).is_none());
     }
