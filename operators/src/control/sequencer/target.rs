@@ -256,35 +256,47 @@ impl Track {
         let (d, nearest) = clusters
             .iter()
             .filter(|c| c.events.len() >= 10)
-            .map(|c| {
-                (
-                    (c.centroid[0] - self.pixel[0]).hypot(c.centroid[1] - self.pixel[1]),
-                    c,
-                )
-            })
+            .map(|c| (self.distance(c.centroid), c))
             .min_by(|a, b| a.0.total_cmp(&b.0))?;
         (d <= gate_px).then_some(nearest)
     }
 
     /// Widens the target's reach once to half the diagonal of the nearest cluster (with the
-    /// selection's margin), if that is larger. A target first
-    /// seen at the image's edge was cut off there: its reach from that view is too short,
-    /// the track then takes in only the middles of its long sides, which look alike wherever
-    /// along them the track sits, and the servo centred the 15 cm box 3 cm off (sizes,
-    /// seed 1). Called once the target is in the middle of the image, wholly in view.
+    /// selection's margin), if that is larger, but at most halfway to the nearest other
+    /// object. A target first seen at the image's edge was cut off there: its reach from
+    /// that view is too short, the track then takes in only the middles of its long sides,
+    /// which look alike wherever along them the track sits, and the servo centred the 15 cm
+    /// box 3 cm off (sizes, seed 1). Called once the target is in the middle of the image,
+    /// wholly in view. The other objects are the clusters beyond the current reach (those
+    /// within it are pieces of the target, see `update`): mean shift gives the target's
+    /// cluster the table texture around it, its diagonal then reached over the gap, the
+    /// track took in the neighbour's near edge and the grasp axis turned by 90 degrees
+    /// (sizes seed 3, low light seed 4: reach 62 -> 83 px, the neighbour's cluster 146 px
+    /// away).
     pub fn widen(&mut self, clusters: &[Cluster], gate_px: f64) {
         if self.widened {
             return;
         }
-        let Some(x) = self
-            .nearest(clusters, gate_px)
-            .and_then(|c| extent(&c.events))
-        else {
+        let Some(nearest) = self.nearest(clusters, gate_px) else {
             return;
         };
-        let reach = REACH * x.major.hypot(x.minor);
-        self.radius_px = self.radius_px.map(|r| r.max(reach));
+        let Some(x) = extent(&nearest.events) else {
+            return;
+        };
         self.widened = true;
+        let Some(reach) = self.radius_px else { return };
+        let halfway = clusters
+            .iter()
+            .filter(|c| !std::ptr::eq(*c, nearest) && c.events.len() >= 10)
+            .map(|c| self.distance(c.centroid))
+            .filter(|d| *d > reach)
+            .fold(f64::INFINITY, f64::min)
+            / 2.0;
+        self.radius_px = Some(reach.max((REACH * x.major.hypot(x.minor)).min(halfway)));
+    }
+
+    fn distance(&self, p: [f64; 2]) -> f64 {
+        (p[0] - self.pixel[0]).hypot(p[1] - self.pixel[1])
     }
 
     /// Gathers the clusters of the target: the one nearest to the track within `gate_px`
@@ -303,8 +315,7 @@ impl Track {
         // Without a size, the last mask says what belongs to the target; with one, the
         // distance from the track does: a mask that takes in a neighbour's cluster once grows
         // over it for good (its events widen the next mask), biasing centroid and axis.
-        let pixel = self.pixel;
-        let within = |p: [f64; 2], r: f64| (p[0] - pixel[0]).hypot(p[1] - pixel[1]) <= r;
+        let within = |p: [f64; 2], r: f64| self.distance(p) <= r;
         let inside = |c: &Cluster| match (self.radius_px, self.mask) {
             (Some(r), _) => within(c.centroid, r),
             (None, Some([x0, y0, x1, y1])) => {
@@ -567,6 +578,32 @@ mod tests {
         // Once only: a larger cluster later (a neighbour merged in) does not widen it again.
         t.widen(&[outline_cluster(1, 100.0, 100.0, 200.0, 150.0)], 30.0);
         assert_eq!(t.radius_px, Some(reach));
+    }
+
+    #[test]
+    fn widening_stops_halfway_to_the_nearest_other_object() {
+        // The target's cluster took in the table texture around it (150 x 110 instead of
+        // 90 x 60: its reach would be 92 px); a neighbour's cluster lies 100 px away.
+        let inflated = outline_cluster(1, 100.0, 100.0, 150.0, 110.0);
+        let neighbour = outline_cluster(2, 100.0, 200.0, 40.0, 30.0);
+        let mut t = Track::new([100.0, 100.0], 0, 50_000).with_radius(40.0);
+        t.widen(&[inflated.clone(), neighbour.clone()], 30.0);
+        assert_eq!(t.radius_px, Some(50.0));
+        // A neighbour nearer than twice the reach leaves the reach as it was.
+        let close = outline_cluster(2, 100.0, 170.0, 40.0, 30.0);
+        let mut t = Track::new([100.0, 100.0], 0, 50_000).with_radius(40.0);
+        t.widen(&[inflated.clone(), close], 30.0);
+        assert_eq!(t.radius_px, Some(40.0));
+        // A cluster within the reach is a piece of the target, not another object.
+        let piece = outline_cluster(3, 100.0, 130.0, 20.0, 10.0);
+        let mut t = Track::new([100.0, 100.0], 0, 50_000).with_radius(40.0);
+        t.widen(&[inflated.clone(), piece, neighbour], 30.0);
+        assert_eq!(t.radius_px, Some(50.0));
+        // Alone in view, it widens to the whole cluster.
+        let mut t = Track::new([100.0, 100.0], 0, 50_000).with_radius(40.0);
+        t.widen(std::slice::from_ref(&inflated), 30.0);
+        let x = extent(&inflated.events).expect("extent");
+        assert_eq!(t.radius_px, Some(REACH * x.major.hypot(x.minor)));
     }
 
     #[test]
