@@ -50,6 +50,12 @@ nodes:
   - id: corners
     op: corners.eharris
     inputs: { events: denoise.events }
+  # The target's corners (SAFE -> SALE through its mask) give the heat-map centre (SAVE);
+  # corner_weight says how far the servo's centroid moves from the events' box centre
+  # towards it. 0: over 5 seeds the heat-map centre was 0.6 to 1.5 cm off in 5 of 7
+  # alignments (spots mid-edge, corners unseen) and its mean with the box centre gave
+  # e_gp 0.40 cm (sizes) and 0.52 cm (shapes), the box centre alone 0.24 and 0.31.
+  # corner_weight 1 is the corners' centre alone (the paper's SAVE), 0.5 the mean of the two.
   - id: sequencer
     op: task.sequencer
     inputs:
@@ -58,7 +64,7 @@ nodes:
       clusters: segment.clusters
       corners: corners.stable
       depth: depth.cloud
-    params: { mode: model_free }
+    params: { mode: model_free, corner_weight: 0.0 }
   - id: arm
     op: sim.robot
     inputs: { commands: sequencer.commands }
