@@ -6,10 +6,12 @@
 mod core;
 mod outline;
 mod params;
+mod rectangle;
 mod target;
 
 pub use self::core::{Emitted, Phase, Sequencer};
 pub use params::Params;
+pub use rectangle::smallest_rectangle;
 pub use target::{Candidates, OrientationHistogram, Track, extent};
 
 use flowgrasp_engine::spec::{Exchange, OperatorSpec, PortSpec};

@@ -1,5 +1,5 @@
 //! The target's outline over one dither circle, and the axis of its smallest enclosing
-//! rectangle.
+//! rectangle (fitted in `rectangle`).
 //!
 //! One 30 ms window holds only the edges that cross the motion of that moment, 50 to 150
 //! events of a low-contrast box; over a full circle every edge has moved across itself once
@@ -10,8 +10,8 @@
 //! in 95 % of them. A rectangle's area grows with |sin 2 phi| away from its axes, sharply,
 //! whatever its aspect ratio; its variance along an axis changes only by (W^2 - H^2) phi^2.
 
-use super::super::geometry::wrap_half_pi;
-use super::target::{Extent, percentile_span};
+use super::rectangle::smallest_rectangle;
+use super::target::Extent;
 use flowgrasp_engine::Event;
 use std::collections::VecDeque;
 
@@ -69,89 +69,6 @@ impl Outline {
     }
 }
 
-/// Coarse search step over the quarter turn, and the refined step, degrees.
-const COARSE_STEP_DEG: f64 = 3.0;
-const FINE_STEP_DEG: f64 = 0.25;
-/// At most this many points are fitted: a bounded cost per window (one circle of the boxes
-/// of the `sizes` scene holds 50 to 1 200 events).
-const MAX_POINTS: usize = 800;
-
-/// Robust (5th..95th percentile) spans of the points along `deg` and across it, so stray
-/// events (texture, noise) do not widen the box; scratch buffers reused.
-fn spans(points: &[[f64; 2]], deg: f64, a: &mut Vec<f64>, b: &mut Vec<f64>) -> (f64, f64) {
-    let (s, c) = deg.to_radians().sin_cos();
-    a.clear();
-    b.clear();
-    for p in points {
-        a.push(p[0] * c + p[1] * s);
-        b.push(-p[0] * s + p[1] * c);
-    }
-    (percentile_span(a), percentile_span(b))
-}
-
-/// The angle (degrees) of the smallest-area rectangle among `degs`, with its spans.
-fn smallest_among(points: &[[f64; 2]], degs: impl Iterator<Item = f64>) -> Option<(f64, f64, f64)> {
-    let (mut a, mut b) = (
-        Vec::with_capacity(points.len()),
-        Vec::with_capacity(points.len()),
-    );
-    degs.map(|deg| {
-        let (u, v) = spans(points, deg, &mut a, &mut b);
-        (deg, u, v)
-    })
-    .min_by(|x, y| (x.1 * x.2).total_cmp(&(y.1 * y.2)))
-}
-
-/// At most `max` of the points, picked by the golden-ratio sequence: spread over the whole
-/// set whatever its order (a plain stride aliases with periodic orders, e.g. one point per
-/// side in turn, and keeps two sides only).
-fn subsample(points: &[[f64; 2]], max: usize) -> Vec<[f64; 2]> {
-    if points.len() <= max {
-        return points.to_vec();
-    }
-    const GOLDEN: f64 = 0.618_033_988_749_894_8;
-    (0..max)
-        .map(|i| points[((i as f64 * GOLDEN).fract() * points.len() as f64) as usize])
-        .collect()
-}
-
-/// The smallest robust rectangle around the points: its axis along the longer side (in
-/// [-pi/2, pi/2)), the spans along and across it, and the points' centroid. None below 10
-/// points or for non-finite points.
-pub fn smallest_rectangle(points: &[[f64; 2]]) -> Option<Extent> {
-    if points.len() < 10 || points.iter().flatten().any(|v| !v.is_finite()) {
-        return None;
-    }
-    let points = subsample(points, MAX_POINTS);
-    let n = points.len() as f64;
-    let centroid = points
-        .iter()
-        .fold([0.0, 0.0], |c, p| [c[0] + p[0] / n, c[1] + p[1] / n]);
-    // A rectangle repeats every quarter turn (its spans swap): search [0, 90) coarsely, then
-    // finely around the best coarse angle.
-    let coarse_steps = (90.0 / COARSE_STEP_DEG) as i32;
-    let (coarse, _, _) = smallest_among(
-        &points,
-        (0..coarse_steps).map(|i| i as f64 * COARSE_STEP_DEG),
-    )?;
-    let fine_steps = (COARSE_STEP_DEG / FINE_STEP_DEG) as i32;
-    let (deg, u, v) = smallest_among(
-        &points,
-        (-fine_steps..=fine_steps).map(|i| coarse + i as f64 * FINE_STEP_DEG),
-    )?;
-    let (deg, major, minor) = if u >= v {
-        (deg, u, v)
-    } else {
-        (deg + 90.0, v, u)
-    };
-    Some(Extent {
-        centroid,
-        angle: wrap_half_pi(deg.to_radians()),
-        major,
-        minor,
-    })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -202,56 +119,5 @@ mod tests {
         assert_eq!(o.offsets.len(), 11 * 62);
         o.clear();
         assert!(o.extent(330_000).is_none());
-    }
-
-    /// The outline of a w x h rectangle at `angle` around (cx, cy), 200 points a side.
-    fn outline(cx: f64, cy: f64, w: f64, h: f64, angle: f64) -> Vec<[f64; 2]> {
-        let (c, s) = (angle.cos(), angle.sin());
-        let mut v = Vec::new();
-        for i in 0..200 {
-            let f = i as f64 / 199.0 - 0.5;
-            for (a, b) in [
-                (f * w, -h / 2.0),
-                (f * w, h / 2.0),
-                (-w / 2.0, f * h),
-                (w / 2.0, f * h),
-            ] {
-                v.push([cx + a * c - b * s, cy + a * s + b * c]);
-            }
-        }
-        v
-    }
-
-    #[test]
-    fn the_smallest_rectangle_finds_the_axis_of_a_nearly_square_box_with_clutter() {
-        // 95 x 65 px, the medium box seen from the servo height, with a tenth as many
-        // stray points scattered over a disc around it (texture, noise), in a fixed pattern.
-        for deg in [-80.0, -33.0, 0.0, 12.5, 47.0, 89.0] {
-            let angle = f64::to_radians(deg);
-            let mut points = outline(170.0, 130.0, 95.0, 65.0, angle);
-            for i in 0..80 {
-                let (r, phi) = (60.0 * ((i * 37 % 80) as f64 / 80.0).sqrt(), i as f64 * 2.4);
-                points.push([170.0 + r * phi.cos(), 130.0 + r * phi.sin()]);
-            }
-            let x = smallest_rectangle(&points).expect("rectangle");
-            let err = wrap_half_pi(x.angle - angle).to_degrees();
-            assert!(err.abs() < 0.5, "{deg} degrees: axis off by {err}");
-            // A quarter of an outline's points lie on each end: the 5..95 percentile spans reach
-            // its sides.
-            assert!((x.major - 95.0).abs() < 1.0, "{deg}: major {}", x.major);
-            assert!((x.minor - 65.0).abs() < 1.0, "{deg}: minor {}", x.minor);
-        }
-    }
-
-    #[test]
-    fn the_smallest_rectangle_needs_ten_finite_points() {
-        let points = outline(0.0, 0.0, 10.0, 5.0, 0.0);
-        assert!(smallest_rectangle(&points[..9]).is_none());
-        let mut bad = points.clone();
-        bad[3] = [f64::NAN, 1.0];
-        assert!(smallest_rectangle(&bad).is_none());
-        // All on one pixel: a defined, degenerate rectangle.
-        let x = smallest_rectangle(&[[4.0, 4.0]; 12]).expect("one pixel");
-        assert_eq!((x.major, x.minor, x.centroid), (0.0, 0.0, [4.0, 4.0]));
     }
 }
