@@ -174,16 +174,34 @@ impl Fit {
         self.radius * (deg - near.deg).abs().to_radians() * 1.001 + 1e-9
     }
 
-    /// The first of the smallest area among the angles `degs` (in their order). Every
-    /// `stride`-th is fitted first, each bounded by the one before (the first by `start`);
-    /// then the others, each bounded by its nearest fitted neighbour and skipped where that
-    /// bound shows its area larger than the smallest so far (each span can shrink by at most
-    /// twice `moved`), which far from the rectangle's axes is most of them.
-    fn smallest(&mut self, degs: &[f64], stride: usize, start: Option<Spans>) -> Option<Spans> {
-        let mut fitted: Vec<Option<Spans>> = vec![None; degs.len()];
-        let mut near = start;
+    /// The first of the smallest area among the angles `degs` (in their order), and the
+    /// spans of every angle fitted. Every `stride`-th is fitted first, each bounded by the
+    /// one before (the first by the nearest of `known`, spans fitted before, which also serve
+    /// for the angles they are at); then the others, each bounded by its nearest fitted
+    /// neighbour and skipped where that bound shows its area larger than the smallest so far
+    /// (each span can shrink by at most twice `moved`), which far from the rectangle's axes
+    /// is most of them.
+    fn smallest(
+        &mut self,
+        degs: &[f64],
+        stride: usize,
+        known: &[Spans],
+    ) -> (Option<Spans>, Vec<Spans>) {
+        let mut fitted: Vec<Option<Spans>> = degs
+            .iter()
+            .map(|deg| known.iter().find(|k| k.deg == *deg).copied())
+            .collect();
+        let mut near = degs.first().and_then(|first| {
+            known
+                .iter()
+                .min_by(|a, b| (a.deg - first).abs().total_cmp(&(b.deg - first).abs()))
+                .copied()
+        });
         for i in (0..degs.len()).step_by(stride.max(1)) {
-            let spans = self.spans(degs[i], near.as_ref());
+            let spans = match fitted[i] {
+                Some(spans) => spans,
+                None => self.spans(degs[i], near.as_ref()),
+            };
             fitted[i] = Some(spans);
             near = Some(spans);
         }
@@ -214,13 +232,15 @@ impl Fit {
             least = least.min(spans.area());
             fitted[i] = Some(spans);
         }
-        fitted.into_iter().flatten().reduce(|best, s| {
+        let fitted: Vec<Spans> = fitted.into_iter().flatten().collect();
+        let best = fitted.iter().copied().reduce(|best, s| {
             if s.area().total_cmp(&best.area()).is_lt() {
                 s
             } else {
                 best
             }
-        })
+        });
+        (best, fitted)
     }
 }
 
@@ -256,12 +276,13 @@ pub fn smallest_rectangle(points: &[[f64; 2]]) -> Option<Extent> {
     let coarse: Vec<f64> = (0..coarse_steps)
         .map(|i| i as f64 * COARSE_STEP_DEG)
         .collect();
-    let coarse = fit.smallest(&coarse, COARSE_STRIDE, None)?;
+    let (coarse, fitted) = fit.smallest(&coarse, COARSE_STRIDE, &[]);
+    let coarse = coarse?;
     let fine_steps = (COARSE_STEP_DEG / FINE_STEP_DEG) as i32;
     let fine: Vec<f64> = (-fine_steps..=fine_steps)
         .map(|i| coarse.deg + i as f64 * FINE_STEP_DEG)
         .collect();
-    let best = fit.smallest(&fine, FINE_STRIDE, Some(coarse))?;
+    let best = fit.smallest(&fine, FINE_STRIDE, &fitted).0?;
     let (u, v) = (best.u(), best.v());
     let (deg, major, minor) = if u >= v {
         (best.deg, u, v)
