@@ -114,11 +114,8 @@ pub fn params() -> Vec<ParamSpec> {
             "corners needed for the robust centroid (else the cluster centroid)",
         )
         .range(1.0, 1e6),
-        // 0 by default: over the shapes scene (5 seeds) the hot spots' centre was 0.6 to
-        // 1.5 cm off in 5 of 7 alignments where the box centre was within 0.2 cm (a spot
-        // sits mid-edge, or a corner does not fire), and averaging the two gave e_gp 0.52 cm
-        // against 0.33 cm for the box alone (heptahedron 0.36 -> 0.23, octahedron-6
-        // 0.40 -> 0.21, octahedron-8 0.81 -> 0.56).
+        // 0 by default: the hot spots' centre was off by more than the box centre (the
+        // measurement is in graphs/model_free.yaml, which states the value).
         ParamSpec::float(
             "corner_weight",
             0.0,

@@ -14,7 +14,7 @@
 //! angle, to the bit (a test compares the two).
 
 use super::super::geometry::wrap_half_pi;
-use super::target::Extent;
+use super::target::{Extent, SPAN_QUANTILES, quantile_ranks};
 
 /// Coarse search step over the quarter turn, and the refined step, degrees.
 const COARSE_STEP_DEG: f64 = 3.0;
@@ -26,13 +26,6 @@ const FINE_STRIDE: usize = 4;
 /// At most this many points are fitted: a bounded cost per window (one circle of the boxes
 /// of the `sizes` scene holds 50 to 1 200 events).
 const MAX_POINTS: usize = 800;
-
-/// The 5th and 95th percentile ranks among n >= 10 values (those `target::percentile_span`
-/// takes).
-fn percentile_ranks(n: usize) -> (usize, usize) {
-    let len = n as f64;
-    ((len * 0.05) as usize, ((len * 0.95) as usize).min(n - 1))
-}
 
 /// The order statistics of one angle: (5th, 95th) percentile of the projections along the
 /// axis at `deg` and across it.
@@ -95,7 +88,7 @@ impl Fit {
         let radius = points.iter().map(|p| p[0].hypot(p[1])).fold(0.0, f64::max);
         let n = points.len();
         Fit {
-            ranks: percentile_ranks(n),
+            ranks: quantile_ranks(n, SPAN_QUANTILES),
             points,
             radius,
             along: Vec::with_capacity(n),
