@@ -14,6 +14,7 @@ pub mod filter_roi;
 pub mod mems;
 pub mod noise_background_activity;
 pub mod noise_rate;
+pub mod offload;
 pub mod orientation_pca;
 pub mod per_batch;
 pub mod register_inexact_model;

@@ -7,6 +7,7 @@ pub mod metrics;
 pub mod tracker;
 
 use crate::event_windows::TumblingWindows;
+use crate::offload::Offload;
 use flowgrasp_engine::payload::{Cluster, LabeledEvent};
 use flowgrasp_engine::spec::{Exchange, OperatorSpec, ParamSpec, PortSpec};
 use flowgrasp_engine::{BuildContext, Event, OpError, Operator, Output, Payload, PortKind};
@@ -84,19 +85,62 @@ impl Segmenter {
     }
 }
 
+/// A window's segmentation in flight: the segmenter (its ids carry over to the next
+/// window), the window's end and its events.
+type Job = (Segmenter, u64, Vec<Event>);
+type Done = (Segmenter, u64, (Vec<Cluster>, Vec<LabeledEvent>));
+
+fn segment_window((mut segmenter, end, events): Job) -> Done {
+    let result = segmenter.window(&events);
+    (segmenter, end, result)
+}
+
 struct MemsOperator {
-    segmenter: Segmenter,
+    /// None while its window is on the offload thread.
+    segmenter: Option<Segmenter>,
     windows: TumblingWindows,
+    /// A window closes when the frontier passes its end, but its clusters are stamped with
+    /// that end, so they are needed only with the input at the end, one slice later: the
+    /// segmentation (0.2 to 0.3 ms for 3000 events) runs on the offload thread meanwhile,
+    /// and is collected at the next frontier.
+    offload: Offload<Job, Done>,
+    /// The end of the window in flight.
+    in_flight: Option<u64>,
 }
 
 impl MemsOperator {
     fn flush(&mut self, frontier: Option<u64>, out: &mut Output) {
-        for (end, events) in self.windows.close(frontier) {
-            let (clusters, labels) = self.segmenter.window(&events);
-            out.emit(0, end, Payload::Clusters(clusters));
-            out.emit(1, end, Payload::Labels(labels));
+        if let Some((segmenter, end, result)) = self.offload.collect() {
+            self.segmenter = Some(segmenter);
+            self.in_flight = None;
+            emit(out, end, result);
+        }
+        let mut closed = self.windows.close(frontier);
+        // The last closed window goes to the offload thread, unless the input has ended.
+        let last = closed.pop();
+        for (end, events) in closed {
+            if let Some(segmenter) = &mut self.segmenter {
+                emit(out, end, segmenter.window(&events));
+            }
+        }
+        let Some((end, events)) = last else { return };
+        let Some(segmenter) = self.segmenter.take() else {
+            return;
+        };
+        if frontier.is_some() {
+            self.in_flight = Some(end);
+            self.offload.submit((segmenter, end, events));
+        } else {
+            let (segmenter, end, result) = segment_window((segmenter, end, events));
+            self.segmenter = Some(segmenter);
+            emit(out, end, result);
         }
     }
+}
+
+fn emit(out: &mut Output, end: u64, (clusters, labels): (Vec<Cluster>, Vec<LabeledEvent>)) {
+    out.emit(0, end, Payload::Clusters(clusters));
+    out.emit(1, end, Payload::Labels(labels));
 }
 
 impl Operator for MemsOperator {
@@ -120,7 +164,10 @@ impl Operator for MemsOperator {
     }
 
     fn hold(&self) -> Option<u64> {
-        self.windows.earliest_end()
+        match (self.in_flight, self.windows.earliest_end()) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        }
     }
 }
 
@@ -141,8 +188,15 @@ fn build(ctx: &mut BuildContext) -> Result<Box<dyn Operator>, OpError> {
         min_density_ratio: p.min_density_ratio,
     };
     Ok(Box::new(MemsOperator {
-        segmenter: Segmenter::new(config, p.match_radius, p.max_missed, p.keep_events),
+        segmenter: Some(Segmenter::new(
+            config,
+            p.match_radius,
+            p.max_missed,
+            p.keep_events,
+        )),
         windows: TumblingWindows::new(p.window_us),
+        offload: Offload::new(segment_window),
+        in_flight: None,
     }))
 }
 

@@ -135,10 +135,47 @@ fn operator_emits_each_window_at_its_end() {
     let records = out.take();
     let times: Vec<u64> = records.iter().filter(|r| r.0 == 0).map(|r| r.1).collect();
     assert_eq!(times, vec![30_000, 60_000, 90_000, 120_000]);
-    for (_, _, payload) in &records {
-        if let Payload::Clusters(c) = payload {
-            assert_eq!(c.len(), 3);
-        }
+    // The windows segmented on the offload thread give what the segmenter gives inline,
+    // ids carried over included.
+    let mut inline = Segmenter::new(MemsConfig::default(), 40.0, 10, true);
+    let mut expected = Vec::new();
+    for k in 0..4u64 {
+        let win: Vec<Event> = window(&all, k * 30_000, (k + 1) * 30_000)
+            .iter()
+            .map(|l| l.event)
+            .collect();
+        expected.push(inline.window(&win).0);
     }
+    let clusters: Vec<&Vec<Cluster>> = records
+        .iter()
+        .filter_map(|(_, _, payload)| match payload {
+            Payload::Clusters(c) => Some(c),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(clusters, expected.iter().collect::<Vec<_>>());
+    assert!(clusters.iter().all(|c| c.len() == 3));
     assert!(op.hold().is_none());
+}
+
+#[test]
+fn the_window_in_flight_holds_its_end_until_the_next_frontier() {
+    let events: Vec<Event> = scene(4).iter().map(|l| l.event).collect();
+    let mut op = build(&mut context_with_defaults(&spec(), serde_json::json!({}))).unwrap();
+    let mut out = Output::default();
+    let first: Vec<Event> = events.iter().filter(|e| e.t < 30_000).copied().collect();
+    op.on_data(0, 0, Payload::Events(first), &mut out).unwrap();
+    assert_eq!(op.hold(), Some(30_000));
+    // The frontier passes the window's end: it is segmented off the caller's thread.
+    op.on_frontier(Some(30_000), &mut out).unwrap();
+    assert!(out.is_empty());
+    assert_eq!(op.hold(), Some(30_000), "the window in flight");
+    // At the next frontier its clusters come out, stamped with its end.
+    op.on_frontier(Some(40_000), &mut out).unwrap();
+    let records = out.take();
+    assert_eq!(
+        records.iter().map(|r| (r.0, r.1)).collect::<Vec<_>>(),
+        vec![(0, 30_000), (1, 30_000)]
+    );
+    assert_eq!(op.hold(), None);
 }
