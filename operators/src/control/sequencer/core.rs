@@ -19,7 +19,9 @@ use super::super::kinematics::Joints;
 use super::super::pbvs::{PbvsCore, speedj};
 use super::outline::Outline;
 use super::params::Params;
-use super::target::{Candidates, OrientationHistogram, REACH, Track, extent};
+use super::rectangle::smallest_rectangle;
+use super::target::{Candidates, Extent, OrientationHistogram, REACH, Track, extent};
+use crate::offload::Offload;
 use flowgrasp_engine::payload::{
     ArmCommand, Cluster, Command, GraspPlan, GripperCommand, ObjectEstimate, Pose, Record,
     RobotState,
@@ -114,6 +116,8 @@ pub struct Sequencer {
     hist: OrientationHistogram,
     /// The target's events over the last dither circle, for its principal axis.
     outline: Outline,
+    /// The outline's rectangle fit in flight: the camera pose of its window, its extent.
+    fit: Offload<(Pose, Vec<[f64; 2]>), (Pose, Option<Extent>)>,
     evs: EvsCore,
     pbvs: PbvsCore,
     cloud: Vec<[f64; 3]>,
@@ -188,6 +192,7 @@ impl Sequencer {
             track: None,
             hist: OrientationHistogram::default(),
             outline: Outline::new(outline_us),
+            fit: Offload::new(|(cam, points)| (cam, smallest_rectangle(&points))),
             evs,
             pbvs,
             cloud: Vec::new(),
@@ -436,13 +441,15 @@ impl Sequencer {
         }
         let settled =
             self.evs.stage() != EvsStage::Translate || tw[0].hypot(tw[1]) < self.p.dither_speed;
-        let fitted = if settled {
-            self.outline.extent(self.now)
-        } else {
-            None
-        };
-        if let Some(x) = fitted {
-            self.hist.add(image_angle_to_world_yaw(&cam, x.angle));
+        // The rectangle fit (0.3 to 0.5 ms) runs on the offload thread between this window
+        // and the next, which takes its sample: the command does not wait for it.
+        let fitted = self.fit.collect().and_then(|(cam_then, x)| {
+            let x = x?;
+            self.hist.add(image_angle_to_world_yaw(&cam_then, x.angle));
+            Some(x)
+        });
+        if settled && let Some(points) = self.outline.points(self.now) {
+            self.fit.submit((cam, points));
         }
         let axis = self.hist.robust().filter(|_| self.hist.count() >= 5);
         let desired_yaw = axis.map(|a| barrett::closing_yaw(a, tool_x_yaw(&tcp)));
@@ -607,6 +614,7 @@ impl Sequencer {
             // parts of outlines and table texture, their axes scatter (see `outline`).
             self.hist = OrientationHistogram::default();
             self.outline.clear();
+            self.fit.cancel();
             self.evs.reset();
             self.enter(Phase::Servo);
             return;

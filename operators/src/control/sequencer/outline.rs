@@ -1,5 +1,5 @@
-//! The target's outline over one dither circle, and the axis of its smallest enclosing
-//! rectangle (fitted in `rectangle`).
+//! The target's outline over one dither circle, whose smallest enclosing rectangle
+//! (`rectangle`) gives the grasp axis.
 //!
 //! One 30 ms window holds only the edges that cross the motion of that moment, 50 to 150
 //! events of a low-contrast box; over a full circle every edge has moved across itself once
@@ -10,8 +10,6 @@
 //! in 95 % of them. A rectangle's area grows with |sin 2 phi| away from its axes, sharply,
 //! whatever its aspect ratio; its variance along an axis changes only by (W^2 - H^2) phi^2.
 
-use super::rectangle::smallest_rectangle;
-use super::target::Extent;
 use flowgrasp_engine::Event;
 use std::collections::VecDeque;
 
@@ -49,17 +47,13 @@ impl Outline {
         }
     }
 
-    /// The outline's extent (centroid relative to the track), once a whole span has been
-    /// gathered; None before.
-    pub fn extent(&self, now: u64) -> Option<Extent> {
+    /// The outline's points (offsets from the track), once a whole span has been gathered;
+    /// None before.
+    pub fn points(&self, now: u64) -> Option<Vec<[f64; 2]>> {
         let full = self
             .first_us
             .is_some_and(|t| now.saturating_sub(t) >= self.span_us);
-        if !full {
-            return None;
-        }
-        let points: Vec<[f64; 2]> = self.offsets.iter().map(|(_, p)| *p).collect();
-        smallest_rectangle(&points)
+        full.then(|| self.offsets.iter().map(|(_, p)| *p).collect())
     }
 
     /// Starts again (the target moved across the image: old offsets no longer line up).
@@ -71,6 +65,7 @@ impl Outline {
 
 #[cfg(test)]
 mod tests {
+    use super::super::rectangle::smallest_rectangle;
     use super::*;
 
     /// Events of one side of a 60 x 30 rectangle centred on (100, 100) at time t: the
@@ -106,10 +101,10 @@ mod tests {
                 .collect();
             o.add(&events, [100.0 + shift, 100.0], t);
             if t < 300_000 {
-                assert!(o.extent(t).is_none(), "no outline before a whole span");
+                assert!(o.points(t).is_none(), "no outline before a whole span");
             }
         }
-        let x = o.extent(330_000).expect("outline");
+        let x = smallest_rectangle(&o.points(330_000).expect("outline")).expect("rectangle");
         assert!(x.angle.abs() < 0.02, "axis {}", x.angle);
         assert!(
             (x.major - 60.0).abs() < 4.0 && (x.minor - 30.0).abs() < 4.0,
@@ -118,6 +113,6 @@ mod tests {
         // Only the last span is kept: 11 windows of 62 events (t >= 30 ms).
         assert_eq!(o.offsets.len(), 11 * 62);
         o.clear();
-        assert!(o.extent(330_000).is_none());
+        assert!(o.points(330_000).is_none());
     }
 }
