@@ -19,6 +19,7 @@ use super::super::kinematics::Joints;
 use super::super::pbvs::{PbvsCore, speedj};
 use super::outline::Outline;
 use super::params::Params;
+use super::position::Position;
 use super::target::{Candidates, OrientationHistogram, REACH, Track, extent};
 use flowgrasp_engine::payload::{
     ArmCommand, Cluster, Command, GraspPlan, GripperCommand, ObjectEstimate, Pose, Record,
@@ -114,6 +115,8 @@ pub struct Sequencer {
     hist: OrientationHistogram,
     /// The target's events over the last dither circle, for its principal axis.
     outline: Outline,
+    /// The target's table points over the last windows, for its position at alignment.
+    position: Position,
     evs: EvsCore,
     pbvs: PbvsCore,
     cloud: Vec<[f64; 3]>,
@@ -168,6 +171,7 @@ impl Sequencer {
         let pbvs = p.pbvs.core();
         let hand = p.hand;
         let outline_us = (p.slosh_period_s * 1e6) as u64;
+        let position_us = (p.position_span_s * 1e6) as u64;
         Sequencer {
             model_based: p.mode == "model_based",
             p,
@@ -188,6 +192,7 @@ impl Sequencer {
             track: None,
             hist: OrientationHistogram::default(),
             outline: Outline::new(outline_us),
+            position: Position::new(position_us),
             evs,
             pbvs,
             cloud: Vec::new(),
@@ -431,8 +436,13 @@ impl Sequencer {
         let (tw, _) = self.servo_twist;
         if central(&k, pixel) {
             self.outline.add(&events, pixel, self.now);
+            // The unsmoothed centroid through this window's camera pose (see `position`).
+            if let Some(p) = pixel_on_plane(&camera, &cam, raw[0], raw[1], target.top) {
+                self.position.add(self.now, [p.x, p.y]);
+            }
         } else {
             self.outline.clear();
+            self.position.clear();
         }
         let settled =
             self.evs.stage() != EvsStage::Translate || tw[0].hypot(tw[1]) < self.p.dither_speed;
@@ -466,8 +476,13 @@ impl Sequencer {
         if self.evs.stage() == EvsStage::Aligned {
             let Some(axis) = axis else { return };
             let k = camera.intrinsics;
-            let xy = pixel_on_plane(&camera, &cam, pixel[0], pixel[1], target.top)
-                .map(|p| [p.x, p.y])
+            let xy = self
+                .position
+                .median()
+                .or_else(|| {
+                    pixel_on_plane(&camera, &cam, pixel[0], pixel[1], target.top)
+                        .map(|p| [p.x, p.y])
+                })
                 .unwrap_or(target.xy);
             let top = self.top_at(xy);
             self.arm(ArmCommand::Stop { deceleration: 2.0 });
@@ -490,7 +505,7 @@ impl Sequencer {
                 tool_x_yaw(&tcp),
             ) {
                 Ok(plan) => {
-                    self.record(serde_json::json!({"type": "aligned", "t": self.now, "object": target.number, "pixel": pixel, "xy": xy, "top": top, "axis_deg": axis.to_degrees(), "short_cm": short * 100.0, "corners": self.track.as_ref().map(|t| t.corner_count())}));
+                    self.record(serde_json::json!({"type": "aligned", "t": self.now, "object": target.number, "pixel": pixel, "xy": xy, "position_samples": self.position.len(), "top": top, "axis_deg": axis.to_degrees(), "short_cm": short * 100.0, "corners": self.track.as_ref().map(|t| t.corner_count())}));
                     self.out.plans.push(plan.clone());
                     self.gripper(GripperCommand::Preshape(plan.aperture));
                     let mut pre = plan.pose;
@@ -607,6 +622,7 @@ impl Sequencer {
             // parts of outlines and table texture, their axes scatter (see `outline`).
             self.hist = OrientationHistogram::default();
             self.outline.clear();
+            self.position.clear();
             self.evs.reset();
             self.enter(Phase::Servo);
             return;

@@ -6,6 +6,7 @@
 mod core;
 mod outline;
 mod params;
+mod position;
 mod rectangle;
 mod target;
 

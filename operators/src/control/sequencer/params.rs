@@ -16,6 +16,7 @@ pub struct Params {
     pub slosh_period_s: f64,
     pub dither_speed: f64,
     pub smoothing: f64,
+    pub position_span_s: f64,
     pub min_cluster_events: usize,
     pub min_seen: u32,
     pub gate_px: f64,
@@ -84,6 +85,15 @@ pub fn params() -> Vec<ParamSpec> {
             "exponential smoothing of the target's centroid (0: none)",
         )
         .range(0.0, 0.99),
+        // Two dither circles: the medians of one, two and four circles were 0.08, 0.075 and
+        // 0.06 cm from the object's centre in normal light and 0.12, 0.105 and 0.12 cm in
+        // low light (sizes, seeds 1-5), the smoothed centroid 0.25 and 0.38 cm.
+        ParamSpec::float(
+            "position_span_s",
+            0.6,
+            "the target's position at alignment is the median of its windows' table points over this span, s (0: the smoothed centroid's)",
+        )
+        .range(0.0, 10.0),
         ParamSpec::int(
             "min_cluster_events",
             40,
