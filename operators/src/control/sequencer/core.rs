@@ -115,7 +115,7 @@ pub struct Sequencer {
     hist: OrientationHistogram,
     /// The target's events over the last dither circle, for its principal axis.
     outline: Outline,
-    /// The target's table points over the last windows, for its position at alignment.
+    /// The target's events on the table over the last windows, for its position at alignment.
     position: Position,
     evs: EvsCore,
     pbvs: PbvsCore,
@@ -436,10 +436,13 @@ impl Sequencer {
         let (tw, _) = self.servo_twist;
         if central(&k, pixel) {
             self.outline.add(&events, pixel, self.now);
-            // The unsmoothed centroid through this window's camera pose (see `position`).
-            if let Some(p) = pixel_on_plane(&camera, &cam, raw[0], raw[1], target.top) {
-                self.position.add(self.now, [p.x, p.y]);
-            }
+            // The target's events on the table through this window's camera pose (see
+            // `position`).
+            let on_table = events.iter().filter_map(|e| {
+                pixel_on_plane(&camera, &cam, e.x as f64, e.y as f64, target.top)
+                    .map(|p| [p.x, p.y])
+            });
+            self.position.add(self.now, on_table);
         } else {
             self.outline.clear();
             self.position.clear();
@@ -478,7 +481,7 @@ impl Sequencer {
             let k = camera.intrinsics;
             let xy = self
                 .position
-                .median()
+                .centre()
                 .or_else(|| {
                     pixel_on_plane(&camera, &cam, pixel[0], pixel[1], target.top)
                         .map(|p| [p.x, p.y])

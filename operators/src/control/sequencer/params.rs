@@ -85,13 +85,13 @@ pub fn params() -> Vec<ParamSpec> {
             "exponential smoothing of the target's centroid (0: none)",
         )
         .range(0.0, 0.99),
-        // Two dither circles: the medians of one, two and four circles were 0.08, 0.075 and
-        // 0.06 cm from the object's centre in normal light and 0.12, 0.105 and 0.12 cm in
-        // low light (sizes, seeds 1-5), the smoothed centroid 0.25 and 0.38 cm.
+        // Two dither circles (see `position`): pooled over one, two and four circles, the
+        // events' box centre was 0.097, 0.074 and 0.088 cm from the object's centre in low
+        // light (sizes, seeds 1-4, the same windows each).
         ParamSpec::float(
             "position_span_s",
             0.6,
-            "the target's position at alignment is the median of its windows' table points over this span, s (0: the smoothed centroid's)",
+            "the target's position at alignment is the centre of the robust box of its events of this span on the table, s (0: the smoothed centroid's)",
         )
         .range(0.0, 10.0),
         ParamSpec::int(

@@ -1,61 +1,72 @@
-//! The target's position on the table when the servo has aligned: the median of the table
-//! points under its centroid, one per servo window, over the last span.
+//! The target's position on the table when the servo has aligned: the centre of the robust
+//! (5th..95th percentile) box of its events of the last span, each event put on the table
+//! through the camera pose of its window.
 //!
-//! Each window's point comes through that window's own camera pose, so the dither, which
-//! keeps moving the camera on a 3 mm circle, cancels out over whole circles. The smoothed
-//! centroid of the last window, read through the last camera pose, lags the dither by about
-//! half its radius (smoothing 0.6 on a circle of ten windows: 1 px, 1.7 mm at 0.55 m), and a
-//! single window with a wrong box moves it: in low light a window holds 70 to 120 events of
-//! the medium and small boxes of `sizes`, their box centres scatter by 1 to 2 cm, and seed
-//! 5's medium box was grasped 0.94 cm off along its long side after one such window.
+//! Through each window's own pose, the dither, which keeps moving the camera on a 3 mm
+//! circle, cancels out. The smoothed centroid of the last window, read through the last
+//! pose, lags the dither by about half its radius (smoothing 0.6 on a circle of ten windows:
+//! 1 px, 1.7 mm at 0.55 m), and one window with a wrong box moves it: in low light a window
+//! holds 70 to 120 events of the medium and small boxes of `sizes`, its box misses an edge
+//! or takes in noise, the box centres scatter by 1 to 2 cm, and seed 5's medium box was
+//! grasped 0.94 cm off along its long side after one such window. Pooled over two dither
+//! circles, every edge has crossed the motion several times and the box is whole: on the
+//! same windows (low light, seeds 1-4), the pooled box centre was 0.074 cm from the
+//! object's centre on average, the median of the windows' box centres 0.148 cm.
 
-use super::target::median;
+use super::target::{SPAN_QUANTILES, quantiles};
 use std::collections::VecDeque;
 
 #[derive(Clone, Debug)]
 pub struct Position {
     span_us: u64,
-    /// (window time, table point x, y).
-    samples: VecDeque<(u64, [f64; 2])>,
+    /// (window time, table point x, y) per event.
+    points: VecDeque<(u64, [f64; 2])>,
 }
 
 impl Position {
     pub fn new(span_us: u64) -> Self {
         Position {
             span_us,
-            samples: VecDeque::new(),
+            points: VecDeque::new(),
         }
     }
 
-    /// Adds the point of the window at `now` and drops those older than the span.
-    pub fn add(&mut self, now: u64, xy: [f64; 2]) {
-        if !xy.iter().all(|v| v.is_finite()) {
-            return;
-        }
-        self.samples.push_back((now, xy));
+    /// Adds the table points of the window at `now` (non-finite ones are left out) and drops
+    /// those of windows older than the span.
+    pub fn add(&mut self, now: u64, points: impl IntoIterator<Item = [f64; 2]>) {
+        self.points.extend(
+            points
+                .into_iter()
+                .filter(|p| p.iter().all(|v| v.is_finite()))
+                .map(|p| (now, p)),
+        );
         let keep_from = now.saturating_sub(self.span_us);
-        while self.samples.front().is_some_and(|(t, _)| *t < keep_from) {
-            self.samples.pop_front();
+        while self.points.front().is_some_and(|(t, _)| *t < keep_from) {
+            self.points.pop_front();
         }
     }
 
-    /// The median of x and of y over the span; None with no samples or a span of 0 (then
+    /// The centre of the points' robust box; None below 10 points or with a span of 0 (then
     /// the caller uses the smoothed centroid).
-    pub fn median(&self) -> Option<[f64; 2]> {
-        if self.span_us == 0 || self.samples.is_empty() {
+    pub fn centre(&self) -> Option<[f64; 2]> {
+        if self.span_us == 0 || self.points.len() < 10 {
             return None;
         }
-        let coordinate = |i: usize| median(self.samples.iter().map(|(_, p)| p[i]).collect());
-        Some([coordinate(0), coordinate(1)])
+        let mid = |i: usize| {
+            let mut v: Vec<f64> = self.points.iter().map(|(_, p)| p[i]).collect();
+            let (lo, hi) = quantiles(&mut v, SPAN_QUANTILES);
+            (lo + hi) / 2.0
+        };
+        Some([mid(0), mid(1)])
     }
 
     /// Starts again (a new target, or the target left the middle of the image).
     pub fn clear(&mut self) {
-        self.samples.clear();
+        self.points.clear();
     }
 
     pub fn len(&self) -> usize {
-        self.samples.len()
+        self.points.len()
     }
 }
 
@@ -63,32 +74,47 @@ impl Position {
 mod tests {
     use super::*;
 
+    /// Points along the two sides of a 10 x 6 cm rectangle centred on (0.7, 0.1) that lie
+    /// across the axis `k` (0: x, the sides at x = 0.65 and 0.75; 1: y), as a window sees
+    /// only the edges crossing its motion.
+    fn sides(k: usize) -> Vec<[f64; 2]> {
+        (0..=20)
+            .flat_map(|i| {
+                let f = i as f64 / 20.0 - 0.5;
+                if k == 0 {
+                    [[0.65, 0.1 + 0.06 * f], [0.75, 0.1 + 0.06 * f]]
+                } else {
+                    [[0.7 + 0.1 * f, 0.07], [0.7 + 0.1 * f, 0.13]]
+                }
+            })
+            .collect()
+    }
+
     #[test]
-    fn the_median_keeps_the_span_and_ignores_a_stray_window() {
+    fn the_pooled_box_is_centred_on_the_rectangle_despite_a_stray_window() {
         let mut p = Position::new(600_000);
-        assert_eq!(p.median(), None);
-        // Points on a 2 mm circle around (0.7, 0.1), one per 30 ms window, ten a circle,
-        // and one window 1 cm off.
+        assert_eq!(p.centre(), None);
+        // 30 ms windows alternating between the two pairs of sides; window 25 sees one side
+        // only, 1 cm off (its own box centre would be 6 cm off in x).
         for w in 0..30u64 {
-            let a = w as f64 * std::f64::consts::TAU / 10.0;
-            let xy = if w == 25 {
-                [0.71, 0.1]
+            let points = if w == 25 {
+                vec![[0.76, 0.1]; 5]
             } else {
-                [0.7 + 0.002 * a.cos(), 0.1 + 0.002 * a.sin()]
+                sides(w as usize % 2)
             };
-            p.add(w * 30_000, xy);
+            p.add(w * 30_000, points);
         }
-        // Windows 9..=29 (270..=870 ms) are within 600 ms of the last.
-        assert_eq!(p.len(), 21);
-        let [x, y] = p.median().expect("samples");
-        assert!((x - 0.7).abs() < 1e-3 && (y - 0.1).abs() < 1e-3, "{x} {y}");
-        p.add(900_000, [f64::NAN, 0.0]);
-        assert_eq!(p.len(), 21);
+        // Windows 9..=29 (270..=870 ms) are within 600 ms of the last: 20 of 42 points, 1 of 5.
+        assert_eq!(p.len(), 20 * 42 + 5);
+        let [x, y] = p.centre().expect("points");
+        assert!((x - 0.7).abs() < 1e-9 && (y - 0.1).abs() < 1e-9, "{x} {y}");
+        p.add(900_000, [[f64::NAN, 0.0]]);
+        assert_eq!(p.len(), 19 * 42 + 5);
         p.clear();
-        assert_eq!(p.median(), None);
+        assert_eq!(p.centre(), None);
         // A span of 0 gives no position.
         let mut off = Position::new(0);
-        off.add(0, [0.7, 0.1]);
-        assert_eq!(off.median(), None);
+        off.add(0, sides(0));
+        assert_eq!(off.centre(), None);
     }
 }

@@ -105,8 +105,7 @@ pub struct Candidate {
     pub seen: u32,
 }
 
-/// The middle value (the upper one of an even count); 0 for none.
-pub(super) fn median(mut v: Vec<f64>) -> f64 {
+fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v.get(v.len() / 2).copied().unwrap_or(0.0)
 }
