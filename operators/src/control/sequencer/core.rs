@@ -481,7 +481,7 @@ impl Sequencer {
             let k = camera.intrinsics;
             let xy = self
                 .position
-                .centre()
+                .centre(axis)
                 .or_else(|| {
                     pixel_on_plane(&camera, &cam, pixel[0], pixel[1], target.top)
                         .map(|p| [p.x, p.y])

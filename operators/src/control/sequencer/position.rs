@@ -46,18 +46,24 @@ impl Position {
         }
     }
 
-    /// The centre of the points' robust box; None below 10 points or with a span of 0 (then
-    /// the caller uses the smoothed centroid).
-    pub fn centre(&self) -> Option<[f64; 2]> {
-        if self.span_us == 0 || self.points.len() < 10 {
+    /// The centre of the points' robust box along the world direction `yaw` (the target's
+    /// principal axis, radians) and across it; None below 10 points or with a span of 0
+    /// (then the caller uses the smoothed centroid). Along the target's own axes, not the
+    /// world's: a corner cut off a rotated box (the heptahedron of `shapes`) bounds the
+    /// world-axis box on one side only, and moved its centre by 0.67 cm (seed 5).
+    pub fn centre(&self, yaw: f64) -> Option<[f64; 2]> {
+        if self.span_us == 0 || self.points.len() < 10 || !yaw.is_finite() {
             return None;
         }
-        let mid = |i: usize| {
-            let mut v: Vec<f64> = self.points.iter().map(|(_, p)| p[i]).collect();
+        let (s, c) = yaw.sin_cos();
+        let mid = |f: &dyn Fn(&[f64; 2]) -> f64| {
+            let mut v: Vec<f64> = self.points.iter().map(|(_, p)| f(p)).collect();
             let (lo, hi) = quantiles(&mut v, SPAN_QUANTILES);
             (lo + hi) / 2.0
         };
-        Some([mid(0), mid(1)])
+        let along = mid(&|p| p[0] * c + p[1] * s);
+        let across = mid(&|p| -p[0] * s + p[1] * c);
+        Some([along * c - across * s, along * s + across * c])
     }
 
     /// Starts again (a new target, or the target left the middle of the image).
@@ -93,7 +99,7 @@ mod tests {
     #[test]
     fn the_pooled_box_is_centred_on_the_rectangle_despite_a_stray_window() {
         let mut p = Position::new(600_000);
-        assert_eq!(p.centre(), None);
+        assert_eq!(p.centre(0.0), None);
         // 30 ms windows alternating between the two pairs of sides; window 25 sees one side
         // only, 1 cm off (its own box centre would be 6 cm off in x).
         for w in 0..30u64 {
@@ -106,15 +112,51 @@ mod tests {
         }
         // Windows 9..=29 (270..=870 ms) are within 600 ms of the last: 20 of 42 points, 1 of 5.
         assert_eq!(p.len(), 20 * 42 + 5);
-        let [x, y] = p.centre().expect("points");
+        let [x, y] = p.centre(0.0).expect("points");
+        assert!((x - 0.7).abs() < 1e-9 && (y - 0.1).abs() < 1e-9, "{x} {y}");
+        // Along the other axis of the rectangle, the same box.
+        let [x, y] = p.centre(std::f64::consts::FRAC_PI_2).expect("points");
         assert!((x - 0.7).abs() < 1e-9 && (y - 0.1).abs() < 1e-9, "{x} {y}");
         p.add(900_000, [[f64::NAN, 0.0]]);
         assert_eq!(p.len(), 19 * 42 + 5);
         p.clear();
-        assert_eq!(p.centre(), None);
+        assert_eq!(p.centre(0.0), None);
         // A span of 0 gives no position.
         let mut off = Position::new(0);
         off.add(0, sides(0));
-        assert_eq!(off.centre(), None);
+        assert_eq!(off.centre(0.0), None);
+    }
+
+    #[test]
+    fn the_box_follows_the_targets_axes_not_the_worlds() {
+        // The outline of a 10 x 6 cm box with one corner cut off 2.4 cm along either side
+        // (a heptahedron), centred on (0.7, 0.1) and turned by 30 degrees.
+        let (yaw, cut) = (30f64.to_radians(), 0.024);
+        let corners = [
+            [-0.05, -0.03],
+            [0.05, -0.03],
+            [0.05, 0.03 - cut],
+            [0.05 - cut, 0.03],
+            [-0.05, 0.03],
+        ];
+        let (s, c) = yaw.sin_cos();
+        let mut outline = Vec::new();
+        for k in 0..corners.len() {
+            let (a, b) = (corners[k], corners[(k + 1) % corners.len()]);
+            let n = (((b[0] - a[0]) as f64).hypot(b[1] - a[1]) * 2000.0) as usize;
+            for i in 0..n {
+                let f = i as f64 / n as f64;
+                let (u, v) = (a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]));
+                outline.push([0.7 + u * c - v * s, 0.1 + u * s + v * c]);
+            }
+        }
+        let mut p = Position::new(600_000);
+        p.add(0, outline);
+        let off = |q: [f64; 2]| (q[0] - 0.7).hypot(q[1] - 0.1);
+        let own = p.centre(yaw).expect("points");
+        assert!(off(own) < 1e-3, "{own:?}");
+        // Along the world's axes the cut corner bounds the box on one side.
+        let world = p.centre(0.0).expect("points");
+        assert!(off(world) > 3e-3, "{world:?}");
     }
 }
