@@ -19,6 +19,7 @@ use super::super::kinematics::Joints;
 use super::super::pbvs::{PbvsCore, speedj};
 use super::outline::Outline;
 use super::params::Params;
+use super::position::Position;
 use super::rectangle::smallest_rectangle;
 use super::target::{Candidates, Extent, OrientationHistogram, REACH, Track, extent};
 use crate::offload::Offload;
@@ -118,6 +119,8 @@ pub struct Sequencer {
     outline: Outline,
     /// The outline's rectangle fit in flight: the camera pose of its window, its extent.
     fit: Offload<(Pose, Vec<[f64; 2]>), (Pose, Option<Extent>)>,
+    /// The target's events on the table over the last windows, for its position at alignment.
+    position: Position,
     evs: EvsCore,
     pbvs: PbvsCore,
     cloud: Vec<[f64; 3]>,
@@ -172,6 +175,7 @@ impl Sequencer {
         let pbvs = p.pbvs.core();
         let hand = p.hand;
         let outline_us = (p.slosh_period_s * 1e6) as u64;
+        let position_us = (p.position_span_s * 1e6) as u64;
         Sequencer {
             model_based: p.mode == "model_based",
             p,
@@ -193,6 +197,7 @@ impl Sequencer {
             hist: OrientationHistogram::default(),
             outline: Outline::new(outline_us),
             fit: Offload::new(|(cam, points)| (cam, smallest_rectangle(&points))),
+            position: Position::new(position_us),
             evs,
             pbvs,
             cloud: Vec::new(),
@@ -436,8 +441,16 @@ impl Sequencer {
         let (tw, _) = self.servo_twist;
         if central(&k, pixel) {
             self.outline.add(&events, pixel, self.now);
+            // The target's events on the table through this window's camera pose (see
+            // `position`).
+            let on_table = events.iter().filter_map(|e| {
+                pixel_on_plane(&camera, &cam, e.x as f64, e.y as f64, target.top)
+                    .map(|p| [p.x, p.y])
+            });
+            self.position.add(self.now, on_table);
         } else {
             self.outline.clear();
+            self.position.clear();
         }
         let settled =
             self.evs.stage() != EvsStage::Translate || tw[0].hypot(tw[1]) < self.p.dither_speed;
@@ -473,8 +486,13 @@ impl Sequencer {
         if self.evs.stage() == EvsStage::Aligned {
             let Some(axis) = axis else { return };
             let k = camera.intrinsics;
-            let xy = pixel_on_plane(&camera, &cam, pixel[0], pixel[1], target.top)
-                .map(|p| [p.x, p.y])
+            let xy = self
+                .position
+                .centre(axis)
+                .or_else(|| {
+                    pixel_on_plane(&camera, &cam, pixel[0], pixel[1], target.top)
+                        .map(|p| [p.x, p.y])
+                })
                 .unwrap_or(target.xy);
             let top = self.top_at(xy);
             self.arm(ArmCommand::Stop { deceleration: 2.0 });
@@ -497,7 +515,7 @@ impl Sequencer {
                 tool_x_yaw(&tcp),
             ) {
                 Ok(plan) => {
-                    self.record(serde_json::json!({"type": "aligned", "t": self.now, "object": target.number, "pixel": pixel, "xy": xy, "top": top, "axis_deg": axis.to_degrees(), "short_cm": short * 100.0, "corners": self.track.as_ref().map(|t| t.corner_count())}));
+                    self.record(serde_json::json!({"type": "aligned", "t": self.now, "object": target.number, "pixel": pixel, "xy": xy, "position_samples": self.position.len(), "top": top, "axis_deg": axis.to_degrees(), "short_cm": short * 100.0, "corners": self.track.as_ref().map(|t| t.corner_count())}));
                     self.out.plans.push(plan.clone());
                     self.gripper(GripperCommand::Preshape(plan.aperture));
                     let mut pre = plan.pose;
@@ -615,6 +633,7 @@ impl Sequencer {
             self.hist = OrientationHistogram::default();
             self.outline.clear();
             self.fit.cancel();
+            self.position.clear();
             self.evs.reset();
             self.enter(Phase::Servo);
             return;

@@ -16,6 +16,7 @@ pub struct Params {
     pub slosh_period_s: f64,
     pub dither_speed: f64,
     pub smoothing: f64,
+    pub position_span_s: f64,
     pub min_cluster_events: usize,
     pub min_seen: u32,
     pub gate_px: f64,
@@ -84,6 +85,17 @@ pub fn params() -> Vec<ParamSpec> {
             "exponential smoothing of the target's centroid (0: none)",
         )
         .range(0.0, 0.99),
+        // Two dither circles (see `position`): pooled over one, two and four circles, the
+        // events' box centre was 0.097, 0.074 and 0.088 cm from the object's centre in low
+        // light (sizes, seeds 1-4, the same windows each). Over 5 seeds, e_gp with 0.6 / 0
+        // (the smoothed centroid): sizes 0.054 / 0.238 cm, low light 0.179 / 0.377 cm,
+        // shapes 0.272 / 0.311 cm.
+        ParamSpec::float(
+            "position_span_s",
+            0.6,
+            "the target's position at alignment is the centre of the robust box of its events of this span on the table, s (0: the smoothed centroid's)",
+        )
+        .range(0.0, 10.0),
         ParamSpec::int(
             "min_cluster_events",
             40,
