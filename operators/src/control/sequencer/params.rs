@@ -87,9 +87,9 @@ pub fn params() -> Vec<ParamSpec> {
         .range(0.0, 0.99),
         // Two dither circles (see `position`): pooled over one, two and four circles, the
         // events' box centre was 0.097, 0.074 and 0.088 cm from the object's centre in low
-        // light (sizes, seeds 1-4, the same windows each). Over 5 seeds, e_gp with 0.6 / 0
-        // (the smoothed centroid): sizes 0.054 / 0.238 cm, low light 0.179 / 0.377 cm,
-        // shapes 0.272 / 0.311 cm.
+        // light (sizes, seeds 1-4, the same windows each). Over 5 seeds, e_gp with 0.6
+        // against 0 (the smoothed centroid, before the rectangle fit left the control path):
+        // sizes 0.059 / 0.238 cm, low light 0.074 / 0.377 cm, shapes 0.245 / 0.311 cm.
         ParamSpec::float(
             "position_span_s",
             0.6,
