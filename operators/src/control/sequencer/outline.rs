@@ -10,25 +10,22 @@
 //! in 95 % of them. A rectangle's area grows with |sin 2 phi| away from its axes, sharply,
 //! whatever its aspect ratio; its variance along an axis changes only by (W^2 - H^2) phi^2.
 
+use super::recent::Recent;
 use flowgrasp_engine::Event;
-use std::collections::VecDeque;
 
 /// Recent target events as offsets from the track's pixel when they arrived, so that the
 /// outline stays put while the target moves a little in the image.
 #[derive(Clone, Debug)]
 pub struct Outline {
-    span_us: u64,
     first_us: Option<u64>,
-    /// (window time, offset) per event.
-    offsets: VecDeque<(u64, [f64; 2])>,
+    offsets: Recent,
 }
 
 impl Outline {
     pub fn new(span_us: u64) -> Self {
         Outline {
-            span_us,
             first_us: None,
-            offsets: VecDeque::new(),
+            offsets: Recent::new(span_us),
         }
     }
 
@@ -36,15 +33,12 @@ impl Outline {
     /// drops the windows older than the span.
     pub fn add(&mut self, events: &[Event], pixel: [f64; 2], now: u64) {
         self.first_us.get_or_insert(now);
-        self.offsets.extend(
+        self.offsets.add(
+            now,
             events
                 .iter()
-                .map(|e| (now, [e.x as f64 - pixel[0], e.y as f64 - pixel[1]])),
+                .map(|e| [e.x as f64 - pixel[0], e.y as f64 - pixel[1]]),
         );
-        let keep_from = now.saturating_sub(self.span_us);
-        while self.offsets.front().is_some_and(|(t, _)| *t < keep_from) {
-            self.offsets.pop_front();
-        }
     }
 
     /// The outline's points (offsets from the track), once a whole span has been gathered;
@@ -52,8 +46,8 @@ impl Outline {
     pub fn points(&self, now: u64) -> Option<Vec<[f64; 2]>> {
         let full = self
             .first_us
-            .is_some_and(|t| now.saturating_sub(t) >= self.span_us);
-        full.then(|| self.offsets.iter().map(|(_, p)| *p).collect())
+            .is_some_and(|t| now.saturating_sub(t) >= self.offsets.span_us());
+        full.then(|| self.offsets.iter().copied().collect())
     }
 
     /// Starts again (the target moved across the image: old offsets no longer line up).

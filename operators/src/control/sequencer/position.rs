@@ -13,37 +13,29 @@
 //! same windows (low light, seeds 1-4), the pooled box centre was 0.074 cm from the
 //! object's centre on average, the median of the windows' box centres 0.148 cm.
 
+use super::recent::Recent;
 use super::target::{SPAN_QUANTILES, quantiles};
-use std::collections::VecDeque;
 
 #[derive(Clone, Debug)]
 pub struct Position {
-    span_us: u64,
-    /// (window time, table point x, y) per event.
-    points: VecDeque<(u64, [f64; 2])>,
+    /// Table points (x, y) per event.
+    points: Recent,
 }
 
 impl Position {
     pub fn new(span_us: u64) -> Self {
         Position {
-            span_us,
-            points: VecDeque::new(),
+            points: Recent::new(span_us),
         }
     }
 
     /// Adds the table points of the window at `now` (non-finite ones are left out) and drops
     /// those of windows older than the span.
     pub fn add(&mut self, now: u64, points: impl IntoIterator<Item = [f64; 2]>) {
-        self.points.extend(
-            points
-                .into_iter()
-                .filter(|p| p.iter().all(|v| v.is_finite()))
-                .map(|p| (now, p)),
-        );
-        let keep_from = now.saturating_sub(self.span_us);
-        while self.points.front().is_some_and(|(t, _)| *t < keep_from) {
-            self.points.pop_front();
-        }
+        let finite = points
+            .into_iter()
+            .filter(|p| p.iter().all(|v| v.is_finite()));
+        self.points.add(now, finite);
     }
 
     /// The centre of the points' robust box along the world direction `yaw` (the target's
@@ -52,12 +44,12 @@ impl Position {
     /// world's: a corner cut off a rotated box (the heptahedron of `shapes`) bounds the
     /// world-axis box on one side only, and moved its centre by 0.67 cm (seed 5).
     pub fn centre(&self, yaw: f64) -> Option<[f64; 2]> {
-        if self.span_us == 0 || self.points.len() < 10 || !yaw.is_finite() {
+        if self.points.span_us() == 0 || self.points.len() < 10 || !yaw.is_finite() {
             return None;
         }
         let (s, c) = yaw.sin_cos();
         let mid = |f: &dyn Fn(&[f64; 2]) -> f64| {
-            let mut v: Vec<f64> = self.points.iter().map(|(_, p)| f(p)).collect();
+            let mut v: Vec<f64> = self.points.iter().map(f).collect();
             let (lo, hi) = quantiles(&mut v, SPAN_QUANTILES);
             (lo + hi) / 2.0
         };
