@@ -17,6 +17,7 @@ use super::super::evs::{EvsCore, EvsStage, Measurement, speedl};
 use super::super::geometry::{camera_pose, image_angle_to_world_yaw, pixel_on_plane, tool_x_yaw};
 use super::super::kinematics::Joints;
 use super::super::pbvs::{PbvsCore, speedj};
+use super::body::{BODY_MARGIN_PX, Bounds, body_bounds, contains, union};
 use super::outline::Outline;
 use super::params::Params;
 use super::position::Position;
@@ -117,8 +118,9 @@ pub struct Sequencer {
     hist: OrientationHistogram,
     /// The target's events over the last dither circle, for its principal axis.
     outline: Outline,
-    /// The outline's rectangle fit in flight: the camera pose of its window, its extent.
-    fit: Offload<(Pose, Vec<[f64; 2]>), (Pose, Option<Extent>)>,
+    /// The outline's fit in flight (`fit_outline`): the camera pose of its window, the
+    /// target's body, the extent.
+    fit: Offload<(Pose, Vec<[f64; 2]>, Option<Bounds>), (Pose, Option<Bounds>, Option<Extent>)>,
     /// The target's events on the table over the last windows, for its position at alignment.
     position: Position,
     evs: EvsCore,
@@ -169,6 +171,25 @@ fn near(a: [f64; 2], b: [f64; 2], r: f64) -> bool {
     (a[0] - b[0]).hypot(a[1] - b[1]) < r
 }
 
+/// The target's body in the outline `points` grown into the one known (`known`), and the
+/// smallest rectangle around the points in it: the axis sample.
+fn fit_outline(
+    (cam, points, known): (Pose, Vec<[f64; 2]>, Option<Bounds>),
+) -> (Pose, Option<Bounds>, Option<Extent>) {
+    let body = match (body_bounds(&points), known) {
+        (Some(b), Some(k)) => Some(union(b, k)),
+        (b, k) => b.or(k),
+    };
+    let inside: Vec<[f64; 2]> = match body {
+        Some(b) => points
+            .into_iter()
+            .filter(|p| contains(&b, *p, BODY_MARGIN_PX))
+            .collect(),
+        None => points,
+    };
+    (cam, body, smallest_rectangle(&inside))
+}
+
 impl Sequencer {
     pub fn new(p: Params) -> Self {
         let evs = EvsCore::new(p.servo);
@@ -196,7 +217,7 @@ impl Sequencer {
             track: None,
             hist: OrientationHistogram::default(),
             outline: Outline::new(outline_us),
-            fit: Offload::new(|(cam, points)| (cam, smallest_rectangle(&points))),
+            fit: Offload::new(fit_outline),
             position: Position::new(position_us),
             evs,
             pbvs,
@@ -456,13 +477,17 @@ impl Sequencer {
             self.evs.stage() != EvsStage::Translate || tw[0].hypot(tw[1]) < self.p.dither_speed;
         // The rectangle fit (0.3 to 0.5 ms) runs on the offload thread between this window
         // and the next, which takes its sample: the command does not wait for it.
-        let fitted = self.fit.collect().and_then(|(cam_then, x)| {
+        let fitted = self.fit.collect().and_then(|(cam_then, body, x)| {
+            if let (Some(b), Some(track)) = (body, &mut self.track) {
+                track.set_body(b);
+            }
             let x = x?;
             self.hist.add(image_angle_to_world_yaw(&cam_then, x.angle));
             Some(x)
         });
         if settled && let Some(points) = self.outline.points(self.now) {
-            self.fit.submit((cam, points));
+            let known = self.track.as_ref().and_then(Track::body);
+            self.fit.submit((cam, points, known));
         }
         let axis = self.hist.robust().filter(|_| self.hist.count() >= 5);
         let desired_yaw = axis.map(|a| barrett::closing_yaw(a, tool_x_yaw(&tcp)));

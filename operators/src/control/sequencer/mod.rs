@@ -3,6 +3,8 @@
 //! servo, grasp-plan and PBVS cores (`control.evs`, `grasp.barrett`, `control.pbvs`, also
 //! usable alone) run inside it and the loop closes through the simulated (or real) cell.
 
+mod body;
+mod cells;
 mod core;
 mod outline;
 mod params;

@@ -4,8 +4,11 @@
 //! (SAFE -> SALE -> SAVE) and the robust orientation histogram (61 bins of 3 degrees).
 
 use super::super::geometry::wrap_half_pi;
+use super::body::{BODY_MARGIN_PX, Bounds, contains};
+use super::cells::{Cell, cell_of, components};
 use flowgrasp_engine::Event;
 use flowgrasp_engine::payload::Cluster;
+use std::collections::BTreeMap;
 
 /// Spatial statistics of a cluster's events, pixels.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -251,6 +254,9 @@ pub struct Track {
     pub radius_px: Option<f64>,
     /// Whether `widen` has measured the target in the middle of the image.
     widened: bool,
+    /// The target's body in its outlines so far (offsets from the track, see `body`): its
+    /// events lie there, a neighbour's edge within the reach does not.
+    body: Option<Bounds>,
 }
 
 impl Track {
@@ -263,6 +269,7 @@ impl Track {
             span_us,
             radius_px: None,
             widened: false,
+            body: None,
         }
     }
 
@@ -316,6 +323,23 @@ impl Track {
         self.radius_px = Some(reach.max((REACH * x.major.hypot(x.minor)).min(halfway)));
     }
 
+    pub fn body(&self) -> Option<Bounds> {
+        self.body
+    }
+
+    /// Sets the target's body, found in an outline (`body::body_bounds`).
+    pub fn set_body(&mut self, body: Bounds) {
+        self.body = Some(body);
+    }
+
+    /// Whether image point `p` lies in the target's body (with its margin), or no body is
+    /// known yet.
+    fn in_body(&self, p: [f64; 2]) -> bool {
+        let offset = [p[0] - self.pixel[0], p[1] - self.pixel[1]];
+        self.body
+            .is_none_or(|b| contains(&b, offset, BODY_MARGIN_PX))
+    }
+
     fn distance(&self, p: [f64; 2]) -> f64 {
         (p[0] - self.pixel[0]).hypot(p[1] - self.pixel[1])
     }
@@ -338,7 +362,7 @@ impl Track {
         // over it for good (its events widen the next mask), biasing centroid and axis.
         let within = |p: [f64; 2], r: f64| self.distance(p) <= r;
         let inside = |c: &Cluster| match (self.radius_px, self.mask) {
-            (Some(r), _) => within(c.centroid, r),
+            (Some(r), _) => within(c.centroid, r) && self.in_body(c.centroid),
             (None, Some([x0, y0, x1, y1])) => {
                 c.centroid[0] >= x0
                     && c.centroid[0] <= x1
@@ -349,8 +373,8 @@ impl Track {
         };
         // Events of a cluster straddling two objects: only those near the target count.
         let keep = |e: &Event| {
-            self.radius_px
-                .is_none_or(|r| within([e.x as f64, e.y as f64], r * EVENT_RADIUS))
+            let p = [e.x as f64, e.y as f64];
+            self.radius_px.is_none_or(|r| within(p, r * EVENT_RADIUS)) && self.in_body(p)
         };
         let events: Vec<Event> = clusters
             .iter()
@@ -419,37 +443,26 @@ const HOT_FRACTION: f64 = 0.1;
 /// spots (a corner unseen would pull the mean). Spurious corners along the edges are sparse
 /// and stay below the threshold.
 pub fn hot_spots_centre(corners: &[Event]) -> Option<[f64; 2]> {
-    use std::collections::BTreeMap;
-    let mut cells: BTreeMap<(i32, i32), (u32, f64, f64)> = BTreeMap::new();
+    let mut cells: BTreeMap<Cell, (u32, f64, f64)> = BTreeMap::new();
     for e in corners {
         let (x, y) = (e.x as f64, e.y as f64);
-        let key = ((x / HEAT_CELL) as i32, (y / HEAT_CELL) as i32);
-        let c = cells.entry(key).or_insert((0, 0.0, 0.0));
+        let c = cells
+            .entry(cell_of([x, y], HEAT_CELL))
+            .or_insert((0, 0.0, 0.0));
         *c = (c.0 + 1, c.1 + x, c.2 + y);
     }
     let hottest = cells.values().map(|c| c.0).max()?;
     let threshold = (hottest as f64 * HOT_FRACTION).max(1.0);
-    let mut hot: BTreeMap<(i32, i32), (u32, f64, f64)> = cells
+    cells.retain(|_, c| c.0 as f64 >= threshold);
+    let spots: Vec<[f64; 2]> = components(cells)
         .into_iter()
-        .filter(|(_, c)| c.0 as f64 >= threshold)
+        .map(|spot| {
+            let (n, sx, sy) = spot
+                .into_iter()
+                .fold((0u32, 0.0, 0.0), |a, c| (a.0 + c.0, a.1 + c.1, a.2 + c.2));
+            [sx / n as f64, sy / n as f64]
+        })
         .collect();
-    let mut spots: Vec<[f64; 2]> = Vec::new();
-    while let Some((&start, _)) = hot.iter().next() {
-        let (mut n, mut sx, mut sy) = (0u32, 0.0, 0.0);
-        let mut stack = vec![start];
-        while let Some(k) = stack.pop() {
-            let Some((cn, cx, cy)) = hot.remove(&k) else {
-                continue;
-            };
-            (n, sx, sy) = (n + cn, sx + cx, sy + cy);
-            for dx in -1..=1 {
-                for dy in -1..=1 {
-                    stack.push((k.0 + dx, k.1 + dy));
-                }
-            }
-        }
-        spots.push([sx / n as f64, sy / n as f64]);
-    }
     if spots.len() < 4 {
         return None;
     }
@@ -601,6 +614,35 @@ mod tests {
         assert!((centre[0] - 100.0).abs() < 1.0 && (centre[1] - 100.0).abs() < 1.0);
         let x = extent(&events).expect("extent");
         assert!(x.angle.abs() < 0.05, "principal axis {}", x.angle);
+    }
+
+    #[test]
+    fn a_neighbours_edge_within_the_reach_stays_out_once_the_body_is_known() {
+        // The low-light case of `body`: a 100 x 60 box and, 40 px below its lower side, a
+        // neighbour's near edge, whose centroid (70 px away) lies within the 75 px reach.
+        let target = outline_cluster(1, 100.0, 100.0, 100.0, 60.0);
+        let edge: Vec<Event> = (0..80)
+            .map(|i| Event::new(i, 60 + i as u16, 170, true))
+            .collect();
+        let neighbour = Cluster {
+            id: 2,
+            centroid: [99.5, 170.0],
+            size: edge.len(),
+            orientation_deg: None,
+            events: edge,
+        };
+        let clusters = [target.clone(), neighbour];
+        let mut t = Track::new([100.0, 100.0], 0, 50_000).with_radius(75.0);
+        let (centre, events) = t.update(&clusters, 30.0, 3.0, 10).expect("tracked");
+        assert_eq!(events.len(), target.events.len() + 80, "without a body");
+        assert!(
+            centre[1] > 110.0,
+            "the edge pulls the box centre: {centre:?}"
+        );
+        t.set_body([-50.0, -30.0, 50.0, 30.0]);
+        let (centre, events) = t.update(&clusters, 30.0, 3.0, 20).expect("tracked");
+        assert_eq!(events.len(), target.events.len());
+        assert_eq!(centre, [100.0, 100.0]);
     }
 
     #[test]
