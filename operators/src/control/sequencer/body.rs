@@ -1,85 +1,114 @@
-//! The target's body in its outline: the connected part of the outline around the track.
+//! The target's body and its neighbours in its outline: the outline's points gathered
+//! into grid cells, the cells joined into connected pieces; the body is the piece around
+//! the track, a neighbour a piece that lies across a gap from it.
 //!
 //! The track admits the clusters whose centroid lies within its reach, a circle. A box's
 //! corners lie farther from its centre than the middles of its sides, so a reach that takes
 //! in the corners also takes in a neighbour's edge facing a side: in low light (`sizes`,
-//! seeds 6 and 9) the medium box's near edge, 40 px beyond the large box's side across a
-//! gap of bare table, was a tenth of the large box's outline. It made the outline's
-//! rectangle 120 x 91 px instead of 100 x 80 and turned it by 90 degrees, and moved the
-//! box centre: both grasps were 4.5 cm and 90 degrees off. Over a whole dither circle every
-//! edge of the target has fired and its outline is one connected ring around the track; a
-//! neighbour's edge is a separate piece, across the gap. In normal light the body holds
-//! 99.6 % of the outline (seed 6; shapes seed 4), in that low-light run 87 %.
+//! seeds 6 and 9) the medium box's near edge, 40 px beyond the large box's side across
+//! bare table, was a tenth of the large box's outline. It made the outline's rectangle
+//! 120 x 91 px instead of 100 x 80 and turned it by 90 degrees, and moved the box centre:
+//! both grasps were 4.5 cm and 90 degrees off. Over a whole dither circle every edge of the
+//! target has fired and its outline is a ring around the track; a neighbour's edge is a
+//! separate piece across the gap. Only such pieces are left out, never the body's
+//! complement: the first outline of a servo, gathered while the track still moved, can
+//! hold a broken ring, and bounding the events by its body (a box cut at one side) drew
+//! the track off the object (low light seed 5: 57 px, the grasp 8 cm off).
 
-use super::cells::{cell_of, components};
-use std::collections::BTreeMap;
+use super::cells::{Cell, cell_of, components};
+use std::collections::{BTreeMap, BTreeSet};
 
-/// Side of the grid cells the outline's points are gathered in, pixels: at 0.5 m, 1 cm. The
-/// 6 cm gap between objects spans 6 cells or more.
+/// Side of the grid cells the outline's points are gathered in, pixels: at 0.5 m, 1 cm.
 const CELL_PX: f64 = 6.0;
 /// A cell with fewer points is not part of any edge: the noise left in low light (about one
 /// event per 100 px^2 over a dither circle) must not bridge the gap.
 const MIN_CELL_POINTS: usize = 2;
-/// How far beyond the body the target's events may lie, pixels: the track lags the target
-/// by a few pixels while the camera moves.
-pub const BODY_MARGIN_PX: f64 = 10.0;
+/// A piece this many cells from the body or farther (Chebyshev) is a neighbour: 24 px,
+/// 4 cm at 0.5 m, against the scenes' 6 cm gaps; a ring broken by a weak edge leaves
+/// pieces nearer than that.
+const GAP_CELLS: i32 = 4;
 
-/// An image box [x0, y0, x1, y1], as offsets from the track.
-pub type Bounds = [f64; 4];
+/// The cells (offsets from the track) of the body and of the neighbours in one outline.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Split {
+    pub body: BTreeSet<Cell>,
+    pub neighbours: BTreeSet<Cell>,
+}
 
-/// The bounds of the largest connected piece of `points` (offsets from the track) whose
-/// bounds contain the track; None if no piece does (the ring broke open: two parallel
-/// sides alone would each be taken for the target's whole).
-pub fn body_bounds(points: &[[f64; 2]]) -> Option<Bounds> {
-    let mut cells: BTreeMap<_, Vec<[f64; 2]>> = BTreeMap::new();
+/// The grid cell of an offset from the track.
+pub fn cell(offset: [f64; 2]) -> Cell {
+    cell_of(offset, CELL_PX)
+}
+
+/// The outline `points` (offsets from the track) split into the body, the largest piece
+/// whose bounds hold the track, and the pieces at least `GAP_CELLS` from it; None if no
+/// piece holds the track.
+pub fn split(points: &[[f64; 2]]) -> Option<Split> {
+    let mut counts: BTreeMap<Cell, usize> = BTreeMap::new();
     for p in points {
-        cells.entry(cell_of(*p, CELL_PX)).or_default().push(*p);
+        *counts.entry(cell(*p)).or_default() += 1;
     }
-    cells.retain(|_, v| v.len() >= MIN_CELL_POINTS);
-    let mut best: Option<(usize, Bounds)> = None;
-    for piece in components(cells) {
-        let count = piece.iter().map(Vec::len).sum();
-        let bounds = bounds_of(piece.iter().flatten());
-        let larger = best.is_none_or(|(n, _)| count > n);
-        if contains(&bounds, [0.0, 0.0], 0.0) && larger {
-            best = Some((count, bounds));
-        }
-    }
-    best.map(|(_, bounds)| bounds)
+    let cells: BTreeMap<Cell, (Cell, usize)> = counts
+        .into_iter()
+        .filter(|(_, n)| *n >= MIN_CELL_POINTS)
+        .map(|(c, n)| (c, (c, n)))
+        .collect();
+    let pieces = components(cells);
+    let origin = cell([0.0, 0.0]);
+    let holds_origin = |piece: &Vec<(Cell, usize)>| {
+        let (xs, ys) = (
+            piece.iter().map(|(c, _)| c.0),
+            piece.iter().map(|(c, _)| c.1),
+        );
+        let (x0, x1) = (xs.clone().min(), xs.max());
+        let (y0, y1) = (ys.clone().min(), ys.max());
+        x0.zip(x1)
+            .is_some_and(|(a, b)| a <= origin.0 && origin.0 <= b)
+            && y0
+                .zip(y1)
+                .is_some_and(|(a, b)| a <= origin.1 && origin.1 <= b)
+    };
+    let points_of = |piece: &Vec<(Cell, usize)>| piece.iter().map(|(_, n)| n).sum::<usize>();
+    // The largest piece holding the track; ties: the first (pieces come in cell order).
+    let body_index = pieces
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| holds_origin(p))
+        .fold(None, |best: Option<(usize, usize)>, (i, p)| {
+            let n = points_of(p);
+            match best {
+                Some((_, m)) if m >= n => best,
+                _ => Some((i, n)),
+            }
+        })
+        .map(|(i, _)| i)?;
+    let body: BTreeSet<Cell> = pieces[body_index].iter().map(|(c, _)| *c).collect();
+    let near_body = |c: &Cell| {
+        (-GAP_CELLS + 1..GAP_CELLS)
+            .any(|dx| (-GAP_CELLS + 1..GAP_CELLS).any(|dy| body.contains(&(c.0 + dx, c.1 + dy))))
+    };
+    let neighbours = pieces
+        .iter()
+        .enumerate()
+        .filter(|(i, piece)| *i != body_index && !piece.iter().any(|(c, _)| near_body(c)))
+        .flat_map(|(_, piece)| piece.iter().map(|(c, _)| *c))
+        .collect();
+    Some(Split { body, neighbours })
 }
 
-fn bounds_of<'a>(points: impl Iterator<Item = &'a [f64; 2]>) -> Bounds {
-    points.fold(
-        [
-            f64::INFINITY,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::NEG_INFINITY,
-        ],
-        |b, p| {
-            [
-                b[0].min(p[0]),
-                b[1].min(p[1]),
-                b[2].max(p[0]),
-                b[3].max(p[1]),
-            ]
-        },
-    )
-}
-
-/// The smallest bounds holding both.
-pub fn union(a: Bounds, b: Bounds) -> Bounds {
-    [
-        a[0].min(b[0]),
-        a[1].min(b[1]),
-        a[2].max(b[2]),
-        a[3].max(b[3]),
-    ]
-}
-
-/// Whether `p` lies within `margin` of `b`.
-pub fn contains(b: &Bounds, p: [f64; 2], margin: f64) -> bool {
-    p[0] >= b[0] - margin && p[0] <= b[2] + margin && p[1] >= b[1] - margin && p[1] <= b[3] + margin
+/// The cells left out of the target after `split`: those `known` already, and the
+/// neighbours' cells with the cells around them, but none of the body's.
+pub fn excluded(known: &BTreeSet<Cell>, split: &Split) -> BTreeSet<Cell> {
+    let around = split
+        .neighbours
+        .iter()
+        .flat_map(|c| (-1..=1).flat_map(move |dx| (-1..=1).map(move |dy| (c.0 + dx, c.1 + dy))));
+    known
+        .iter()
+        .copied()
+        .chain(around)
+        .filter(|c| !split.body.contains(c))
+        .collect()
 }
 
 #[cfg(test)]
@@ -96,19 +125,26 @@ mod tests {
             .collect()
     }
 
+    const CORNERS: [[f64; 2]; 4] = [[-50.0, -30.0], [50.0, -30.0], [50.0, 30.0], [-50.0, 30.0]];
+
     /// The outline of a 100 x 60 px box centred on the track, 4 points per pixel of edge.
     fn ring() -> Vec<[f64; 2]> {
-        let c = [[-50.0, -30.0], [50.0, -30.0], [50.0, 30.0], [-50.0, 30.0]];
+        let c = CORNERS;
         (0..4)
             .flat_map(|k| segment(c[k], c[(k + 1) % 4], if k % 2 == 0 { 400 } else { 240 }))
             .collect()
     }
 
+    fn cells_of(points: &[[f64; 2]]) -> BTreeSet<Cell> {
+        points.iter().map(|p| cell(*p)).collect()
+    }
+
     #[test]
-    fn a_neighbours_edge_across_the_gap_and_scattered_noise_are_left_out() {
+    fn a_neighbours_edge_across_the_gap_is_a_neighbour_and_scattered_noise_nothing() {
         let mut points = ring();
         // The neighbour's near edge 40 px below the box, a tenth of the points.
-        points.extend(segment([-45.0, 70.0], [40.0, 70.0], 120));
+        let edge = segment([-45.0, 70.0], [40.0, 70.0], 120);
+        points.extend(&edge);
         // Noise: single points 13 px apart across and 7.5 px apart down the gap.
         for i in 0..12 {
             for j in 0..5 {
@@ -118,31 +154,41 @@ mod tests {
                 ]);
             }
         }
-        assert_eq!(body_bounds(&points), Some([-50.0, -30.0, 50.0, 30.0]));
+        let s = split(&points).expect("split");
+        assert_eq!(s.body, cells_of(&ring()));
+        assert_eq!(s.neighbours, cells_of(&edge));
+        let out = excluded(&BTreeSet::new(), &s);
+        // The edge's row of cells and one on each side of it.
+        assert_eq!(
+            out.len(),
+            3 * (cell([40.0, 0.0]).0 - cell([-45.0, 0.0]).0 + 3) as usize
+        );
+        assert!(out.contains(&cell([0.0, 64.0])) && !out.contains(&cell([0.0, 59.0])));
     }
 
     #[test]
-    fn a_broken_ring_gives_no_body_and_a_u_shape_gives_the_whole_box() {
-        let c = [[-50.0, -30.0], [50.0, -30.0], [50.0, 30.0], [-50.0, 30.0]];
-        let parallel: Vec<[f64; 2]> = [segment(c[0], c[1], 400), segment(c[2], c[3], 400)].concat();
-        assert_eq!(body_bounds(&parallel), None);
-        // Open at y = 29 (the sides end inside a cell of the grid).
-        let u: Vec<[f64; 2]> = [
-            segment([-50.0, 29.0], c[0], 240),
-            segment(c[0], c[1], 400),
-            segment(c[1], [50.0, 29.0], 240),
-        ]
-        .concat();
-        assert_eq!(body_bounds(&u), Some([-50.0, -30.0, 50.0, 29.0]));
-        assert_eq!(body_bounds(&[]), None);
+    fn a_piece_near_the_body_is_not_a_neighbour() {
+        // A mark 12 px beside the box's right side (a shadow, texture, or a stretch of the
+        // side where the track lagged), separate from the ring but nearer than the gap.
+        let mut points = ring();
+        points.extend(segment([62.0, -10.0], [62.0, 10.0], 80));
+        let s = split(&points).expect("split");
+        assert_eq!(s.body, cells_of(&ring()));
+        assert!(s.neighbours.is_empty(), "{:?}", s.neighbours);
+        assert!(excluded(&BTreeSet::new(), &s).is_empty());
     }
 
     #[test]
-    fn union_and_margin() {
-        let b = union([-5.0, -4.0, 3.0, 2.0], [-2.0, -6.0, 7.0, 1.0]);
-        assert_eq!(b, [-5.0, -6.0, 7.0, 2.0]);
-        assert!(contains(&b, [16.9, 2.0], 10.0));
-        assert!(!contains(&b, [17.1, 2.0], 10.0));
-        assert!(!contains(&b, [0.0, -16.5], 10.0));
+    fn without_a_piece_around_the_track_there_is_no_split_and_the_body_is_never_excluded() {
+        let c = CORNERS;
+        let parallel = [segment(c[0], c[1], 400), segment(c[2], c[3], 400)].concat();
+        assert_eq!(split(&parallel), None);
+        assert_eq!(split(&[]), None);
+        let s = split(&ring()).expect("split");
+        let known: BTreeSet<Cell> = [cell([50.0, 0.0]), cell([0.0, 80.0])].into_iter().collect();
+        assert_eq!(
+            excluded(&known, &s),
+            [cell([0.0, 80.0])].into_iter().collect()
+        );
     }
 }

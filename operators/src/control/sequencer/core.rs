@@ -17,7 +17,8 @@ use super::super::evs::{EvsCore, EvsStage, Measurement, speedl};
 use super::super::geometry::{camera_pose, image_angle_to_world_yaw, pixel_on_plane, tool_x_yaw};
 use super::super::kinematics::Joints;
 use super::super::pbvs::{PbvsCore, speedj};
-use super::body::{BODY_MARGIN_PX, Bounds, body_bounds, contains, union};
+use super::body::{Split, cell, excluded, split};
+use super::cells::Cell;
 use super::outline::Outline;
 use super::params::Params;
 use super::position::Position;
@@ -29,6 +30,7 @@ use flowgrasp_engine::payload::{
     RobotState,
 };
 use flowgrasp_engine::{CameraGeometry, Event};
+use std::collections::BTreeSet;
 use std::f64::consts::TAU;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -119,8 +121,8 @@ pub struct Sequencer {
     /// The target's events over the last dither circle, for its principal axis.
     outline: Outline,
     /// The outline's fit in flight (`fit_outline`): the camera pose of its window, the
-    /// target's body, the extent.
-    fit: Offload<(Pose, Vec<[f64; 2]>, Option<Bounds>), (Pose, Option<Bounds>, Option<Extent>)>,
+    /// outline split into body and neighbours, the extent.
+    fit: Offload<(Pose, Vec<[f64; 2]>, BTreeSet<Cell>), (Pose, Option<Split>, Option<Extent>)>,
     /// The target's events on the table over the last windows, for its position at alignment.
     position: Position,
     evs: EvsCore,
@@ -171,23 +173,22 @@ fn near(a: [f64; 2], b: [f64; 2], r: f64) -> bool {
     (a[0] - b[0]).hypot(a[1] - b[1]) < r
 }
 
-/// The target's body in the outline `points` grown into the one known (`known`), and the
-/// smallest rectangle around the points in it: the axis sample.
+/// The outline `points` split into the target's body and its neighbours (`body`), and the
+/// smallest rectangle around the points not excluded then (`known`: those excluded before):
+/// the axis sample.
 fn fit_outline(
-    (cam, points, known): (Pose, Vec<[f64; 2]>, Option<Bounds>),
-) -> (Pose, Option<Bounds>, Option<Extent>) {
-    let body = match (body_bounds(&points), known) {
-        (Some(b), Some(k)) => Some(union(b, k)),
-        (b, k) => b.or(k),
+    (cam, points, known): (Pose, Vec<[f64; 2]>, BTreeSet<Cell>),
+) -> (Pose, Option<Split>, Option<Extent>) {
+    let split = split(&points);
+    let out = match &split {
+        Some(s) => excluded(&known, s),
+        None => known,
     };
-    let inside: Vec<[f64; 2]> = match body {
-        Some(b) => points
-            .into_iter()
-            .filter(|p| contains(&b, *p, BODY_MARGIN_PX))
-            .collect(),
-        None => points,
-    };
-    (cam, body, smallest_rectangle(&inside))
+    let kept: Vec<[f64; 2]> = points
+        .into_iter()
+        .filter(|p| !out.contains(&cell(*p)))
+        .collect();
+    (cam, split, smallest_rectangle(&kept))
 }
 
 impl Sequencer {
@@ -477,16 +478,20 @@ impl Sequencer {
             self.evs.stage() != EvsStage::Translate || tw[0].hypot(tw[1]) < self.p.dither_speed;
         // The rectangle fit (0.3 to 0.5 ms) runs on the offload thread between this window
         // and the next, which takes its sample: the command does not wait for it.
-        let fitted = self.fit.collect().and_then(|(cam_then, body, x)| {
-            if let (Some(b), Some(track)) = (body, &mut self.track) {
-                track.set_body(b);
+        let fitted = self.fit.collect().and_then(|(cam_then, split, x)| {
+            if let (Some(s), Some(track)) = (split, &mut self.track) {
+                track.exclude(&s);
             }
             let x = x?;
             self.hist.add(image_angle_to_world_yaw(&cam_then, x.angle));
             Some(x)
         });
         if settled && let Some(points) = self.outline.points(self.now) {
-            let known = self.track.as_ref().and_then(Track::body);
+            let known = self
+                .track
+                .as_ref()
+                .map(|t| t.excluded().clone())
+                .unwrap_or_default();
             self.fit.submit((cam, points, known));
         }
         let axis = self.hist.robust().filter(|_| self.hist.count() >= 5);

@@ -4,11 +4,11 @@
 //! (SAFE -> SALE -> SAVE) and the robust orientation histogram (61 bins of 3 degrees).
 
 use super::super::geometry::wrap_half_pi;
-use super::body::{BODY_MARGIN_PX, Bounds, contains};
+use super::body::{Split, cell, excluded};
 use super::cells::{Cell, cell_of, components};
 use flowgrasp_engine::Event;
 use flowgrasp_engine::payload::Cluster;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 
 /// Spatial statistics of a cluster's events, pixels.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -254,9 +254,9 @@ pub struct Track {
     pub radius_px: Option<f64>,
     /// Whether `widen` has measured the target in the middle of the image.
     widened: bool,
-    /// The target's body in its outlines so far (offsets from the track, see `body`): its
-    /// events lie there, a neighbour's edge within the reach does not.
-    body: Option<Bounds>,
+    /// The cells (offsets from the track) of the neighbours seen in the target's outlines
+    /// (see `body`): their events are not the target's, though within its reach.
+    excluded: BTreeSet<Cell>,
 }
 
 impl Track {
@@ -269,7 +269,7 @@ impl Track {
             span_us,
             radius_px: None,
             widened: false,
-            body: None,
+            excluded: BTreeSet::new(),
         }
     }
 
@@ -323,21 +323,19 @@ impl Track {
         self.radius_px = Some(reach.max((REACH * x.major.hypot(x.minor)).min(halfway)));
     }
 
-    pub fn body(&self) -> Option<Bounds> {
-        self.body
+    pub fn excluded(&self) -> &BTreeSet<Cell> {
+        &self.excluded
     }
 
-    /// Sets the target's body, found in an outline (`body::body_bounds`).
-    pub fn set_body(&mut self, body: Bounds) {
-        self.body = Some(body);
+    /// Leaves out the neighbours found in an outline (`body::split`).
+    pub fn exclude(&mut self, split: &Split) {
+        self.excluded = excluded(&self.excluded, split);
     }
 
-    /// Whether image point `p` lies in the target's body (with its margin), or no body is
-    /// known yet.
-    fn in_body(&self, p: [f64; 2]) -> bool {
+    /// Whether image point `p` lies outside every neighbour's cells.
+    fn clear_of_neighbours(&self, p: [f64; 2]) -> bool {
         let offset = [p[0] - self.pixel[0], p[1] - self.pixel[1]];
-        self.body
-            .is_none_or(|b| contains(&b, offset, BODY_MARGIN_PX))
+        self.excluded.is_empty() || !self.excluded.contains(&cell(offset))
     }
 
     fn distance(&self, p: [f64; 2]) -> f64 {
@@ -362,7 +360,7 @@ impl Track {
         // over it for good (its events widen the next mask), biasing centroid and axis.
         let within = |p: [f64; 2], r: f64| self.distance(p) <= r;
         let inside = |c: &Cluster| match (self.radius_px, self.mask) {
-            (Some(r), _) => within(c.centroid, r) && self.in_body(c.centroid),
+            (Some(r), _) => within(c.centroid, r),
             (None, Some([x0, y0, x1, y1])) => {
                 c.centroid[0] >= x0
                     && c.centroid[0] <= x1
@@ -374,7 +372,8 @@ impl Track {
         // Events of a cluster straddling two objects: only those near the target count.
         let keep = |e: &Event| {
             let p = [e.x as f64, e.y as f64];
-            self.radius_px.is_none_or(|r| within(p, r * EVENT_RADIUS)) && self.in_body(p)
+            self.radius_px.is_none_or(|r| within(p, r * EVENT_RADIUS))
+                && self.clear_of_neighbours(p)
         };
         let events: Vec<Event> = clusters
             .iter()
@@ -475,6 +474,7 @@ pub fn hot_spots_centre(corners: &[Event]) -> Option<[f64; 2]> {
 
 #[cfg(test)]
 mod tests {
+    use super::super::body::split;
     use super::*;
 
     fn rect_outline(cx: f64, cy: f64, w: f64, h: f64, angle: f64) -> Vec<Event> {
@@ -617,7 +617,7 @@ mod tests {
     }
 
     #[test]
-    fn a_neighbours_edge_within_the_reach_stays_out_once_the_body_is_known() {
+    fn a_neighbours_edge_within_the_reach_stays_out_once_an_outline_showed_it() {
         // The low-light case of `body`: a 100 x 60 box and, 40 px below its lower side, a
         // neighbour's near edge, whose centroid (70 px away) lies within the 75 px reach.
         let target = outline_cluster(1, 100.0, 100.0, 100.0, 60.0);
@@ -639,7 +639,14 @@ mod tests {
             centre[1] > 110.0,
             "the edge pulls the box centre: {centre:?}"
         );
-        t.set_body([-50.0, -30.0, 50.0, 30.0]);
+        // The outline (offsets from the track) shows the edge across the gap.
+        let outline: Vec<[f64; 2]> = clusters
+            .iter()
+            .flat_map(|c| &c.events)
+            .map(|e| [e.x as f64 - 100.0, e.y as f64 - 100.0])
+            .collect();
+        t.pixel = [100.0, 100.0];
+        t.exclude(&split(&outline).expect("split"));
         let (centre, events) = t.update(&clusters, 30.0, 3.0, 20).expect("tracked");
         assert_eq!(events.len(), target.events.len());
         assert_eq!(centre, [100.0, 100.0]);
