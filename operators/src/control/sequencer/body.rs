@@ -13,7 +13,11 @@
 //! separate piece across the gap. Only such pieces are left out, never the body's
 //! complement: the first outline of a servo, gathered while the track still moved, can
 //! hold a broken ring, and bounding the events by its body (a box cut at one side) drew
-//! the track off the object (low light seed 5: 57 px, the grasp 8 cm off).
+//! the track off the object (low light seed 5: 57 px, the grasp 8 cm off). Nor do the
+//! pieces left out feed back into the track: kept from one outline to the next, the
+//! target's own far side, once taken for a neighbour, never came back (low light seed 6,
+//! the medium box's servo timed out). Each outline is split afresh, and the split serves
+//! its own rectangle and the grasp position (`position`) only.
 
 use super::cells::{Cell, cell_of, components};
 use std::collections::{BTreeMap, BTreeSet};
@@ -96,17 +100,13 @@ pub fn split(points: &[[f64; 2]]) -> Option<Split> {
     Some(Split { body, neighbours })
 }
 
-/// The cells left out of the target after `split`: those `known` already, and the
-/// neighbours' cells with the cells around them, but none of the body's.
-pub fn excluded(known: &BTreeSet<Cell>, split: &Split) -> BTreeSet<Cell> {
-    let around = split
+/// The cells left out of the target after `split`: the neighbours' cells and those around
+/// them, but none of the body's.
+pub fn excluded(split: &Split) -> BTreeSet<Cell> {
+    split
         .neighbours
         .iter()
-        .flat_map(|c| (-1..=1).flat_map(move |dx| (-1..=1).map(move |dy| (c.0 + dx, c.1 + dy))));
-    known
-        .iter()
-        .copied()
-        .chain(around)
+        .flat_map(|c| (-1..=1).flat_map(move |dx| (-1..=1).map(move |dy| (c.0 + dx, c.1 + dy))))
         .filter(|c| !split.body.contains(c))
         .collect()
 }
@@ -157,7 +157,7 @@ mod tests {
         let s = split(&points).expect("split");
         assert_eq!(s.body, cells_of(&ring()));
         assert_eq!(s.neighbours, cells_of(&edge));
-        let out = excluded(&BTreeSet::new(), &s);
+        let out = excluded(&s);
         // The edge's row of cells and one on each side of it.
         assert_eq!(
             out.len(),
@@ -175,20 +175,14 @@ mod tests {
         let s = split(&points).expect("split");
         assert_eq!(s.body, cells_of(&ring()));
         assert!(s.neighbours.is_empty(), "{:?}", s.neighbours);
-        assert!(excluded(&BTreeSet::new(), &s).is_empty());
+        assert!(excluded(&s).is_empty());
     }
 
     #[test]
-    fn without_a_piece_around_the_track_there_is_no_split_and_the_body_is_never_excluded() {
+    fn without_a_piece_around_the_track_there_is_no_split() {
         let c = CORNERS;
         let parallel = [segment(c[0], c[1], 400), segment(c[2], c[3], 400)].concat();
         assert_eq!(split(&parallel), None);
         assert_eq!(split(&[]), None);
-        let s = split(&ring()).expect("split");
-        let known: BTreeSet<Cell> = [cell([50.0, 0.0]), cell([0.0, 80.0])].into_iter().collect();
-        assert_eq!(
-            excluded(&known, &s),
-            [cell([0.0, 80.0])].into_iter().collect()
-        );
     }
 }

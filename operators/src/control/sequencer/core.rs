@@ -17,7 +17,7 @@ use super::super::evs::{EvsCore, EvsStage, Measurement, speedl};
 use super::super::geometry::{camera_pose, image_angle_to_world_yaw, pixel_on_plane, tool_x_yaw};
 use super::super::kinematics::Joints;
 use super::super::pbvs::{PbvsCore, speedj};
-use super::body::{Split, cell, excluded, split};
+use super::body::{cell, excluded, split};
 use super::cells::Cell;
 use super::outline::Outline;
 use super::params::Params;
@@ -121,8 +121,11 @@ pub struct Sequencer {
     /// The target's events over the last dither circle, for its principal axis.
     outline: Outline,
     /// The outline's fit in flight (`fit_outline`): the camera pose of its window, the
-    /// outline split into body and neighbours, the extent.
-    fit: Offload<(Pose, Vec<[f64; 2]>, BTreeSet<Cell>), (Pose, Option<Split>, Option<Extent>)>,
+    /// cells of the target's neighbours in it, the extent.
+    fit: Offload<(Pose, Vec<[f64; 2]>), (Pose, BTreeSet<Cell>, Option<Extent>)>,
+    /// The cells (offsets from the track) of the target's neighbours in the last outline:
+    /// their events are left out of the grasp position.
+    neighbours: BTreeSet<Cell>,
     /// The target's events on the table over the last windows, for its position at alignment.
     position: Position,
     evs: EvsCore,
@@ -173,22 +176,15 @@ fn near(a: [f64; 2], b: [f64; 2], r: f64) -> bool {
     (a[0] - b[0]).hypot(a[1] - b[1]) < r
 }
 
-/// The outline `points` split into the target's body and its neighbours (`body`), and the
-/// smallest rectangle around the points not excluded then (`known`: those excluded before):
-/// the axis sample.
-fn fit_outline(
-    (cam, points, known): (Pose, Vec<[f64; 2]>, BTreeSet<Cell>),
-) -> (Pose, Option<Split>, Option<Extent>) {
-    let split = split(&points);
-    let out = match &split {
-        Some(s) => excluded(&known, s),
-        None => known,
-    };
+/// The cells of the target's neighbours in the outline `points` (`body`), and the smallest
+/// rectangle around the other points: the axis sample.
+fn fit_outline((cam, points): (Pose, Vec<[f64; 2]>)) -> (Pose, BTreeSet<Cell>, Option<Extent>) {
+    let out = split(&points).map(|s| excluded(&s)).unwrap_or_default();
     let kept: Vec<[f64; 2]> = points
         .into_iter()
         .filter(|p| !out.contains(&cell(*p)))
         .collect();
-    (cam, split, smallest_rectangle(&kept))
+    (cam, out, smallest_rectangle(&kept))
 }
 
 impl Sequencer {
@@ -219,6 +215,7 @@ impl Sequencer {
             hist: OrientationHistogram::default(),
             outline: Outline::new(outline_us),
             fit: Offload::new(fit_outline),
+            neighbours: BTreeSet::new(),
             position: Position::new(position_us),
             evs,
             pbvs,
@@ -465,10 +462,16 @@ impl Sequencer {
             self.outline.add(&events, pixel, self.now);
             // The target's events on the table through this window's camera pose (see
             // `position`).
-            let on_table = events.iter().filter_map(|e| {
-                pixel_on_plane(&camera, &cam, e.x as f64, e.y as f64, target.top)
-                    .map(|p| [p.x, p.y])
-            });
+            let neighbours = &self.neighbours;
+            let on_table = events
+                .iter()
+                .filter(|e| {
+                    !neighbours.contains(&cell([e.x as f64 - pixel[0], e.y as f64 - pixel[1]]))
+                })
+                .filter_map(|e| {
+                    pixel_on_plane(&camera, &cam, e.x as f64, e.y as f64, target.top)
+                        .map(|p| [p.x, p.y])
+                });
             self.position.add(self.now, on_table);
         } else {
             self.outline.clear();
@@ -478,21 +481,14 @@ impl Sequencer {
             self.evs.stage() != EvsStage::Translate || tw[0].hypot(tw[1]) < self.p.dither_speed;
         // The rectangle fit (0.3 to 0.5 ms) runs on the offload thread between this window
         // and the next, which takes its sample: the command does not wait for it.
-        let fitted = self.fit.collect().and_then(|(cam_then, split, x)| {
-            if let (Some(s), Some(track)) = (split, &mut self.track) {
-                track.exclude(&s);
-            }
+        let fitted = self.fit.collect().and_then(|(cam_then, neighbours, x)| {
+            self.neighbours = neighbours;
             let x = x?;
             self.hist.add(image_angle_to_world_yaw(&cam_then, x.angle));
             Some(x)
         });
         if settled && let Some(points) = self.outline.points(self.now) {
-            let known = self
-                .track
-                .as_ref()
-                .map(|t| t.excluded().clone())
-                .unwrap_or_default();
-            self.fit.submit((cam, points, known));
+            self.fit.submit((cam, points));
         }
         let axis = self.hist.robust().filter(|_| self.hist.count() >= 5);
         let desired_yaw = axis.map(|a| barrett::closing_yaw(a, tool_x_yaw(&tcp)));
@@ -663,6 +659,7 @@ impl Sequencer {
             self.hist = OrientationHistogram::default();
             self.outline.clear();
             self.fit.cancel();
+            self.neighbours.clear();
             self.position.clear();
             self.evs.reset();
             self.enter(Phase::Servo);

@@ -4,11 +4,10 @@
 //! (SAFE -> SALE -> SAVE) and the robust orientation histogram (61 bins of 3 degrees).
 
 use super::super::geometry::wrap_half_pi;
-use super::body::{Split, cell, excluded};
 use super::cells::{Cell, cell_of, components};
 use flowgrasp_engine::Event;
 use flowgrasp_engine::payload::Cluster;
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeMap;
 
 /// Spatial statistics of a cluster's events, pixels.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -254,9 +253,6 @@ pub struct Track {
     pub radius_px: Option<f64>,
     /// Whether `widen` has measured the target in the middle of the image.
     widened: bool,
-    /// The cells (offsets from the track) of the neighbours seen in the target's outlines
-    /// (see `body`): their events are not the target's, though within its reach.
-    excluded: BTreeSet<Cell>,
 }
 
 impl Track {
@@ -269,7 +265,6 @@ impl Track {
             span_us,
             radius_px: None,
             widened: false,
-            excluded: BTreeSet::new(),
         }
     }
 
@@ -323,21 +318,6 @@ impl Track {
         self.radius_px = Some(reach.max((REACH * x.major.hypot(x.minor)).min(halfway)));
     }
 
-    pub fn excluded(&self) -> &BTreeSet<Cell> {
-        &self.excluded
-    }
-
-    /// Leaves out the neighbours found in an outline (`body::split`).
-    pub fn exclude(&mut self, split: &Split) {
-        self.excluded = excluded(&self.excluded, split);
-    }
-
-    /// Whether image point `p` lies outside every neighbour's cells.
-    fn clear_of_neighbours(&self, p: [f64; 2]) -> bool {
-        let offset = [p[0] - self.pixel[0], p[1] - self.pixel[1]];
-        self.excluded.is_empty() || !self.excluded.contains(&cell(offset))
-    }
-
     fn distance(&self, p: [f64; 2]) -> f64 {
         (p[0] - self.pixel[0]).hypot(p[1] - self.pixel[1])
     }
@@ -371,9 +351,8 @@ impl Track {
         };
         // Events of a cluster straddling two objects: only those near the target count.
         let keep = |e: &Event| {
-            let p = [e.x as f64, e.y as f64];
-            self.radius_px.is_none_or(|r| within(p, r * EVENT_RADIUS))
-                && self.clear_of_neighbours(p)
+            self.radius_px
+                .is_none_or(|r| within([e.x as f64, e.y as f64], r * EVENT_RADIUS))
         };
         let events: Vec<Event> = clusters
             .iter()
@@ -474,7 +453,6 @@ pub fn hot_spots_centre(corners: &[Event]) -> Option<[f64; 2]> {
 
 #[cfg(test)]
 mod tests {
-    use super::super::body::split;
     use super::*;
 
     fn rect_outline(cx: f64, cy: f64, w: f64, h: f64, angle: f64) -> Vec<Event> {
@@ -614,42 +592,6 @@ mod tests {
         assert!((centre[0] - 100.0).abs() < 1.0 && (centre[1] - 100.0).abs() < 1.0);
         let x = extent(&events).expect("extent");
         assert!(x.angle.abs() < 0.05, "principal axis {}", x.angle);
-    }
-
-    #[test]
-    fn a_neighbours_edge_within_the_reach_stays_out_once_an_outline_showed_it() {
-        // The low-light case of `body`: a 100 x 60 box and, 40 px below its lower side, a
-        // neighbour's near edge, whose centroid (70 px away) lies within the 75 px reach.
-        let target = outline_cluster(1, 100.0, 100.0, 100.0, 60.0);
-        let edge: Vec<Event> = (0..80)
-            .map(|i| Event::new(i, 60 + i as u16, 170, true))
-            .collect();
-        let neighbour = Cluster {
-            id: 2,
-            centroid: [99.5, 170.0],
-            size: edge.len(),
-            orientation_deg: None,
-            events: edge,
-        };
-        let clusters = [target.clone(), neighbour];
-        let mut t = Track::new([100.0, 100.0], 0, 50_000).with_radius(75.0);
-        let (centre, events) = t.update(&clusters, 30.0, 3.0, 10).expect("tracked");
-        assert_eq!(events.len(), target.events.len() + 80, "without a body");
-        assert!(
-            centre[1] > 110.0,
-            "the edge pulls the box centre: {centre:?}"
-        );
-        // The outline (offsets from the track) shows the edge across the gap.
-        let outline: Vec<[f64; 2]> = clusters
-            .iter()
-            .flat_map(|c| &c.events)
-            .map(|e| [e.x as f64 - 100.0, e.y as f64 - 100.0])
-            .collect();
-        t.pixel = [100.0, 100.0];
-        t.exclude(&split(&outline).expect("split"));
-        let (centre, events) = t.update(&clusters, 30.0, 3.0, 20).expect("tracked");
-        assert_eq!(events.len(), target.events.len());
-        assert_eq!(centre, [100.0, 100.0]);
     }
 
     #[test]
