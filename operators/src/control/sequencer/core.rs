@@ -123,9 +123,6 @@ pub struct Sequencer {
     /// The outline's fit in flight (`fit_outline`): the camera pose of its window, the
     /// cells of the target's neighbours in it, the extent.
     fit: Offload<(Pose, Vec<[f64; 2]>), (Pose, BTreeSet<Cell>, Option<Extent>)>,
-    /// The cells (offsets from the track) of the target's neighbours in the last outline:
-    /// their events are left out of the grasp position.
-    neighbours: BTreeSet<Cell>,
     /// The target's events on the table over the last windows, for its position at alignment.
     position: Position,
     evs: EvsCore,
@@ -215,7 +212,6 @@ impl Sequencer {
             hist: OrientationHistogram::default(),
             outline: Outline::new(outline_us),
             fit: Offload::new(fit_outline),
-            neighbours: BTreeSet::new(),
             position: Position::new(position_us),
             evs,
             pbvs,
@@ -462,12 +458,9 @@ impl Sequencer {
             self.outline.add(&events, pixel, self.now);
             // The target's events on the table through this window's camera pose (see
             // `position`).
-            let neighbours = &self.neighbours;
             let on_table = events
                 .iter()
-                .filter(|e| {
-                    !neighbours.contains(&cell([e.x as f64 - pixel[0], e.y as f64 - pixel[1]]))
-                })
+                .filter(|e| track.clear_of_neighbours(e))
                 .filter_map(|e| {
                     pixel_on_plane(&camera, &cam, e.x as f64, e.y as f64, target.top)
                         .map(|p| [p.x, p.y])
@@ -482,7 +475,9 @@ impl Sequencer {
         // The rectangle fit (0.3 to 0.5 ms) runs on the offload thread between this window
         // and the next, which takes its sample: the command does not wait for it.
         let fitted = self.fit.collect().and_then(|(cam_then, neighbours, x)| {
-            self.neighbours = neighbours;
+            if let Some(track) = &mut self.track {
+                track.set_neighbours(neighbours);
+            }
             let x = x?;
             self.hist.add(image_angle_to_world_yaw(&cam_then, x.angle));
             Some(x)
@@ -659,7 +654,6 @@ impl Sequencer {
             self.hist = OrientationHistogram::default();
             self.outline.clear();
             self.fit.cancel();
-            self.neighbours.clear();
             self.position.clear();
             self.evs.reset();
             self.enter(Phase::Servo);

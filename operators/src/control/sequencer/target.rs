@@ -4,10 +4,11 @@
 //! (SAFE -> SALE -> SAVE) and the robust orientation histogram (61 bins of 3 degrees).
 
 use super::super::geometry::wrap_half_pi;
+use super::body::cell;
 use super::cells::{Cell, cell_of, components};
 use flowgrasp_engine::Event;
 use flowgrasp_engine::payload::Cluster;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 
 /// Spatial statistics of a cluster's events, pixels.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -253,6 +254,9 @@ pub struct Track {
     pub radius_px: Option<f64>,
     /// Whether `widen` has measured the target in the middle of the image.
     widened: bool,
+    /// The cells (offsets from the track) of the neighbours in the target's last outline
+    /// (`body`): their events stay out of its centre and its grasp position.
+    neighbours: BTreeSet<Cell>,
 }
 
 impl Track {
@@ -265,6 +269,7 @@ impl Track {
             span_us,
             radius_px: None,
             widened: false,
+            neighbours: BTreeSet::new(),
         }
     }
 
@@ -318,6 +323,18 @@ impl Track {
         self.radius_px = Some(reach.max((REACH * x.major.hypot(x.minor)).min(halfway)));
     }
 
+    /// Sets the neighbours' cells, those of the last outline only: kept on, a piece of the
+    /// target's own taken for a neighbour once would never come back.
+    pub fn set_neighbours(&mut self, cells: BTreeSet<Cell>) {
+        self.neighbours = cells;
+    }
+
+    /// Whether event `e` lies outside the neighbours' cells.
+    pub fn clear_of_neighbours(&self, e: &Event) -> bool {
+        let offset = [e.x as f64 - self.pixel[0], e.y as f64 - self.pixel[1]];
+        self.neighbours.is_empty() || !self.neighbours.contains(&cell(offset))
+    }
+
     fn distance(&self, p: [f64; 2]) -> f64 {
         (p[0] - self.pixel[0]).hypot(p[1] - self.pixel[1])
     }
@@ -363,9 +380,20 @@ impl Track {
         if events.len() < 10 {
             return None;
         }
+        // The centre leaves the neighbours out; the outline takes every event, so that each
+        // outline shows the target whole and is split afresh.
+        let own: Vec<&Event> = events
+            .iter()
+            .filter(|e| self.clear_of_neighbours(e))
+            .collect();
+        let own = if own.len() >= 10 {
+            own
+        } else {
+            events.iter().collect()
+        };
         let pct = |mut v: Vec<f64>| quantiles(&mut v, (0.03, 0.97));
-        let (x0, x1) = pct(events.iter().map(|e| e.x as f64).collect());
-        let (y0, y1) = pct(events.iter().map(|e| e.y as f64).collect());
+        let (x0, x1) = pct(own.iter().map(|e| e.x as f64).collect());
+        let (y0, y1) = pct(own.iter().map(|e| e.y as f64).collect());
         self.mask = Some([x0 - margin, y0 - margin, x1 + margin, y1 + margin]);
         self.last_seen_us = now;
         Some(([(x0 + x1) / 2.0, (y0 + y1) / 2.0], events))
@@ -453,6 +481,7 @@ pub fn hot_spots_centre(corners: &[Event]) -> Option<[f64; 2]> {
 
 #[cfg(test)]
 mod tests {
+    use super::super::body::{excluded, split};
     use super::*;
 
     fn rect_outline(cx: f64, cy: f64, w: f64, h: f64, angle: f64) -> Vec<Event> {
@@ -592,6 +621,44 @@ mod tests {
         assert!((centre[0] - 100.0).abs() < 1.0 && (centre[1] - 100.0).abs() < 1.0);
         let x = extent(&events).expect("extent");
         assert!(x.angle.abs() < 0.05, "principal axis {}", x.angle);
+    }
+
+    #[test]
+    fn a_neighbours_edge_within_the_reach_stays_out_of_the_centre_once_an_outline_showed_it() {
+        // The low-light case of `body`: a 100 x 60 box and, 40 px below its lower side, a
+        // neighbour's near edge, whose centroid (70 px away) lies within the 75 px reach.
+        let target = outline_cluster(1, 100.0, 100.0, 100.0, 60.0);
+        let edge: Vec<Event> = (0..80)
+            .map(|i| Event::new(i, 60 + i as u16, 170, true))
+            .collect();
+        let neighbour = Cluster {
+            id: 2,
+            centroid: [99.5, 170.0],
+            size: edge.len(),
+            orientation_deg: None,
+            events: edge,
+        };
+        let clusters = [target.clone(), neighbour];
+        let mut t = Track::new([100.0, 100.0], 0, 50_000).with_radius(75.0);
+        let (centre, events) = t.update(&clusters, 30.0, 3.0, 10).expect("tracked");
+        assert_eq!(events.len(), target.events.len() + 80);
+        assert!(
+            centre[1] > 110.0,
+            "the edge pulls the box centre: {centre:?}"
+        );
+        // The outline (offsets from the track) shows the edge across the gap.
+        let outline: Vec<[f64; 2]> = events
+            .iter()
+            .map(|e| [e.x as f64 - 100.0, e.y as f64 - 100.0])
+            .collect();
+        t.pixel = [100.0, 100.0];
+        t.set_neighbours(excluded(&split(&outline).expect("split")));
+        let (centre, events) = t.update(&clusters, 30.0, 3.0, 20).expect("tracked");
+        assert_eq!(centre, [100.0, 100.0]);
+        // Every event still goes to the outline, the edge's too.
+        assert_eq!(events.len(), target.events.len() + 80);
+        let own = events.iter().filter(|e| t.clear_of_neighbours(e)).count();
+        assert_eq!(own, target.events.len());
     }
 
     #[test]
