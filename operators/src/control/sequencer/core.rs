@@ -20,6 +20,7 @@ use super::super::pbvs::{PbvsCore, speedj};
 use super::outline::Outline;
 use super::params::Params;
 use super::position::Position;
+use super::reach::reachable_length;
 use super::rectangle::smallest_rectangle;
 use super::target::{Candidates, Extent, OrientationHistogram, REACH, Track, extent};
 use crate::offload::Offload;
@@ -46,6 +47,8 @@ pub enum Phase {
     Lift,
     Place,
     Release,
+    /// Opening the hand where a lift or place failed, before going home.
+    Drop,
     Done,
 }
 
@@ -66,6 +69,7 @@ impl Phase {
             Phase::Lift => "lift",
             Phase::Place => "place",
             Phase::Release => "release",
+            Phase::Drop => "drop",
             Phase::Done => "done",
         }
     }
@@ -131,9 +135,17 @@ pub struct Sequencer {
     /// Last servo twist and when it was computed (renewed with the dither between updates).
     servo_twist: ([f64; 6], u64),
     last_debug: u64,
+    /// The last robot state in which the arm moved (see `stalled`).
+    last_motion_us: u64,
     rejected: u32,
     out: Emitted,
 }
+
+/// A lift lowered to stay within reach stops this far below the last reachable height, m.
+const LIFT_MARGIN_M: f64 = 0.03;
+
+/// The hand is opened this long before the arm moves on, s.
+const RELEASE_S: f64 = 0.5;
 
 /// Orientation samples are taken while the target is this close to the image centre, pixels.
 const CENTRAL_PX: f64 = 25.0;
@@ -207,6 +219,7 @@ impl Sequencer {
             placed: 0,
             servo_twist: ([0.0; 6], 0),
             last_debug: 0,
+            last_motion_us: 0,
             rejected: 0,
             out: Emitted::default(),
         }
@@ -560,11 +573,7 @@ impl Sequencer {
         }
         self.track = None;
         self.arm(ArmCommand::Stop { deceleration: 2.0 });
-        let next = if self.model_based {
-            Phase::Localize
-        } else {
-            Phase::Slosh
-        };
+        let next = self.next_after_object();
         self.go_home(next);
     }
 
@@ -702,6 +711,9 @@ impl Sequencer {
         };
         self.state = Some(s);
         self.now = self.now.max(time).max(s.t);
+        if !self.still() {
+            self.last_motion_us = self.now;
+        }
         self.tick();
     }
 
@@ -712,10 +724,85 @@ impl Sequencer {
         let phase = self.phase.name();
         self.record(serde_json::json!({"type": "timeout", "t": self.now, "phase": phase}));
         match self.phase {
-            Phase::Home | Phase::Lift | Phase::Place | Phase::Release => self.finish("timeout"),
+            // The arm may still be usable: free the hand, go home, next object.
+            Phase::Lift | Phase::Place => self.carry_failed("timed out"),
+            // Home is how every recovery ends: when it fails, the arm is not usable.
+            Phase::Home | Phase::Release | Phase::Drop => self.finish("timeout"),
             _ => self.give_up(&format!("phase {phase} timed out")),
         }
         true
+    }
+
+    /// The arm has stood still short of its goal for `stall_s` since the phase began: the
+    /// motion was refused or stopped (a protective stop) and will not go on by itself.
+    fn stalled(&self) -> bool {
+        let since = self.last_motion_us.max(self.phase_start);
+        self.now.saturating_sub(since) as f64 * 1e-6 > self.p.stall_s
+            && self.still()
+            && !self.at_goal()
+    }
+
+    /// Lifts the hand from `tcp` to `lift_z`, or lower where the vertical line leaves the
+    /// arm's configuration on the way (the edge of the reach: the elbow straightens) by
+    /// the arm model: `LIFT_MARGIN_M` below the last reachable height.
+    fn start_lift(&mut self, tcp: Pose) {
+        let mut up = tcp;
+        up.translation.vector.z = self.p.lift_z;
+        let rise = up.translation.z - tcp.translation.z;
+        let reach = self
+            .state
+            .and_then(|s| reachable_length(&self.pbvs.arm, &s.joints, &tcp, &up));
+        if let Some(reach) = reach.filter(|r| *r < rise.abs() - 1e-9) {
+            let lowered = reach - LIFT_MARGIN_M;
+            // No useful height within reach: lift anyway, the stall or timeout recovers.
+            if rise > 0.0 && lowered > LIFT_MARGIN_M {
+                let z = tcp.translation.z + lowered;
+                up.translation.vector.z = z;
+                let object = self.target.as_ref().map(|t| t.number);
+                self.record(serde_json::json!({"type": "lift_lowered", "t": self.now, "object": object, "z": z, "lift_z": self.p.lift_z, "reachable_z": tcp.translation.z + reach}));
+            }
+        }
+        self.move_l(up, self.p.move_speed);
+        self.enter(Phase::Lift);
+    }
+
+    /// A lift or place that cannot finish (`why`): a held object is released where the hand
+    /// is (the cell reports it outside the drop box) and excluded with the reason, then the
+    /// arm goes home and the sequence goes on with the next object.
+    fn carry_failed(&mut self, why: &str) {
+        let phase = self.phase.name();
+        let holding = self.state.is_some_and(|s| s.gripper.holding.is_some());
+        let at = self
+            .tcp()
+            .map(|t| [t.translation.x, t.translation.y, t.translation.z]);
+        self.arm(ArmCommand::Stop { deceleration: 2.0 });
+        let object = self.target.as_ref().map(|t| t.number);
+        self.record(serde_json::json!({"type": "carry_failed", "t": self.now, "object": object, "phase": phase, "reason": why, "tcp": at, "released": holding}));
+        self.searches = 0;
+        if let Some(t) = self.target.take().filter(|_| holding) {
+            self.excluded.push(t.xy);
+            if let Some([x, y, _]) = at {
+                self.excluded.push([x, y]);
+            }
+            let reason = format!("{phase} {why}: released where the hand was");
+            self.record(serde_json::json!({"type": "skip", "t": self.now, "object": t.number, "xy": t.xy, "reason": reason}));
+        }
+        if holding {
+            self.gripper(GripperCommand::Open);
+            self.enter(Phase::Drop);
+        } else {
+            let next = self.next_after_object();
+            self.go_home(next);
+        }
+    }
+
+    /// Where the sequence goes on after an object: the next selection.
+    fn next_after_object(&self) -> Phase {
+        if self.model_based {
+            Phase::Localize
+        } else {
+            Phase::Slosh
+        }
     }
 
     fn tick(&mut self) {
@@ -735,11 +822,7 @@ impl Sequencer {
                     self.enter(Phase::Explore);
                 } else {
                     self.explored = true;
-                    let next = if self.model_based {
-                        Phase::Localize
-                    } else {
-                        Phase::Slosh
-                    };
+                    let next = self.next_after_object();
                     self.enter(next);
                 }
             }
@@ -749,11 +832,7 @@ impl Sequencer {
                 let e = self.elapsed();
                 if e >= p.explore_s {
                     self.explored = true;
-                    let next = if self.model_based {
-                        Phase::Localize
-                    } else {
-                        Phase::Slosh
-                    };
+                    let next = self.next_after_object();
                     return self.go_home(next);
                 }
                 let x = tcp.rotation
@@ -895,12 +974,12 @@ impl Sequencer {
                         self.started = self.started.saturating_sub(1);
                     }
                 }
-                let mut up = tcp;
-                up.translation.vector.z = p.lift_z;
-                self.move_l(up, p.move_speed);
-                self.enter(Phase::Lift);
+                self.start_lift(tcp);
             }
             Phase::Lift => {
+                if self.stalled() {
+                    return self.carry_failed("stopped short of its goal");
+                }
                 if self.at_goal() {
                     if self.target.as_ref().is_some_and(|t| t.holding) {
                         let Some(tcp) = self.tcp() else { return };
@@ -915,31 +994,32 @@ impl Sequencer {
                         self.enter(Phase::Place);
                     } else {
                         self.target = None;
-                        let next = if self.model_based {
-                            Phase::Localize
-                        } else {
-                            Phase::Slosh
-                        };
+                        let next = self.next_after_object();
                         self.go_home(next);
                     }
                 }
             }
             Phase::Place => {
+                if self.stalled() {
+                    return self.carry_failed("stopped short of its goal");
+                }
                 if self.at_goal() {
                     self.gripper(GripperCommand::Open);
                     self.enter(Phase::Release);
                 }
             }
             Phase::Release => {
-                if self.elapsed() >= 0.5 {
+                if self.elapsed() >= RELEASE_S {
                     self.placed += 1;
                     self.target = None;
                     self.searches = 0;
-                    let next = if self.model_based {
-                        Phase::Localize
-                    } else {
-                        Phase::Slosh
-                    };
+                    let next = self.next_after_object();
+                    self.go_home(next);
+                }
+            }
+            Phase::Drop => {
+                if self.elapsed() >= RELEASE_S {
+                    let next = self.next_after_object();
                     self.go_home(next);
                 }
             }

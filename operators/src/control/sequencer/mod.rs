@@ -7,6 +7,7 @@ mod core;
 mod outline;
 mod params;
 mod position;
+mod reach;
 mod recent;
 mod rectangle;
 mod target;

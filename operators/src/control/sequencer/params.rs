@@ -34,6 +34,7 @@ pub struct Params {
     pub depth_radius_m: f64,
     pub closing_wait_s: f64,
     pub phase_timeout_s: f64,
+    pub stall_s: f64,
     pub localize_timeout_s: f64,
     pub lost_timeout_s: f64,
     pub max_attempts: u32,
@@ -190,6 +191,12 @@ pub fn params() -> Vec<ParamSpec> {
             "simulated-time bound on every phase, s",
         )
         .range(0.1, 3600.0),
+        ParamSpec::float(
+            "stall_s",
+            0.5,
+            "a lift or place whose arm stands still this long short of its goal failed (refused or stopped): the hand opens, the arm goes home, the next object follows, s",
+        )
+        .range(0.05, 60.0),
         ParamSpec::float(
             "localize_timeout_s",
             10.0,

@@ -6,6 +6,7 @@
 
 use super::*;
 use crate::control::geometry::{camera_pose, tcp_down, tool_x_yaw, wrap_half_pi};
+use crate::control::kinematics::{Arm, Joints};
 use crate::test_support::context_with_defaults;
 use flowgrasp_engine::payload::{
     ArmCommand, Cluster, Command, GraspPlan, GripperCommand, GripperState, Pose, RobotState,
@@ -15,6 +16,8 @@ use nalgebra::{Point3, UnitQuaternion, Vector3};
 
 const DT_US: u64 = 2_000;
 const WINDOW_US: u64 = 30_000;
+/// The sequencer's default drop_xy.
+const DROP_XY: [f64; 2] = [0.10, -0.75];
 
 /// A box on the table: centre (x, y), yaw, edges (x, y, z) in metres.
 #[derive(Clone, Debug)]
@@ -76,6 +79,14 @@ struct Bench {
     refused: u32,
     /// Blocks vanish from view once the sequencer servos on them.
     vanish_when_servoing: bool,
+    /// The arm refuses the `movel` goals this says (a lift or a place).
+    refuse_movel: Option<fn(&Pose) -> bool>,
+    /// While holding a box the arm reports a small speed: it never settles at a goal.
+    restless_when_holding: bool,
+    /// The arm refuses to go home once a lift or place has failed.
+    refuse_home_after_failure: bool,
+    /// The joints the arm model gives the TCP (IK from the last), else zeros.
+    model: Option<(Arm, Joints, Pose)>,
 }
 
 impl Bench {
@@ -102,7 +113,40 @@ impl Bench {
             refuse_below_z: None,
             refused: 0,
             vanish_when_servoing: false,
+            refuse_movel: None,
+            restless_when_holding: false,
+            refuse_home_after_failure: false,
+            model: None,
         }
+    }
+
+    /// Reports joints from the UR10 model, starting in the configuration of the cell's arm
+    /// (elbow down, wrist 2 at -90 deg: the joints of shapes seed 9's grasp far out).
+    fn with_arm_model(mut self) -> Self {
+        let arm = Arm::ur10(0.25);
+        let seed = [0.374, -2.424, -0.953, 1.806, -1.571, 0.835];
+        let q = arm.ik(&self.tcp, &seed).expect("home within reach");
+        self.model = Some((arm, q, self.tcp));
+        self
+    }
+
+    /// The joints at the TCP, reached from the last ones along the line between the two
+    /// poses (the bench's moves jump; the IK converges only near its seed).
+    fn joints(&mut self) -> Joints {
+        let Some((arm, q, at)) = &mut self.model else {
+            return [0.0; 6];
+        };
+        let (from, to) = (*at, self.tcp);
+        let steps = ((to.translation.vector - from.translation.vector).norm() / 0.02).ceil();
+        for i in 1..=steps.max(1.0) as usize {
+            let s = i as f64 / steps.max(1.0);
+            let pose = super::reach::along(&from, &to, s);
+            *q = arm
+                .ik(&pose, q)
+                .expect("the bench's poses are within reach");
+        }
+        *at = to;
+        *q
     }
 
     /// The clusters the camera sees now: one per block on the table, events on its outline.
@@ -157,7 +201,9 @@ impl Bench {
                     self.twist_until = self.t + (duration_s * 1e6) as u64;
                 }
                 ArmCommand::MoveL { pose, .. } => {
-                    if self.refuse_below_z.is_some_and(|z| pose.translation.z < z) {
+                    if self.refuse_below_z.is_some_and(|z| pose.translation.z < z)
+                        || self.refuse_movel.is_some_and(|refuse| refuse(&pose))
+                    {
                         self.refused += 1;
                     } else {
                         self.tcp = pose;
@@ -165,8 +211,12 @@ impl Bench {
                     }
                 }
                 ArmCommand::MoveJ { .. } => {
-                    self.tcp = self.home;
-                    self.twist = [0.0; 6];
+                    if self.refuse_home_after_failure && !self.of_type("carry_failed").is_empty() {
+                        self.refused += 1;
+                    } else {
+                        self.tcp = self.home;
+                        self.twist = [0.0; 6];
+                    }
                 }
                 ArmCommand::Stop { .. } => self.twist = [0.0; 6],
                 ArmCommand::JointVelocity { .. } => {}
@@ -182,7 +232,17 @@ impl Bench {
                         self.blocks[i].on_table = false;
                     }
                 }
-                GripperCommand::Open => self.holding = None,
+                // A box let go of outside the drop box lies on the table under the hand.
+                GripperCommand::Open => {
+                    if let Some(i) = self.holding.take() {
+                        let at = self.tcp.translation.vector;
+                        let [dx, dy] = [at.x - DROP_XY[0], at.y - DROP_XY[1]];
+                        if dx.hypot(dy) > 0.1 {
+                            self.blocks[i].xy = [at.x, at.y];
+                            self.blocks[i].on_table = true;
+                        }
+                    }
+                }
                 GripperCommand::Spread(_) | GripperCommand::Preshape(_) => {}
             },
         }
@@ -200,11 +260,18 @@ impl Bench {
                 rot * self.tcp.rotation,
             );
         }
+        let restless = self.restless_when_holding && self.holding.is_some();
         let state = RobotState {
             t: self.t,
-            joints: [0.0; 6],
+            joints: self.joints(),
             tcp_pose: self.tcp,
-            tcp_speed: if moving { self.twist } else { [0.0; 6] },
+            tcp_speed: if moving {
+                self.twist
+            } else if restless {
+                [0.01, 0.0, 0.0, 0.0, 0.0, 0.0]
+            } else {
+                [0.0; 6]
+            },
             gripper: GripperState {
                 spread: 0.0,
                 closure: if self.holding.is_some() { 1.0 } else { 0.0 },
@@ -357,4 +424,159 @@ fn a_refused_descent_times_out_and_the_run_goes_on() {
         (done["objects"].as_u64(), done["placed"].as_u64()),
         (Some(2), Some(0))
     );
+}
+
+fn two_boxes() -> Vec<Block> {
+    vec![
+        Block::new(0.70, 0.05, 0.0, [0.15, 0.10, 0.10]),
+        Block::new(0.64, -0.14, 0.0, [0.10, 0.07, 0.08]),
+    ]
+}
+
+/// Where each box lies now against where it lay: the released boxes are back on the table.
+fn moved_m(b: &Bench, blocks: &[Block]) -> Vec<f64> {
+    b.blocks
+        .iter()
+        .zip(blocks)
+        .map(|(now, then)| {
+            assert!(now.on_table, "{now:?} is not on the table");
+            (now.xy[0] - then.xy[0]).hypot(now.xy[1] - then.xy[1])
+        })
+        .collect()
+}
+
+#[test]
+fn a_refused_lift_releases_the_box_and_the_run_goes_on_with_the_next() {
+    let blocks = two_boxes();
+    let mut b = Bench::new(blocks.clone(), quiet());
+    // The carry height (0.40 m) is refused; approaches (0.17 m and lower) are not.
+    b.refuse_movel = Some(|pose| pose.translation.z > 0.3);
+    b.run(200.0);
+    let failed = b.of_type("carry_failed");
+    assert_eq!(failed.len(), 2, "{:?}", b.records);
+    for f in &failed {
+        assert_eq!(
+            (&f["phase"], &f["reason"], &f["released"]),
+            (
+                &"lift".into(),
+                &"stopped short of its goal".into(),
+                &true.into()
+            )
+        );
+    }
+    assert_eq!(b.refused, 2);
+    // Both boxes were tried, largest first, and each lies where it was grasped.
+    let skips = b.of_type("skip");
+    assert_eq!(skips.len(), 2);
+    assert_eq!(
+        skips[0]["reason"],
+        "lift stopped short of its goal: released where the hand was"
+    );
+    assert!(
+        moved_m(&b, &blocks).iter().all(|m| *m < 0.01),
+        "{:?}",
+        b.blocks
+    );
+    assert!(b.of_type("timeout").is_empty());
+    let done = b.done();
+    assert_eq!(done["reason"], "no objects left");
+    assert_eq!(
+        (done["objects"].as_u64(), done["placed"].as_u64()),
+        (Some(2), Some(0))
+    );
+}
+
+#[test]
+fn a_lift_that_never_settles_times_out_and_the_run_goes_on() {
+    let blocks = two_boxes();
+    let mut b = Bench::new(
+        blocks.clone(),
+        serde_json::json!({"dither_speed": 0.0, "phase_timeout_s": 15.0}),
+    );
+    b.restless_when_holding = true;
+    b.run(200.0);
+    let timeouts = b.of_type("timeout");
+    assert_eq!(timeouts.len(), 2, "{:?}", b.records);
+    assert!(timeouts.iter().all(|t| t["phase"] == "lift"));
+    let failed = b.of_type("carry_failed");
+    assert_eq!(failed.len(), 2);
+    assert!(failed.iter().all(|f| f["reason"] == "timed out"));
+    // Released 0.40 m above where each was grasped.
+    assert!(
+        moved_m(&b, &blocks).iter().all(|m| *m < 0.01),
+        "{:?}",
+        b.blocks
+    );
+    let done = b.done();
+    assert_eq!(done["reason"], "no objects left");
+    assert_eq!(done["objects"], 2);
+    // Each timeout costs its bound, not more: the second box was grasped after the first.
+    let t = |r: &serde_json::Value| r["t"].as_f64().unwrap_or(0.0) * 1e-6;
+    assert!(t(timeouts[1]) - t(timeouts[0]) > 15.0 && t(done) < 120.0);
+}
+
+#[test]
+fn a_refused_place_releases_the_box_where_the_hand_stopped() {
+    let blocks = vec![Block::new(0.70, 0.05, 0.0, [0.15, 0.10, 0.10])];
+    let mut b = Bench::new(blocks.clone(), quiet());
+    b.refuse_movel = Some(|pose| pose.translation.y < -0.5);
+    b.run(120.0);
+    let failed = b.of_type("carry_failed");
+    assert_eq!(failed.len(), 1, "{:?}", b.records);
+    assert_eq!(failed[0]["phase"], "place");
+    // Dropped from the carry height over where it was grasped, not in the drop box.
+    assert!(moved_m(&b, &blocks)[0] < 0.01, "{:?}", b.blocks);
+    assert_eq!(b.done()["placed"], 0);
+}
+
+#[test]
+fn when_home_fails_after_a_failed_lift_the_run_stops() {
+    // Joints from the model: `return` waits for the home joints.
+    let mut b = Bench::new(
+        two_boxes(),
+        serde_json::json!({"dither_speed": 0.0, "phase_timeout_s": 15.0}),
+    )
+    .with_arm_model();
+    b.refuse_movel = Some(|pose| pose.translation.z > 0.3);
+    b.refuse_home_after_failure = true;
+    b.run(200.0);
+    assert_eq!(b.of_type("carry_failed").len(), 1, "{:?}", b.records);
+    let timeouts = b.of_type("timeout");
+    assert_eq!(timeouts.len(), 1);
+    assert_eq!(timeouts[0]["phase"], "return");
+    let done = b.done();
+    assert_eq!(done["reason"], "timeout");
+    // The second box was never started.
+    assert_eq!(
+        (done["objects"].as_u64(), done["placed"].as_u64()),
+        (Some(1), Some(0))
+    );
+}
+
+/// A carry height above the arm's reach over the box (shapes seed 9's octahedron-6 lay at
+/// 0.90 m, where the elbow straightens 0.39 m up; the bench's servo cannot go that far
+/// out, so here the carry height is raised instead): the lift stops `LIFT_MARGIN_M` below
+/// the reach and the box is placed from there.
+#[test]
+fn a_lift_above_the_reach_is_lowered_within_it_then_placed() {
+    let blocks = vec![Block::new(0.75, 0.0, -26.0, [0.15, 0.10, 0.10])];
+    let high = serde_json::json!({"dither_speed": 0.0, "lift_z": 0.9});
+    let mut b = Bench::new(blocks, high).with_arm_model();
+    b.run(120.0);
+    let lowered = b.of_type("lift_lowered");
+    assert_eq!(lowered.len(), 1, "{:?}", b.records);
+    let z = |key: &str| lowered[0][key].as_f64().unwrap_or(f64::NAN);
+    assert!((0.5..0.9).contains(&z("reachable_z")), "{:?}", lowered[0]);
+    assert!((z("z") - (z("reachable_z") - 0.03)).abs() < 1e-9);
+    assert!(b.of_type("carry_failed").is_empty());
+    assert_eq!(b.done()["placed"], 1);
+    // With the default carry height (0.40 m) the lift goes all the way.
+    let mut near = Bench::new(two_boxes(), quiet()).with_arm_model();
+    near.run(200.0);
+    assert!(
+        near.of_type("lift_lowered").is_empty(),
+        "{:?}",
+        near.records
+    );
+    assert_eq!(near.done()["placed"], 2);
 }

@@ -5,7 +5,8 @@
 //! to the base-frame tool twist xd and holds it for t seconds (then decelerates); `movel` and
 //! `movej` follow trapezoidal profiles in Cartesian and joint space; `stopl(a)` decelerates.
 //! A command beyond the limits is refused with a reason and leaves the current motion as is;
-//! a motion that would leave the limits stops the arm where it is (a protective stop).
+//! a motion that would leave the limits stops the arm where it is (a protective stop), and so
+//! does a `movel` whose line leaves the arm's configuration (a singularity ahead).
 
 mod profile;
 
@@ -17,6 +18,10 @@ use nalgebra::{Isometry3, Translation3};
 
 /// Control period of the simulated controller (UR e-Series: 500 Hz).
 pub const TICK_US: u64 = 2000;
+
+/// A `movel` step needing a joint this many times faster than its limit is a jump to
+/// another IK branch, not a motion (see `ArmSim::jumps`).
+const JUMP_FACTOR: f64 = 10.0;
 
 /// Cartesian limits of commands (UR10 tool speed limits of the default safety settings are
 /// about 1 m/s; faster requests are refused, not clipped, so that the caller sees them).
@@ -352,13 +357,29 @@ impl ArmSim {
                 } else {
                     1.0
                 };
-                if t >= profile.duration {
-                    self.motion = Motion::Idle;
-                }
                 let p = from.translation.vector.lerp(&to.translation.vector, s);
                 let r = from.rotation.slerp(&to.rotation, s);
                 match self.solve(&Isometry3::from_parts(Translation3::from(p), r)) {
-                    Ok(q) => Some(q),
+                    Ok(q) if self.jumps(&q, dt) => {
+                        self.protective_stop(
+                            now_us,
+                            format!(
+                                "movel stopped before ({:.3}, {:.3}, {:.3}): the line leaves the arm's configuration there (a singularity or another IK branch)",
+                                p.x, p.y, p.z
+                            ),
+                        );
+                        None
+                    }
+                    Ok(q) => {
+                        self.move_to(q, dt, now_us);
+                        // The profile's end is the goal's time, not the arm's arrival: a
+                        // step capped by the joint speeds goes on until it is there.
+                        let arrived = (0..6).all(|i| (self.q[i] - q[i]).abs() < 1e-9);
+                        if t >= profile.duration && arrived {
+                            self.motion = Motion::Idle;
+                        }
+                        None
+                    }
                     Err(e) => {
                         self.protective_stop(now_us, format!("movel stopped: {e}"));
                         None
@@ -369,6 +390,14 @@ impl ArmSim {
         if let Some(q_next) = next {
             self.move_to(q_next, dt, now_us);
         }
+    }
+
+    /// Whether reaching `q` in one tick needs some joint faster than `JUMP_FACTOR` times its
+    /// limit: the nearest IK solution left the configuration the arm is in (at a
+    /// singularity, e.g. the elbow straight, the next one lies on another branch). A real
+    /// controller stops there rather than swing the arm across to it.
+    fn jumps(&self, q: &Joints, dt: f64) -> bool {
+        (0..6).any(|i| (q[i] - self.q[i]).abs() > JUMP_FACTOR * self.limits.speed[i] * dt)
     }
 
     /// Moves to `q_next` unless that leaves the limits; joint speeds are capped.
@@ -490,6 +519,45 @@ mod tests {
         let reached = arm.tcp();
         assert!((reached.translation.vector - target.translation.vector).norm() < 1e-6);
         assert!(reached.rotation.angle_to(&target.rotation) < 1e-6);
+    }
+
+    /// shapes seed 9: the octahedron-6 grasped at (0.90, 0.18), lifted straight up towards
+    /// 0.40 m. The elbow straightens at about 0.39 m (the arm's reach in that configuration);
+    /// the movel used to swing onto another IK branch there, leave the line by 11 cm and
+    /// stop short of the goal without a notice.
+    #[test]
+    fn movel_beyond_the_reach_of_its_configuration_stops_on_the_line_with_a_notice() {
+        let kin = Ur10::with_tool_length(0.25);
+        let mut arm = ArmSim::new(kin, [0.374, -2.424, -0.953, 1.806, -1.571, 0.835]);
+        let start = arm.tcp();
+        let mut goal = start;
+        goal.translation.vector.z = 0.40;
+        arm.command(
+            &ArmCommand::MoveL {
+                pose: goal,
+                speed: 0.25,
+                acceleration: 1.0,
+            },
+            0,
+        )
+        .expect("the goal itself has an IK solution (on another branch)");
+        let mut t = TICK_US;
+        while t <= 3_000_000 {
+            arm.tick(t);
+            let off = (arm.tcp().translation.vector - start.translation.vector).xy();
+            assert!(
+                off.norm() < 1e-3,
+                "left the line by {} m at {t}",
+                off.norm()
+            );
+            t += TICK_US;
+        }
+        let z = arm.tcp().translation.z;
+        assert!((0.35..0.395).contains(&z), "stopped at z = {z}");
+        assert!(!arm.is_moving());
+        let notices = arm.take_notices();
+        assert_eq!(notices.len(), 1, "{notices:?}");
+        assert!(notices[0].1.contains("configuration"), "{notices:?}");
     }
 
     #[test]
