@@ -129,6 +129,15 @@ fn report_grasps_agree_with_the_metrics_records() {
         tail.contains("\nper-stage time per event (ns): cell "),
         "{err}"
     );
+    // The sequencer's account: nothing skipped or failed; the cell ended the run once the
+    // object was placed, before the sequence looked for another.
+    let sequence = &report["sequence"];
+    let expected = serde_json::json!({"reason": null, "objects": 1, "placed": 1, "events": []});
+    assert_eq!(sequence, &expected);
+    assert!(
+        tail.contains("\nsequence: the run ended first (1 object(s) started, 1 placed)\n"),
+        "{err}"
+    );
 
     // Two workers: the same grasps.
     let (two, _) = run_report(dir.path(), &ground_truth_graph("single"), &["-w", "2"]);
@@ -148,6 +157,9 @@ fn an_empty_scene_finishes_cleanly_with_zero_grasps() {
     assert_eq!(summary["grasps"], 0);
     assert!(summary["overall"].is_null(), "{summary}");
     assert!(report["timing"]["latency"].is_null());
+    // The cell ends an empty scene's run at once: the sequencer started nothing.
+    let nothing = serde_json::json!({"reason": null, "objects": 0, "placed": 0, "events": []});
+    assert_eq!(report["sequence"], nothing);
     assert!(
         err.contains("0 attempt(s), 0 of 0 object(s) placed"),
         "{err}"

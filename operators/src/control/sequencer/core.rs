@@ -229,6 +229,11 @@ impl Sequencer {
         self.phase
     }
 
+    /// Objects started and placed so far.
+    pub fn counts(&self) -> (u32, u32) {
+        (self.started, self.placed)
+    }
+
     pub fn take(&mut self) -> Emitted {
         std::mem::take(&mut self.out)
     }
@@ -1004,13 +1009,15 @@ impl Sequencer {
                     return self.carry_failed("stopped short of its goal");
                 }
                 if self.at_goal() {
+                    // Placed as the hand opens over the drop box (the cell may end the run
+                    // as the last object lands).
+                    self.placed += 1;
                     self.gripper(GripperCommand::Open);
                     self.enter(Phase::Release);
                 }
             }
             Phase::Release => {
                 if self.elapsed() >= RELEASE_S {
-                    self.placed += 1;
                     self.target = None;
                     self.searches = 0;
                     let next = self.next_after_object();

@@ -3,6 +3,7 @@
 //! servo, grasp-plan and PBVS cores (`control.evs`, `grasp.barrett`, `control.pbvs`, also
 //! usable alone) run inside it and the loop closes through the simulated (or real) cell.
 
+mod account;
 mod core;
 mod outline;
 mod params;
@@ -33,6 +34,8 @@ const OUT_GRASPS: usize = 2;
 
 struct SequencerOperator {
     core: Sequencer,
+    /// What the sequencer did, for the report (`sequence`).
+    account: account::Account,
 }
 
 impl SequencerOperator {
@@ -42,6 +45,7 @@ impl SequencerOperator {
             out.emit(OUT_COMMANDS, time, Payload::Commands(e.commands));
         }
         if !e.records.is_empty() {
+            self.account.note(&e.records, self.core.counts());
             out.emit(OUT_PROGRESS, time, Payload::Records(e.records));
         }
         if !e.plans.is_empty() {
@@ -88,6 +92,7 @@ fn build(ctx: &mut BuildContext) -> Result<Box<dyn Operator>, OpError> {
     }
     Ok(Box::new(SequencerOperator {
         core: Sequencer::new(p),
+        account: account::Account::new(ctx.results.clone()),
     }))
 }
 
