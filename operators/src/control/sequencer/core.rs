@@ -120,6 +120,8 @@ pub struct Sequencer {
     /// Failed attempts by world xy.
     failures: Vec<([f64; 2], u32)>,
     searches: u32,
+    /// Sloshes in a row that showed nothing new (see `select`).
+    empty_views: u32,
     track: Option<Track>,
     hist: OrientationHistogram,
     /// The target's events over the last dither circle, for its principal axis.
@@ -220,6 +222,7 @@ impl Sequencer {
             excluded: Vec::new(),
             failures: Vec::new(),
             searches: 0,
+            empty_views: 0,
             track: None,
             hist: OrientationHistogram::default(),
             outline: Outline::new(outline_us),
@@ -658,6 +661,7 @@ impl Sequencer {
                 self.target = None;
                 continue;
             }
+            self.empty_views = 0;
             self.record(serde_json::json!({"type": "target", "t": self.now, "object": self.started, "pixel": centroid, "xy": xy, "top": top, "short_cm": short_m * 100.0, "long_cm": major * depth / camera.intrinsics.fx * 100.0}));
             // The target's reach in the image, never under the gate.
             let radius = (REACH * major.hypot(minor)).max(self.p.gate_px);
@@ -671,6 +675,15 @@ impl Sequencer {
             self.position.clear();
             self.evs.reset();
             self.enter(Phase::Servo);
+            return;
+        }
+        // A view with nothing new may only have missed an object: the slosh shows an object
+        // at the image's edge in fewer windows, and in low light one was seen too seldom
+        // to count (`sizes` seed 7, the small box). Slosh again before finishing.
+        if self.empty_views < self.p.max_searches {
+            self.empty_views += 1;
+            self.record(serde_json::json!({"type": "search", "t": self.now, "reason": "nothing new in view", "search": self.empty_views}));
+            self.enter(Phase::Slosh);
             return;
         }
         let reason = if self.started == 0 {

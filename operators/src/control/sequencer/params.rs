@@ -213,7 +213,7 @@ pub fn params() -> Vec<ParamSpec> {
         ParamSpec::int(
             "max_searches",
             2,
-            "searches (slosh again) for a lost target before giving up",
+            "searches (slosh again) for a lost target before giving up, and for more objects when a view shows none",
         )
         .range(0.0, 100.0),
         ParamSpec::float(

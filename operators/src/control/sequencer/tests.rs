@@ -87,6 +87,8 @@ struct Bench {
     refuse_home_after_failure: bool,
     /// The joints the arm model gives the TCP (IK from the last), else zeros.
     model: Option<(Arm, Joints, Pose)>,
+    /// The camera sees nothing before this time, us (an object missed by a slosh).
+    blind_until_us: u64,
 }
 
 impl Bench {
@@ -117,6 +119,7 @@ impl Bench {
             restless_when_holding: false,
             refuse_home_after_failure: false,
             model: None,
+            blind_until_us: 0,
         }
     }
 
@@ -154,7 +157,8 @@ impl Bench {
         let cam = camera_pose(&self.camera, &self.tcp);
         let to_cam = cam.inverse();
         let res = self.camera.resolution;
-        let hidden = self.vanish_when_servoing && self.seq.phase() == Phase::Servo;
+        let hidden = (self.vanish_when_servoing && self.seq.phase() == Phase::Servo)
+            || self.t < self.blind_until_us;
         let mut out = Vec::new();
         for (i, b) in self.blocks.iter().enumerate() {
             if !b.on_table || hidden {
@@ -360,6 +364,29 @@ fn an_empty_table_finishes_with_zero_grasps() {
         (Some(0), Some(0))
     );
     assert!(b.plans.is_empty());
+    // It looked again `max_searches` times (2) before finishing.
+    let searches: Vec<u64> = b
+        .of_type("search")
+        .iter()
+        .filter_map(|r| r["search"].as_u64())
+        .collect();
+    assert_eq!(searches, vec![1, 2]);
+}
+
+#[test]
+fn an_object_the_first_slosh_missed_is_found_by_the_next() {
+    let blocks = vec![Block::new(0.70, 0.0, 20.0, [0.15, 0.10, 0.10])];
+    let mut b = Bench::new(blocks, quiet());
+    // Blind through the first slosh, which ends at 2.6 s (after the 2 s exploration).
+    b.blind_until_us = 2_700_000;
+    b.run(60.0);
+    let t = |r: &serde_json::Value| r["t"].as_u64();
+    let first_search = b.of_type("search").first().and_then(|r| t(r));
+    let target = b.of_type("target").first().and_then(|r| t(r));
+    assert_eq!(first_search, Some(2_604_000), "{:?}", b.records);
+    assert!(target > first_search, "{:?}", b.records);
+    assert_eq!(b.done()["placed"], 1, "{:?}", b.records);
+    assert_eq!(b.plans.len(), 1);
 }
 
 #[test]
