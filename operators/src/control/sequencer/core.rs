@@ -767,9 +767,28 @@ impl Sequencer {
             Phase::Lift | Phase::Place => self.carry_failed("timed out"),
             // Home is how every recovery ends: when it fails, the arm is not usable.
             Phase::Home | Phase::Release | Phase::Drop => self.finish("timeout"),
+            // A servo that swung too long may settle from a fresh start (low light sizes
+            // seed 3: the medium box's centre swung by 30 px between windows of 20 to 70
+            // events for 25 s, and the box was never tried).
+            Phase::Servo => self.search_again("phase servo timed out"),
             _ => self.give_up(&format!("phase {phase} timed out")),
         }
         true
+    }
+
+    /// Searches for the target again, up to `max_searches` times, then gives up on it
+    /// (`why`): home, slosh and select, where the same object is the largest again.
+    fn search_again(&mut self, why: &str) {
+        self.searches += 1;
+        if self.searches > self.p.max_searches {
+            self.searches = 0;
+            return self.give_up(why);
+        }
+        self.target = None;
+        self.started = self.started.saturating_sub(1);
+        self.track = None;
+        self.arm(ArmCommand::Stop { deceleration: 2.0 });
+        self.go_home(Phase::Slosh);
     }
 
     /// The arm has stood still short of its goal for `stall_s` since the phase began: the
@@ -909,19 +928,9 @@ impl Sequencer {
                     self.now.saturating_sub(t.last_seen_us) as f64 * 1e-6 > p.lost_timeout_s
                 });
                 if lost {
-                    self.searches += 1;
                     let number = self.target.as_ref().map(|t| t.number);
-                    self.record(serde_json::json!({"type": "lost", "t": self.now, "object": number, "search": self.searches}));
-                    if self.searches > p.max_searches {
-                        self.searches = 0;
-                        return self.give_up("target lost during servoing");
-                    }
-                    // Search again: slosh and select, the same object is the largest again.
-                    self.target = None;
-                    self.started = self.started.saturating_sub(1);
-                    self.track = None;
-                    self.arm(ArmCommand::Stop { deceleration: 2.0 });
-                    return self.go_home(Phase::Slosh);
+                    self.record(serde_json::json!({"type": "lost", "t": self.now, "object": number, "search": self.searches + 1}));
+                    return self.search_again("target lost during servoing");
                 }
                 self.servo_command();
             }
