@@ -311,6 +311,16 @@ impl Bench {
         assert_eq!(d.len(), 1, "one sequence_done: {:?}", self.records);
         d[0]
     }
+
+    /// How the sequence ended: its reason, objects started and placed.
+    fn outcome(&self) -> (&str, Option<u64>, Option<u64>) {
+        let d = self.done();
+        (
+            d["reason"].as_str().unwrap_or(""),
+            d["objects"].as_u64(),
+            d["placed"].as_u64(),
+        )
+    }
 }
 
 /// Angle between the plan's closing axis and the block's short axis, degrees (0..90).
@@ -357,12 +367,7 @@ fn grasps_every_box_largest_first_across_its_short_side() {
 fn an_empty_table_finishes_with_zero_grasps() {
     let mut b = Bench::new(Vec::new(), quiet());
     b.run(30.0);
-    let done = b.done();
-    assert_eq!(done["reason"], "no objects in view");
-    assert_eq!(
-        (done["objects"].as_u64(), done["placed"].as_u64()),
-        (Some(0), Some(0))
-    );
+    assert_eq!(b.outcome(), ("no objects in view", Some(0), Some(0)));
     assert!(b.plans.is_empty());
     // It looked again `max_searches` times (2) before finishing.
     let searches: Vec<u64> = b
@@ -446,11 +451,8 @@ fn a_refused_descent_times_out_and_the_run_goes_on() {
     assert!(timeouts.iter().all(|t| t["phase"] == "descend"));
     let skips = b.of_type("skip");
     assert_eq!(skips.len(), 2);
-    let done = b.done();
-    assert_eq!(
-        (done["objects"].as_u64(), done["placed"].as_u64()),
-        (Some(2), Some(0))
-    );
+    let (_, objects, placed) = b.outcome();
+    assert_eq!((objects, placed), (Some(2), Some(0)));
 }
 
 fn two_boxes() -> Vec<Block> {
@@ -505,12 +507,7 @@ fn a_refused_lift_releases_the_box_and_the_run_goes_on_with_the_next() {
         b.blocks
     );
     assert!(b.of_type("timeout").is_empty());
-    let done = b.done();
-    assert_eq!(done["reason"], "no objects left");
-    assert_eq!(
-        (done["objects"].as_u64(), done["placed"].as_u64()),
-        (Some(2), Some(0))
-    );
+    assert_eq!(b.outcome(), ("no objects left", Some(2), Some(0)));
 }
 
 #[test]
@@ -571,13 +568,8 @@ fn when_home_fails_after_a_failed_lift_the_run_stops() {
     let timeouts = b.of_type("timeout");
     assert_eq!(timeouts.len(), 1);
     assert_eq!(timeouts[0]["phase"], "return");
-    let done = b.done();
-    assert_eq!(done["reason"], "timeout");
     // The second box was never started.
-    assert_eq!(
-        (done["objects"].as_u64(), done["placed"].as_u64()),
-        (Some(1), Some(0))
-    );
+    assert_eq!(b.outcome(), ("timeout", Some(1), Some(0)));
 }
 
 /// A carry height above the arm's reach over the box (shapes seed 9's octahedron-6 lay at
