@@ -17,14 +17,12 @@ use flowgrasp_engine::Event;
 /// outline stays put while the target moves a little in the image.
 #[derive(Clone, Debug)]
 pub struct Outline {
-    first_us: Option<u64>,
     offsets: Recent,
 }
 
 impl Outline {
     pub fn new(span_us: u64) -> Self {
         Outline {
-            first_us: None,
             offsets: Recent::new(span_us),
         }
     }
@@ -32,7 +30,6 @@ impl Outline {
     /// Adds a window's target events seen around the track at `pixel` at window time `now`,
     /// drops the windows older than the span.
     pub fn add(&mut self, events: &[Event], pixel: [f64; 2], now: u64) {
-        self.first_us.get_or_insert(now);
         self.offsets.add(
             now,
             events
@@ -44,15 +41,13 @@ impl Outline {
     /// The outline's points (offsets from the track), once a whole span has been gathered;
     /// None before.
     pub fn points(&self, now: u64) -> Option<Vec<[f64; 2]>> {
-        let full = self
-            .first_us
-            .is_some_and(|t| now.saturating_sub(t) >= self.offsets.span_us());
-        full.then(|| self.offsets.iter().copied().collect())
+        self.offsets
+            .full(now)
+            .then(|| self.offsets.iter().copied().collect())
     }
 
     /// Starts again (the target moved across the image: old offsets no longer line up).
     pub fn clear(&mut self) {
-        self.first_us = None;
         self.offsets.clear();
     }
 }

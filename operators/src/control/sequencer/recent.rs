@@ -6,6 +6,8 @@ use std::collections::VecDeque;
 #[derive(Clone, Debug)]
 pub struct Recent {
     span_us: u64,
+    /// The first window added since the last clear.
+    first_us: Option<u64>,
     /// (window time, point).
     points: VecDeque<(u64, [f64; 2])>,
 }
@@ -14,6 +16,7 @@ impl Recent {
     pub fn new(span_us: u64) -> Self {
         Recent {
             span_us,
+            first_us: None,
             points: VecDeque::new(),
         }
     }
@@ -24,11 +27,18 @@ impl Recent {
 
     /// Adds the points of the window at `now` and drops those of windows older than the span.
     pub fn add(&mut self, now: u64, points: impl IntoIterator<Item = [f64; 2]>) {
+        self.first_us.get_or_insert(now);
         self.points.extend(points.into_iter().map(|p| (now, p)));
         let keep_from = now.saturating_sub(self.span_us);
         while self.points.front().is_some_and(|(t, _)| *t < keep_from) {
             self.points.pop_front();
         }
+    }
+
+    /// Whether windows have been added over a whole span since the last clear.
+    pub fn full(&self, now: u64) -> bool {
+        self.first_us
+            .is_some_and(|t| now.saturating_sub(t) >= self.span_us)
     }
 
     pub fn iter(&self) -> impl Iterator<Item = &[f64; 2]> {
@@ -40,6 +50,7 @@ impl Recent {
     }
 
     pub fn clear(&mut self) {
+        self.first_us = None;
         self.points.clear();
     }
 }
