@@ -1,8 +1,8 @@
 //! The target's position on the table when the servo has aligned: the centre of the robust
 //! (5th..95th percentile) box of its events of the last span, each event put on the table
-//! through the camera pose of its window.
+//! through the camera pose of the moment it fired.
 //!
-//! Through each window's own pose, the dither, which keeps moving the camera on a 3 mm
+//! Through each event's own pose, the dither, which keeps moving the camera on a 3 mm
 //! circle, cancels out. The smoothed centroid of the last window, read through the last
 //! pose, lags the dither by about half its radius (smoothing 0.6 on a circle of ten windows:
 //! 1 px, 1.7 mm at 0.55 m), and one window with a wrong box moves it: in low light a window
@@ -12,6 +12,14 @@
 //! circles, every edge has crossed the motion several times and the box is whole: on the
 //! same windows (low light, seeds 1-4), the pooled box centre was 0.074 cm from the
 //! object's centre on average, the median of the windows' box centres 0.148 cm.
+//!
+//! The pose is the event's, not its window's: at the dither's 6 cm/s the camera moves
+//! 1.8 mm during a 30 ms window, and an event put through the window's pose lies ahead of
+//! its edge by the camera's motion since it fired. Over a circle that cancels only where
+//! the edges fire evenly; in low light they do not: low light seed 1's medium box had both
+//! its short sides 1.5 to 2 mm off the same way through the windows' poses, and was grasped
+//! 0.20 cm off; through the events' poses 0.12 cm. Over 10 seeds, low light e_gp went from
+//! 0.098 to 0.061 cm (normal light: see the note of this change).
 
 use super::recent::Recent;
 use super::target::{SPAN_QUANTILES, quantiles};
@@ -29,13 +37,22 @@ impl Position {
         }
     }
 
-    /// Adds the table points of the window at `now` (non-finite ones are left out) and drops
-    /// those of windows older than the span.
-    pub fn add(&mut self, now: u64, points: impl IntoIterator<Item = [f64; 2]>) {
-        let finite = points
+    /// Adds the table points of the window at `now`, each with its age: how long before the
+    /// pose it was put through its event fired, seconds. The camera moved at `velocity`
+    /// (m/s, in the table's plane) meanwhile, so the point is moved back by `velocity * age`
+    /// (for a camera translated along the plane, exact). Non-finite points are left out;
+    /// those of windows older than the span are dropped.
+    pub fn add(
+        &mut self,
+        now: u64,
+        velocity: [f64; 2],
+        points: impl IntoIterator<Item = ([f64; 2], f64)>,
+    ) {
+        let at_event = points
             .into_iter()
+            .map(|(p, age_s)| [p[0] - velocity[0] * age_s, p[1] - velocity[1] * age_s])
             .filter(|p| p.iter().all(|v| v.is_finite()));
-        self.points.add(now, finite);
+        self.points.add(now, at_event);
     }
 
     /// The centre of the points' robust box along the world direction `yaw` (the target's
@@ -56,6 +73,12 @@ impl Position {
         let along = mid(&|p| p[0] * c + p[1] * s);
         let across = mid(&|p| -p[0] * s + p[1] * c);
         Some([along * c - across * s, along * s + across * c])
+    }
+
+    /// Whether the points cover the whole span since the last clear (always with a span of 0,
+    /// where the smoothed centroid serves).
+    pub fn full(&self, now: u64) -> bool {
+        self.points.span_us() == 0 || self.points.full(now)
     }
 
     /// Starts again (a new target, or the target left the middle of the image).
@@ -88,6 +111,38 @@ mod tests {
             .collect()
     }
 
+    /// Points put through the pose of the moment they fired (age 0).
+    fn still(points: Vec<[f64; 2]>) -> impl Iterator<Item = ([f64; 2], f64)> {
+        points.into_iter().map(|p| (p, 0.0))
+    }
+
+    #[test]
+    fn each_event_is_put_where_the_camera_was_when_it_fired() {
+        // The camera moves along +x at the dither's 6 cm/s while the short sides fire; each
+        // window's points went through the pose at its end, so an event fired `age` before
+        // lies `v * age` ahead of its edge (ages 0..30 ms, a window).
+        let v = [0.06, 0.0];
+        let seen = || {
+            sides(0).into_iter().enumerate().map(move |(i, p)| {
+                let age = (i % 31) as f64 * 1e-3;
+                ([p[0] + v[0] * age, p[1]], age)
+            })
+        };
+        let (mut moving, mut through_window) = (Position::new(600_000), Position::new(600_000));
+        for w in 0..20u64 {
+            moving.add(w * 30_000, v, seen());
+            through_window.add(w * 30_000, [0.0; 2], seen());
+        }
+        let [x, y] = moving.centre(0.0).expect("points");
+        assert!(
+            (x - 0.7).abs() < 1e-12 && (y - 0.1).abs() < 1e-12,
+            "{x} {y}"
+        );
+        // Through the windows' pose, the box is ahead by about half a window's motion.
+        let [x, _] = through_window.centre(0.0).expect("points");
+        assert!((5e-4..1.3e-3).contains(&(x - 0.7)), "{x}");
+    }
+
     #[test]
     fn the_pooled_box_is_centred_on_the_rectangle_despite_a_stray_window() {
         let mut p = Position::new(600_000);
@@ -100,7 +155,9 @@ mod tests {
             } else {
                 sides(w as usize % 2)
             };
-            p.add(w * 30_000, points);
+            // Full once windows span 600 ms: from window 20 (600 ms) on.
+            assert_eq!(p.full(w * 30_000), w >= 20, "window {w}");
+            p.add(w * 30_000, [0.0; 2], still(points));
         }
         // Windows 9..=29 (270..=870 ms) are within 600 ms of the last: 20 of 42 points, 1 of 5.
         assert_eq!(p.len(), 20 * 42 + 5);
@@ -109,14 +166,18 @@ mod tests {
         // Along the other axis of the rectangle, the same box.
         let [x, y] = p.centre(std::f64::consts::FRAC_PI_2).expect("points");
         assert!((x - 0.7).abs() < 1e-9 && (y - 0.1).abs() < 1e-9, "{x} {y}");
-        p.add(900_000, [[f64::NAN, 0.0]]);
+        p.add(900_000, [0.0; 2], still(vec![[f64::NAN, 0.0]]));
         assert_eq!(p.len(), 19 * 42 + 5);
         p.clear();
         assert_eq!(p.centre(0.0), None);
+        assert!(!p.full(900_000));
+        p.add(930_000, [0.0; 2], still(sides(0)));
+        assert!(!p.full(1_500_000) && p.full(1_530_000));
         // A span of 0 gives no position.
         let mut off = Position::new(0);
-        off.add(0, sides(0));
+        off.add(0, [0.0; 2], still(sides(0)));
         assert_eq!(off.centre(0.0), None);
+        assert!(off.full(0));
     }
 
     #[test]
@@ -143,7 +204,7 @@ mod tests {
             }
         }
         let mut p = Position::new(600_000);
-        p.add(0, outline);
+        p.add(0, [0.0; 2], still(outline));
         let off = |q: [f64; 2]| (q[0] - 0.7).hypot(q[1] - 0.1);
         let own = p.centre(yaw).expect("points");
         assert!(off(own) < 1e-3, "{own:?}");

@@ -70,16 +70,21 @@ impl Sequencer {
         let (tw, _) = self.servo_twist;
         if central(&k, pixel) {
             self.outline.add(&events, pixel, self.now);
-            // The target's events on the table through this window's camera pose (see
-            // `position`).
+            // The target's events on the table through the camera pose of the moment each
+            // fired (see `position`): the last state's pose, moved back by its velocity.
+            let (pose_us, velocity) = self
+                .state
+                .map(|s| (s.t, [s.tcp_speed[0], s.tcp_speed[1]]))
+                .unwrap_or((self.now, [0.0; 2]));
             let on_table = events
                 .iter()
                 .filter(|e| track.clear_of_neighbours(e))
                 .filter_map(|e| {
+                    let age_s = (pose_us as f64 - e.t as f64) * 1e-6;
                     pixel_on_plane(&camera, &cam, e.x as f64, e.y as f64, target.top)
-                        .map(|p| [p.x, p.y])
+                        .map(|p| ([p.x, p.y], age_s))
                 });
-            self.position.add(self.now, on_table);
+            self.position.add(self.now, velocity, on_table);
         } else {
             self.outline.clear();
             self.position.clear();
@@ -119,7 +124,14 @@ impl Sequencer {
             self.record(serde_json::json!({"type": "servo", "t": self.now, "stage": format!("{:?}", self.evs.stage()), "error_px": [pixel[0] - k.cx, pixel[1] - k.cy], "yaw_err_deg": yaw_err, "corners": corners, "samples": self.hist.count()}));
         }
         if self.evs.stage() == EvsStage::Aligned {
-            let Some(axis) = axis else { return };
+            // Aligned, the camera dithers in place until the axis is known and the position
+            // has pooled its whole span since the target last came back to the middle (see
+            // `position`): low light seed 1's medium box, whose centre swings, aligned 0.33 s
+            // after such a return, on 642 points where a whole span holds about 1 100.
+            let Some(axis) = axis.filter(|_| self.position.full(self.now)) else {
+                self.servo_twist = ([0.0; 6], self.now);
+                return;
+            };
             let k = camera.intrinsics;
             let xy = self
                 .position
