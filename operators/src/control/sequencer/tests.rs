@@ -364,6 +364,30 @@ fn grasps_every_box_largest_first_across_its_short_side() {
 }
 
 #[test]
+fn the_grasp_waits_for_a_whole_position_span_and_the_servo_goes_on_meanwhile() {
+    // The servo centres this box about 2.8 s after selecting it; with a 5 s position span
+    // the grasp waits until the span is whole, and the target is centred again by then.
+    let blocks = vec![Block::new(0.70, 0.0, 20.0, [0.15, 0.10, 0.10])];
+    let mut b = Bench::new(
+        blocks.clone(),
+        serde_json::json!({"dither_speed": 0.0, "position_span_s": 5.0}),
+    );
+    b.run(60.0);
+    let t = |kind: &str| b.of_type(kind).first().and_then(|r| r["t"].as_u64());
+    let (selected, aligned) = (t("target").unwrap_or(0), t("aligned").unwrap_or(0));
+    assert!(aligned >= selected + 5_000_000, "{:?}", b.records);
+    let px = &b.of_type("aligned")[0]["pixel"];
+    let k = b.camera.intrinsics;
+    let off = (px[0].as_f64().unwrap_or(f64::NAN) - k.cx)
+        .hypot(px[1].as_f64().unwrap_or(f64::NAN) - k.cy);
+    assert!(off <= 3.0, "aligned {off} px from the centre");
+    let at = b.plans[0].pose.translation.vector;
+    let e_gp = (at.x - blocks[0].xy[0]).hypot(at.y - blocks[0].xy[1]);
+    assert!(e_gp < 0.004, "e_gp {e_gp} m");
+    assert_eq!(b.done()["placed"], 1);
+}
+
+#[test]
 fn an_empty_table_finishes_with_zero_grasps() {
     let mut b = Bench::new(Vec::new(), quiet());
     b.run(30.0);

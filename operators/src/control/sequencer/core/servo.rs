@@ -123,15 +123,17 @@ impl Sequencer {
             let corners = self.track.as_ref().map(|t| t.corner_count());
             self.record(serde_json::json!({"type": "servo", "t": self.now, "stage": format!("{:?}", self.evs.stage()), "error_px": [pixel[0] - k.cx, pixel[1] - k.cy], "yaw_err_deg": yaw_err, "corners": corners, "samples": self.hist.count()}));
         }
+        // Centred counts as aligned only once the position has pooled its whole span since
+        // the target last came back to the middle (see `position`): until then the servo
+        // goes on, and the target must be centred again after. Low light seed 1's medium box
+        // aligned 0.33 s after such a return, on 642 points where a whole span holds about
+        // 1 100; shapes seed 4's heptahedron was centred as the servo swept across it, the
+        // camera still at 8 cm/s, and was grasped 0.8 cm off where the pool filled.
+        if self.evs.stage() == EvsStage::Aligned && !self.position.full(self.now) {
+            self.evs.reset();
+        }
         if self.evs.stage() == EvsStage::Aligned {
-            // Aligned, the camera dithers in place until the axis is known and the position
-            // has pooled its whole span since the target last came back to the middle (see
-            // `position`): low light seed 1's medium box, whose centre swings, aligned 0.33 s
-            // after such a return, on 642 points where a whole span holds about 1 100.
-            let Some(axis) = axis.filter(|_| self.position.full(self.now)) else {
-                self.servo_twist = ([0.0; 6], self.now);
-                return;
-            };
+            let Some(axis) = axis else { return };
             let k = camera.intrinsics;
             let xy = self
                 .position
