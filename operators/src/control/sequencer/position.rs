@@ -18,8 +18,9 @@
 //! its edge by the camera's motion since it fired. Over a circle that cancels only where
 //! the edges fire evenly; in low light they do not: low light seed 1's medium box had both
 //! its short sides 1.5 to 2 mm off the same way through the windows' poses, and was grasped
-//! 0.20 cm off; through the events' poses 0.12 cm. Over 10 seeds, low light e_gp went from
-//! 0.098 to 0.061 cm (normal light: see the note of this change).
+//! 0.20 cm off; through the events' poses 0.12 cm. Over 10 seeds (with the whole-span wait
+//! of the servo), low light e_gp went from 0.100 to 0.062 cm, normal light from 0.057 to
+//! 0.053 cm.
 
 use super::recent::Recent;
 use super::target::{SPAN_QUANTILES, quantiles};
