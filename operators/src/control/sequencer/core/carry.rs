@@ -1,8 +1,8 @@
 //! Carrying the object: the lift (lowered within the arm's reach) and the recovery from a
 //! lift or place that cannot finish.
 
-use super::super::reach::reachable_length;
 use super::{Phase, Sequencer};
+use crate::control::sequencer::reach::reachable_length;
 use flowgrasp_engine::payload::{ArmCommand, GripperCommand, Pose};
 
 /// A lift lowered to stay within reach stops this far below the last reachable height, m.

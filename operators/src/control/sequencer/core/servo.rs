@@ -1,16 +1,16 @@
 //! The servo phase: each window's target events move the track, feed the outline (the grasp
 //! axis) and the position, and give the velocity command; aligned, the grasp plan.
 
-use super::super::super::barrett;
-use super::super::super::evs::{EvsStage, Measurement, speedl};
-use super::super::super::geometry::{
-    camera_pose, image_angle_to_world_yaw, pixel_on_plane, tool_x_yaw,
-};
-use super::super::body::{cell, excluded, split};
-use super::super::cells::Cell;
-use super::super::rectangle::smallest_rectangle;
-use super::super::target::{Extent, extent};
 use super::{Phase, Sequencer};
+use crate::control::barrett;
+use crate::control::evs::{EvsStage, Measurement, speedl};
+use crate::control::geometry::{
+    camera_pose, image_angle_to_world_yaw, pixel_on_plane, tool_x_yaw, wrap_pi,
+};
+use crate::control::sequencer::body::{cell, excluded, split};
+use crate::control::sequencer::cells::Cell;
+use crate::control::sequencer::rectangle::smallest_rectangle;
+use crate::control::sequencer::target::{Extent, extent};
 use flowgrasp_engine::payload::{ArmCommand, Cluster, GripperCommand, Pose};
 use std::collections::BTreeSet;
 use std::f64::consts::TAU;
@@ -118,8 +118,7 @@ impl Sequencer {
         if self.now >= self.last_debug + 250_000 {
             self.last_debug = self.now;
             let k = camera.intrinsics;
-            let yaw_err = desired_yaw
-                .map(|y| super::super::super::geometry::wrap_pi(y - tool_x_yaw(&tcp)).to_degrees());
+            let yaw_err = desired_yaw.map(|y| wrap_pi(y - tool_x_yaw(&tcp)).to_degrees());
             let corners = self.track.as_ref().map(|t| t.corner_count());
             self.record(serde_json::json!({"type": "servo", "t": self.now, "stage": format!("{:?}", self.evs.stage()), "error_px": [pixel[0] - k.cx, pixel[1] - k.cy], "yaw_err_deg": yaw_err, "corners": corners, "samples": self.hist.count()}));
         }
