@@ -1,16 +1,18 @@
 //! The sequencer's account of the run for the report (the `sequence` section): what it did
-//! that the cell cannot see — objects skipped and why, lost targets, phases timed out, lifts
-//! lowered within the reach, lifts and places that failed and where the object was let go —
-//! and how the sequence ended. The cell's `summary` says where each object is; this says why.
+//! that the cell cannot see — objects skipped and why, lost targets, views sloshed again for
+//! want of anything new, phases timed out, lifts lowered within the reach, lifts and places
+//! that failed and where the object was let go — and how the sequence ended. The cell's
+//! `summary` says where each object is; this says why.
 
 use flowgrasp_engine::Results;
 use flowgrasp_engine::payload::Record;
 use serde_json::{Value, json};
 
 /// The progress records that go into the account (phases, targets and servo lines do not).
-const KINDS: [&str; 7] = [
+const KINDS: [&str; 8] = [
     "skip",
     "lost",
+    "search",
     "timeout",
     "lift_lowered",
     "carry_failed",
@@ -107,6 +109,7 @@ fn describe(e: &Value) -> String {
             }
         ),
         "lost" => format!("search {}", e["search"]),
+        "search" => format!("{}: {}", e["search"], e["reason"].as_str().unwrap_or("?")),
         "rejected_registrations" => format!("{}", e["count"]),
         _ => e["reason"].as_str().unwrap_or_default().to_owned(),
     };
@@ -143,7 +146,10 @@ mod tests {
             (2, 1),
         );
         account.note(
-            &[rec(json!({"type": "servo", "stage": "Translate"}))],
+            &[
+                rec(json!({"type": "servo", "stage": "Translate"})),
+                rec(json!({"type": "search", "reason": "nothing new in view", "search": 1})),
+            ],
             (2, 1),
         );
         account.note(
@@ -166,7 +172,7 @@ mod tests {
             .iter()
             .filter_map(|e| e["type"].as_str())
             .collect();
-        assert_eq!(kinds, ["lift_lowered", "carry_failed"]);
+        assert_eq!(kinds, ["lift_lowered", "search", "carry_failed"]);
         let text = published.iter().find_map(|c| match &c.content {
             Content::Text(t) if c.name == "sequence" => Some(t.clone()),
             _ => None,
@@ -176,6 +182,7 @@ mod tests {
             [
                 "sequence: no objects left (3 object(s) started, 2 placed)",
                 "  object 2: lift_lowered to 0.351 m (reach 0.381 m)",
+                "  search 1: nothing new in view",
                 "  object 3: carry_failed place timed out, hand at z 0.400 m, released",
             ]
         );
