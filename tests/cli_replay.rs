@@ -264,3 +264,56 @@ fn the_demo_graph_counts_the_sample() {
         stderr(&out)
     );
 }
+
+/// Runs `flowgrasp ARGS`, killing it after `limit` (a hang fails the test instead of
+/// stalling the suite).
+fn flowgrasp_within(args: &[&str], limit: std::time::Duration) -> std::process::Output {
+    use std::process::{Command, Stdio};
+    let mut child = Command::new(env!("CARGO_BIN_EXE_flowgrasp"))
+        .args(args)
+        .env_remove("RUST_LOG")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run flowgrasp");
+    let start = Instant::now();
+    while child.try_wait().expect("wait").is_none() {
+        if start.elapsed() > limit {
+            child.kill().expect("kill");
+            let out = child.wait_with_output().expect("wait");
+            panic!("flowgrasp {args:?} hung; stderr: {}", stderr(&out));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.wait_with_output().expect("wait")
+}
+
+#[test]
+fn the_evt3_fixture_with_equal_timestamps_across_the_default_batch_boundary_replays_whole() {
+    // Events 16 383 and 16 384 of this file share a timestamp: replay used to wait forever
+    // for the rest of that run.
+    let raw = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/plugins/formats/tests/data/faery_evt3_640x480.raw"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let g = write(
+        dir.path(),
+        "g.yaml",
+        &format!(
+            "version: 1\nname: t\nnodes:\n  - id: src\n    op: replay.file\n    params: {{ path: {raw} }}\n  - id: n\n    op: sink.count\n    inputs: {{ in: src.events }}\n"
+        ),
+    );
+    for workers in ["1", "2"] {
+        let out = flowgrasp_within(
+            &["run", arg(&g), "-w", workers],
+            std::time::Duration::from_secs(60),
+        );
+        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+        // The counts `flowgrasp info` decodes; 7 batches of about 16 384 events.
+        assert_eq!(
+            stdout(&out),
+            "n: 112639 events (56686 on) in 7 records, times 16000000..17312416 µs\n"
+        );
+    }
+}

@@ -29,7 +29,8 @@ pub struct ReplaySource {
 }
 
 impl ReplaySource {
-    pub fn new(reader: Box<dyn EventReader>, options: ReplayOptions) -> Self {
+    pub fn new(reader: Box<dyn EventReader>, mut options: ReplayOptions) -> Self {
+        options.batch_events = options.batch_events.max(1);
         ReplaySource {
             reader,
             order: Monotonic::new(options.reorder_us),
@@ -49,11 +50,11 @@ impl ReplaySource {
         self
     }
 
-    /// Reads until `pending` has a full batch plus one event past it (to know where a run of
-    /// equal timestamps ends), or the input is exhausted or failed.
+    /// Reads until `pending` holds a full batch and an event past the run of equal
+    /// timestamps that ends it, or the input is exhausted or failed.
     fn fill(&mut self) {
         let want = self.options.batch_events + 1;
-        while self.pending.len() < want && !self.reader_done && self.error.is_none() {
+        while !self.batch_ready() && !self.reader_done && self.error.is_none() {
             self.chunk.clear();
             let result = self.reader.read(&mut self.chunk, want.max(4096));
             let checked = self
@@ -67,6 +68,17 @@ impl ReplaySource {
             if self.reader_done || self.error.is_some() {
                 self.order.flush(&mut self.pending);
             }
+        }
+    }
+
+    /// Whether `pending` holds `batch_events` events and a later timestamp than the last of
+    /// them, so the batch (with its run of equal timestamps) is complete. `pending` is in
+    /// time order, so its last event tells.
+    fn batch_ready(&self) -> bool {
+        let n = self.options.batch_events;
+        match (self.pending.get(n - 1), self.pending.last()) {
+            (Some(end), Some(last)) => last.t > end.t,
+            _ => false,
         }
     }
 
@@ -91,12 +103,9 @@ impl ReplaySource {
 impl Source for ReplaySource {
     fn poll(&mut self, out: &mut SourceOutput) -> Result<SourceStatus, OpError> {
         self.fill();
-        let more_may_follow = !(self.reader_done || self.error.is_some());
-        let mut len = self.batch_len();
-        if more_may_follow && len == self.pending.len() {
-            // The run of equal timestamps may continue in the next read; wait for it.
-            len = 0;
-        }
+        // `fill` returns with a complete batch unless the input has ended, so the batch
+        // never waits for a read that will not come.
+        let len = self.batch_len();
         if len > 0 {
             let t0 = self.pending[0].t;
             if let Some(due) = self.pacer.wait_until(t0) {
@@ -123,3 +132,7 @@ impl Source for ReplaySource {
         Ok(SourceStatus::Continue)
     }
 }
+
+#[cfg(test)]
+#[path = "source_tests.rs"]
+mod tests;
