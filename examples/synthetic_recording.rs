@@ -2,6 +2,7 @@
 //! `cargo run --release --example synthetic_recording -- OUT.fgr 100000000`.
 //! Events are pseudo-random over a DAVIS346 sensor at 10 M events/s of event time.
 
+use flowgrasp::engine::output::AtomicOutput;
 use flowgrasp::engine::recording::{Header, RecordingWriter};
 use flowgrasp::engine::{Event, Resolution};
 
@@ -13,8 +14,9 @@ fn main() {
         std::process::exit(2);
     };
     let header = Header::new("events", Some(Resolution::DAVIS346), 0);
-    let result =
-        RecordingWriter::create(std::path::Path::new(&out), &header).and_then(|mut writer| {
+    let result = AtomicOutput::create(std::path::Path::new(&out))
+        .and_then(|output| RecordingWriter::create(output, &header))
+        .and_then(|mut writer| {
             let mut state = 0x9e37_79b9_7f4a_7c15u64;
             let mut batch = Vec::with_capacity(65_536);
             let mut written = 0u64;
@@ -35,7 +37,7 @@ fn main() {
                 }
                 writer.write_events(&batch)?;
             }
-            writer.finish()
+            writer.commit()
         });
     if let Err(e) = result {
         eprintln!("error: {e}");

@@ -155,18 +155,22 @@ fn a_corrupt_block_is_an_error_with_its_byte_offset() {
         &replay_graph_native("bad.fgr", "replayed.jsonl"),
     );
     assert_eq!(out.status.code(), Some(1));
+    let replayed = dir.path().join("replayed.jsonl");
     assert!(
         stderr(&out).ends_with(&format!(
-            "error: node 'src': {}: byte offset {}: block 5 checksum mismatch: corrupt block\n",
+            "error: node 'src': {}: byte offset {}: block 5 checksum mismatch: corrupt block\nerror: {}: left as it was (the run failed); what was written is in {}.partial\n",
             bad.display(),
-            blocks[5]
+            blocks[5],
+            replayed.display(),
+            replayed.display()
         )),
         "{}",
         stderr(&out)
     );
-    // The five blocks before the corrupt one were delivered.
-    let replayed = std::fs::read_to_string(dir.path().join("replayed.jsonl")).unwrap();
-    assert_eq!(replayed.lines().count(), 5);
+    // The five blocks before the corrupt one were delivered (to the kept partial output).
+    assert!(!replayed.exists());
+    let partial = std::fs::read_to_string(dir.path().join("replayed.jsonl.partial")).unwrap();
+    assert_eq!(partial.lines().count(), 5);
 
     // A length field claiming more than the limit must not allocate it.
     let mut huge = std::fs::read(dir.path().join("crop.fgr")).unwrap();
@@ -257,22 +261,25 @@ fn convert_between_text_csv_and_native_is_lossless() {
 }
 
 #[test]
-fn convert_of_a_malformed_file_writes_what_came_before() {
+fn convert_of_a_malformed_file_keeps_the_old_output_and_what_came_before_beside_it() {
     let dir = tempfile::tempdir().unwrap();
     let bad = write(dir.path(), "bad.txt", "0.1 1 1 1\n0.2 2 2 0\n0.3 x 3 1\n");
-    let csv = dir.path().join("out.csv");
+    let csv = write(dir.path(), "out.csv", "t,x,y,p\n7,7,7,1\n");
     let out = flowgrasp(&["convert", arg(&bad), arg(&csv)]);
     assert_eq!(out.status.code(), Some(1));
     assert_eq!(
         stderr(&out),
         format!(
-            "error: {}:3: malformed event line \"0.3 x 3 1\": expected 't x y p' with t in seconds, x and y pixel numbers, p 0 or 1\nwrote the 2 events read before the error to {}\n",
+            "error: {}:3: malformed event line \"0.3 x 3 1\": expected 't x y p' with t in seconds, x and y pixel numbers, p 0 or 1\nwrote the 2 events read before the error to {}.partial; {} is left as it was\n",
             bad.display(),
+            csv.display(),
             csv.display()
         )
     );
+    // The earlier output is intact; what was read is beside it.
+    assert_eq!(std::fs::read_to_string(&csv).unwrap(), "t,x,y,p\n7,7,7,1\n");
     assert_eq!(
-        std::fs::read_to_string(&csv).unwrap(),
+        std::fs::read_to_string(dir.path().join("out.csv.partial")).unwrap(),
         "t,x,y,p\n100000,1,1,1\n200000,2,2,0\n"
     );
 }

@@ -1,6 +1,7 @@
 //! What a plugin's constructor sees when the engine builds its node on a worker.
 
 use crate::OpError;
+use crate::output::Outputs;
 use crate::results::Results;
 use serde::de::DeserializeOwned;
 use std::any::Any;
@@ -59,6 +60,9 @@ pub struct BuildContext {
     pub shared: SharedState,
     /// Where the node publishes its contribution to the run's result (see `results`).
     pub results: Results,
+    /// Where the node creates its output files: they replace their targets only when the
+    /// run succeeds (see `output`).
+    pub outputs: Outputs,
 }
 
 impl BuildContext {
@@ -83,6 +87,7 @@ impl BuildContext {
             graph_hash: 0,
             shared: SharedState::default(),
             results: Results::detached(node),
+            outputs: Outputs::default(),
         }
     }
 }

@@ -4,6 +4,7 @@
 
 use crate::dataflow::{self, Monitor, NodeStats, WorkerRun};
 use crate::graph::ValidatedGraph;
+use crate::output::Outputs;
 use crate::registry::Registry;
 use crate::results::{self, Section, TextBlock};
 use std::rc::Rc;
@@ -121,11 +122,21 @@ pub fn run(
     );
     let shared_graph = Arc::new(graph.clone());
     let monitor = options.monitor.clone();
+    let outputs = Outputs::deferred();
+    let run_outputs = outputs.clone();
     let guards = timely::execute(config, move |worker| {
         let run = Rc::new(WorkerRun::new(shared_graph.nodes.len()));
         let probe = ProbeHandle::new();
         worker.dataflow::<u64, _, _>(|scope| {
-            dataflow::build(scope, &shared_graph, &registry, &run, &monitor, &probe);
+            dataflow::build(
+                scope,
+                &shared_graph,
+                &registry,
+                &run,
+                &monitor,
+                &probe,
+                &run_outputs,
+            );
         });
         while worker.step_or_park(None) {}
         run.take_parts()
@@ -145,6 +156,10 @@ pub fn run(
             Err(e) => errors.push(format!("a worker stopped: {e}")),
         }
     }
+    // Every worker (and so every writer) has ended: output files replace their targets
+    // only if the whole run succeeded.
+    let ok = errors.is_empty();
+    errors.extend(outputs.conclude(ok));
     tracing::info!(
         "graph '{}' finished in {:.3} s with {} error(s)",
         graph.name,

@@ -4,6 +4,7 @@
 //! side by side: SAE red (OFF) and blue (ON), SAFE yellow, SALE green, SAVE a purple block,
 //! each pixel shown while its latest event is younger than `decay_us`.
 
+use flowgrasp_engine::output::{AtomicOutput, Commit};
 use flowgrasp_engine::payload::{Cluster, Record};
 use flowgrasp_engine::spec::{Exchange, OperatorSpec, ParamSpec, PortSpec};
 use flowgrasp_engine::{BuildContext, Event, OpError, Operator, Output, Payload, PortKind};
@@ -118,13 +119,14 @@ pub fn write_png(path: &Path, width: usize, height: usize, rgb: &[u8]) -> Result
     let fail = |e: &dyn std::fmt::Display| {
         OpError::new(format!("sae: cannot write {}: {e}", path.display()))
     };
-    let file = std::fs::File::create(path).map_err(|e| fail(&e))?;
-    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), width as u32, height as u32);
+    let mut file = std::io::BufWriter::new(AtomicOutput::create(path)?);
+    let mut encoder = png::Encoder::new(&mut file, width as u32, height as u32);
     encoder.set_color(png::ColorType::Rgb);
     encoder.set_depth(png::BitDepth::Eight);
     let mut writer = encoder.write_header().map_err(|e| fail(&e))?;
     writer.write_image_data(rgb).map_err(|e| fail(&e))?;
-    writer.finish().map_err(|e| fail(&e))
+    writer.finish().map_err(|e| fail(&e))?;
+    file.commit()
 }
 
 #[derive(Deserialize)]

@@ -7,12 +7,12 @@
 //! kind and item count.
 
 use flowgrasp_engine::operator::{Operator, Output};
+use flowgrasp_engine::output::{Commit, Destination, StdStream};
 use flowgrasp_engine::spec::{
     Exchange, OperatorSpec, ParamDefault, ParamSpec, ParamType, PortSpec,
 };
 use flowgrasp_engine::{OpError, Payload, PortKind};
 use serde_json::Value;
-use std::fs::File;
 use std::io::{LineWriter, Write};
 
 /// Comma-separated type names to a list (empty: none).
@@ -74,7 +74,7 @@ pub fn line(time: u64, record: &Value) -> String {
 }
 
 struct LogSink {
-    out: LineWriter<Box<dyn Write>>,
+    out: LineWriter<Destination>,
     name: String,
     only: Vec<String>,
     skip: Vec<String>,
@@ -98,7 +98,8 @@ impl LogSink {
     }
 }
 
-/// Lines go out as they come (a `LineWriter`), so a run that stops early still shows them.
+/// Lines go out as they come (a `LineWriter`), so a run that stops early still shows them
+/// (in `NAME.partial` for a file: it replaces `NAME` when the run succeeds).
 impl Operator for LogSink {
     fn on_data(
         &mut self,
@@ -111,6 +112,13 @@ impl Operator for LogSink {
         self.out
             .write_all(text.as_bytes())
             .map_err(|e| OpError::new(format!("{}: write: {e}", self.name)))
+    }
+
+    fn on_frontier(&mut self, frontier: Option<u64>, _: &mut Output) -> Result<(), OpError> {
+        match frontier {
+            None => self.out.commit(),
+            Some(_) => Ok(()),
+        }
     }
 }
 
@@ -126,16 +134,7 @@ pub fn spec() -> OperatorSpec {
                 skip: String,
             }
             let p: Params = ctx.params()?;
-            let out: Box<dyn Write> = if p.path == "-" {
-                Box::new(std::io::stderr())
-            } else {
-                Box::new(File::create(&p.path).map_err(|e| {
-                    OpError::new(format!(
-                        "node '{}': {}: cannot create: {e}",
-                        ctx.node, p.path
-                    ))
-                })?)
-            };
+            let out = Destination::open(&p.path, StdStream::Err, &ctx.outputs)?;
             Ok(Box::new(LogSink {
                 out: LineWriter::new(out),
                 name: p.path,
@@ -214,6 +213,7 @@ mod tests {
         let mut out = Output::default();
         sink.on_data(0, 1_000_000, Payload::Records(records), &mut out)
             .expect("write");
+        sink.on_frontier(None, &mut out).expect("finish");
         drop(sink);
         let text = std::fs::read_to_string(&path).expect("log written");
         let _ = std::fs::remove_file(&path);

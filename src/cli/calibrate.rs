@@ -188,7 +188,7 @@ fn write_result(out: &Path, fit: &HandEyeFit, sightings: usize) -> Result<PathBu
         list.join(", ")
     );
     let path = out.join("hand_eye.yaml");
-    std::fs::write(&path, text).map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+    flowgrasp_engine::output::write_file(&path, text.as_bytes()).map_err(|e| e.to_string())?;
     Ok(path)
 }
 

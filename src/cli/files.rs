@@ -50,10 +50,19 @@ pub fn convert(
             );
             Ok(())
         }
-        Err((done, e)) => Err(Failure::runtime(format!(
-            "error: {e}\nwrote the {} events read before the error to {}",
-            done.events,
-            output.display()
-        ))),
+        Err((done, e)) => {
+            let partial = flowgrasp::engine::output::partial_path(output);
+            let kept = if partial.exists() {
+                format!(
+                    "\nwrote the {} events read before the error to {}; {} is left as it was",
+                    done.events,
+                    partial.display(),
+                    output.display()
+                )
+            } else {
+                String::new()
+            };
+            Err(Failure::runtime(format!("error: {e}{kept}")))
+        }
     }
 }

@@ -123,12 +123,9 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
     if let Some(path) = &args.report {
         let json = report::json(&graph, &summary, args.workers as usize);
         let text = serde_json::to_string_pretty(&json).unwrap_or_default();
-        std::fs::write(path, text + "\n").map_err(|e| {
-            Failure::runtime(format!(
-                "error: {}: cannot write the report: {e}",
-                path.display()
-            ))
-        })?;
+        let text = text + "\n";
+        flowgrasp_engine::output::write_file(path, text.as_bytes())
+            .map_err(|e| Failure::runtime(format!("error: cannot write the report: {e}")))?;
     }
     if summary.ok() {
         Ok(())

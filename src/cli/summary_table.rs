@@ -261,9 +261,8 @@ pub fn write(
     ];
     for (name, text) in &files {
         let path = dir.join(name);
-        std::fs::write(&path, text).map_err(|e| {
-            Failure::runtime(format!("error: {}: cannot write: {e}", path.display()))
-        })?;
+        flowgrasp_engine::output::write_file(&path, text.as_bytes())
+            .map_err(|e| Failure::runtime(format!("error: {e}")))?;
     }
     Ok(files
         .iter()

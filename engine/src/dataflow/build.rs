@@ -6,6 +6,7 @@ use super::source_node::{SourceInfo, source_node};
 use super::stats::{Monitor, WorkerRun};
 use super::{PortStream, Tagged, TaggedStream};
 use crate::graph::ValidatedGraph;
+use crate::output::Outputs;
 use crate::payload::Payload;
 use crate::plugin::{BuildContext, SharedState};
 use crate::registry::Registry;
@@ -28,6 +29,7 @@ pub fn build<'s>(
     run: &Rc<WorkerRun>,
     monitor: &Arc<Monitor>,
     probe: &ProbeHandle<u64>,
+    outputs: &Outputs,
 ) {
     let shared = SharedState::default();
     let mut streams: Vec<Vec<PortStream<'s>>> = Vec::with_capacity(graph.nodes.len());
@@ -52,6 +54,7 @@ pub fn build<'s>(
             graph_hash: graph.hash,
             shared: shared.clone(),
             results: run.results_for(index, &node.id, scope.index()),
+            outputs: outputs.clone(),
         };
         let outputs = node.output_kinds.len();
         let tagged: TaggedStream<'s> = match &spec.constructor {

@@ -5,10 +5,9 @@ use super::block;
 use super::header::Header;
 use crate::OpError;
 use crate::event::Event;
+use crate::output::{AtomicOutput, Commit};
 use crate::payload::Payload;
-use std::fs::File;
 use std::io::{BufWriter, Write};
-use std::path::Path;
 
 /// A recording being written. Blocks reach the file as they are written (through a buffer);
 /// `finish` flushes. A crash leaves every complete block readable.
@@ -34,16 +33,16 @@ fn block_len(events: &[Event], base: u64) -> usize {
     fits.unwrap_or(candidates.len()).max(1)
 }
 
-impl RecordingWriter<BufWriter<File>> {
-    /// Creates (or truncates) a recording file.
-    pub fn create(path: &Path, header: &Header) -> Result<Self, OpError> {
-        let file = File::create(path)
-            .map_err(|e| OpError::new(format!("{}: cannot create: {e}", path.display())))?;
-        RecordingWriter::new(
-            BufWriter::with_capacity(1 << 20, file),
-            &path.display().to_string(),
-            header,
-        )
+impl RecordingWriter<BufWriter<AtomicOutput>> {
+    /// Starts a recording file (written under its `.partial` name until [`Self::commit`]).
+    pub fn create(output: AtomicOutput, header: &Header) -> Result<Self, OpError> {
+        let name = output.target().display().to_string();
+        RecordingWriter::new(BufWriter::with_capacity(1 << 20, output), &name, header)
+    }
+
+    /// Ends a complete recording: it replaces its target (see `output`).
+    pub fn commit(&mut self) -> Result<(), OpError> {
+        self.out.commit()
     }
 }
 

@@ -7,9 +7,9 @@
 //! Runs of events with the same time, row and polarity within 12 columns become one
 //! VECT_BASE_X + VECT_12 pair.
 
+use flowgrasp_engine::output::{AtomicOutput, Commit};
 use flowgrasp_engine::replay::EventWriter;
 use flowgrasp_engine::{Event, OpError, Resolution};
-use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::Path;
 
@@ -122,7 +122,7 @@ fn push(out: &mut Vec<u8>, word: u16) {
 
 /// Writes an EVT 3.0 RAW file with an OpenEB-style header.
 pub struct Evt3Writer {
-    out: BufWriter<File>,
+    out: BufWriter<AtomicOutput>,
     name: String,
     resolution: Option<Resolution>,
     encoder: Evt3Encoder,
@@ -132,10 +132,8 @@ pub struct Evt3Writer {
 impl Evt3Writer {
     pub fn create(path: &Path, resolution: Option<Resolution>) -> Result<Self, OpError> {
         let name = path.display().to_string();
-        let file =
-            File::create(path).map_err(|e| OpError::new(format!("{name}: cannot create: {e}")))?;
         let mut writer = Evt3Writer {
-            out: BufWriter::with_capacity(1 << 20, file),
+            out: BufWriter::with_capacity(1 << 20, AtomicOutput::create(path)?),
             name,
             resolution,
             encoder: Evt3Encoder::new(),
@@ -182,8 +180,6 @@ impl EventWriter for Evt3Writer {
     }
 
     fn finish(&mut self) -> Result<(), OpError> {
-        self.out
-            .flush()
-            .map_err(|e| OpError::new(format!("{}: flush: {e}", self.name)))
+        self.out.commit()
     }
 }

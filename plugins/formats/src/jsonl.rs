@@ -4,9 +4,9 @@
 //! record; every other payload (an event batch, a depth map) is one line.
 
 use flowgrasp_engine::operator::{Operator, Output};
+use flowgrasp_engine::output::{Commit, Destination, StdStream};
 use flowgrasp_engine::spec::{Exchange, OperatorSpec, ParamSpec, PortSpec};
 use flowgrasp_engine::{OpError, Payload, PortKind};
-use std::fs::File;
 use std::io::{BufWriter, Write};
 
 pub fn spec() -> OperatorSpec {
@@ -19,14 +19,7 @@ pub fn spec() -> OperatorSpec {
                 path: String,
             }
             let path = ctx.params::<Params>()?.path;
-            let out: Box<dyn Write> = if path == "-" {
-                Box::new(std::io::stdout())
-            } else {
-                Box::new(
-                    File::create(&path)
-                        .map_err(|e| OpError::new(format!("{path}: cannot create: {e}")))?,
-                )
-            };
+            let out = Destination::open(&path, StdStream::Out, &ctx.outputs)?;
             Ok(Box::new(JsonLines {
                 out: BufWriter::with_capacity(1 << 20, out),
                 name: path,
@@ -43,7 +36,7 @@ pub fn spec() -> OperatorSpec {
 }
 
 struct JsonLines {
-    out: BufWriter<Box<dyn Write>>,
+    out: BufWriter<Destination>,
     name: String,
 }
 
@@ -81,9 +74,7 @@ impl Operator for JsonLines {
 
     fn on_frontier(&mut self, frontier: Option<u64>, _: &mut Output) -> Result<(), OpError> {
         if frontier.is_none() {
-            self.out
-                .flush()
-                .map_err(|e| OpError::new(format!("{}: flush: {e}", self.name)))?;
+            self.out.commit()?;
         }
         Ok(())
     }

@@ -3,6 +3,7 @@
 
 use crate::format::{Format, Options, no_params};
 use flowgrasp_engine::operator::{Operator, Output, Source, SourceOutput, SourceStatus};
+use flowgrasp_engine::output::AtomicOutput;
 use flowgrasp_engine::recording::{Header, MAGIC, RecordingReader, RecordingWriter};
 use flowgrasp_engine::replay::{EventWriter, Pacer, ReplayOptions};
 use flowgrasp_engine::spec::{Exchange, OperatorSpec, ParamSpec, PortSpec};
@@ -25,12 +26,12 @@ pub fn format() -> Format {
 }
 
 /// Writes an events recording (for `convert`).
-struct NativeEventWriter(RecordingWriter<BufWriter<File>>);
+struct NativeEventWriter(RecordingWriter<BufWriter<AtomicOutput>>);
 
 impl NativeEventWriter {
     fn create(path: &Path, resolution: Option<Resolution>) -> Result<Self, OpError> {
         Ok(NativeEventWriter(RecordingWriter::create(
-            path,
+            AtomicOutput::create(path)?,
             &Header::new("events", resolution, 0),
         )?))
     }
@@ -41,7 +42,7 @@ impl EventWriter for NativeEventWriter {
         self.0.write_events(events)
     }
     fn finish(&mut self) -> Result<(), OpError> {
-        self.0.finish()
+        self.0.commit()
     }
 }
 
@@ -164,8 +165,10 @@ struct RecordSink {
     path: PathBuf,
     resolution: Option<Resolution>,
     graph_hash: u64,
-    /// Created at the first record, when its kind is known.
-    writer: Option<RecordingWriter<BufWriter<File>>>,
+    /// The file, created with the node (so a bad path fails at once), until the writer
+    /// takes it at the first record, when the kind for the header is known.
+    output: Option<AtomicOutput>,
+    writer: Option<RecordingWriter<BufWriter<AtomicOutput>>>,
     kind: Option<PortKind>,
 }
 
@@ -183,13 +186,25 @@ impl RecordSink {
             width: p.width,
             height: p.height,
         });
+        let path = PathBuf::from(p.path);
         Ok(RecordSink {
-            path: PathBuf::from(p.path),
+            output: Some(ctx.outputs.create(&path)?),
+            path,
             resolution,
             graph_hash: ctx.graph_hash,
             writer: None,
             kind: None,
         })
+    }
+
+    /// Starts the recording with a header for `kind`.
+    fn start(&mut self, kind: &str) -> Result<(), OpError> {
+        let Some(output) = self.output.take() else {
+            return Ok(());
+        };
+        let header = Header::new(kind, self.resolution, self.graph_hash);
+        self.writer = Some(RecordingWriter::create(output, &header)?);
+        Ok(())
     }
 }
 
@@ -209,9 +224,8 @@ impl Operator for RecordSink {
                 self.kind.map_or("", |k| k.name())
             )));
         }
-        if self.writer.is_none() {
-            let header = Header::new(kind.name(), self.resolution, self.graph_hash);
-            self.writer = Some(RecordingWriter::create(&self.path, &header)?);
+        if self.kind.is_none() {
+            self.start(kind.name())?;
             self.kind = Some(kind);
         }
         match self.writer.as_mut() {
@@ -222,15 +236,10 @@ impl Operator for RecordSink {
 
     fn on_frontier(&mut self, frontier: Option<u64>, _: &mut Output) -> Result<(), OpError> {
         if frontier.is_none() {
-            if self.writer.is_none() {
-                // No record arrived: still leave a valid, empty recording.
-                self.writer = Some(RecordingWriter::create(
-                    &self.path,
-                    &Header::new("events", self.resolution, self.graph_hash),
-                )?);
-            }
+            // Without any record (nothing started yet), still leave a valid, empty recording.
+            self.start("events")?;
             if let Some(writer) = self.writer.as_mut() {
-                writer.finish()?;
+                writer.commit()?;
             }
         }
         Ok(())

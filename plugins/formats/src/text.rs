@@ -5,9 +5,9 @@
 //! microsecond (half up), so `0.003811000` is exactly 3811 µs with no floating-point error.
 
 use crate::format::{Format, Options, no_params};
+use flowgrasp_engine::output::{AtomicOutput, Commit};
 use flowgrasp_engine::replay::{EventReader, EventWriter};
 use flowgrasp_engine::{Event, OpError};
-use std::fs::File;
 use std::io::{BufWriter, Read, Write};
 use std::path::Path;
 
@@ -306,7 +306,7 @@ impl Cursor<'_> {
 
 /// Writes text or CSV events.
 pub struct TextWriter {
-    out: BufWriter<File>,
+    out: BufWriter<AtomicOutput>,
     name: String,
     style: Style,
     line: Vec<u8>,
@@ -314,10 +314,8 @@ pub struct TextWriter {
 
 impl TextWriter {
     fn create(path: &Path, style: Style) -> Result<Self, OpError> {
-        let file = File::create(path)
-            .map_err(|e| OpError::new(format!("{}: cannot create: {e}", path.display())))?;
         let mut writer = TextWriter {
-            out: BufWriter::with_capacity(1 << 20, file),
+            out: BufWriter::with_capacity(1 << 20, AtomicOutput::create(path)?),
             name: path.display().to_string(),
             style,
             line: Vec::with_capacity(64),
@@ -361,9 +359,7 @@ impl EventWriter for TextWriter {
     }
 
     fn finish(&mut self) -> Result<(), OpError> {
-        self.out
-            .flush()
-            .map_err(|e| OpError::new(format!("{}: flush: {e}", self.name)))
+        self.out.commit()
     }
 }
 

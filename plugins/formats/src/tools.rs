@@ -125,9 +125,10 @@ pub struct Converted {
     pub events: u64,
 }
 
-/// Copies the events of `input` into `output` (format by the output's extension). On a
-/// read error, the events before it are written and the output is finished before the error
-/// is returned, so nothing already read is lost.
+/// Copies the events of `input` into `output` (format by the output's extension), which is
+/// replaced only at a successful end. On an error, `output` is left as it was and the events
+/// before the error are in `OUTPUT.partial` (see `output::partial_path`), so nothing already
+/// read is lost.
 pub fn convert(
     input: &Path,
     input_format: &str,
@@ -161,10 +162,9 @@ pub fn convert(
         match more {
             Ok(true) => {}
             Ok(false) => break,
-            Err(e) => {
-                let _ = writer.finish();
-                return Err((done, e));
-            }
+            // Dropping the writer unfinished keeps what it wrote in `OUTPUT.partial` and
+            // `output` as it was.
+            Err(e) => return Err((done, e)),
         }
     }
     writer.finish().map_err(|e| (done.clone(), e))?;

@@ -7,6 +7,7 @@ use crate::render::{Frame, Renderer};
 use crate::scene::ObjectState;
 use crate::trajectory::Trajectory;
 use crate::world::World;
+use flowgrasp_engine::output::Outputs;
 use flowgrasp_engine::recording::{Header, RecordingWriter};
 use flowgrasp_engine::{Payload, Resolution};
 use nalgebra::Point2;
@@ -299,7 +300,6 @@ pub fn record(args: &RecordArgs) -> Result<RecordReport, String> {
         &args.trajectory,
         args.speed,
     )?;
-    let res: Resolution = world.camera.geometry.resolution;
     let kinds = [
         "events",
         "labels",
@@ -308,18 +308,39 @@ pub fn record(args: &RecordArgs) -> Result<RecordReport, String> {
         "robot_state",
         "camera",
     ];
+    // The six files replace their targets together, only once all are complete.
+    let outputs = Outputs::deferred();
+    let recorded = record_streams(&mut world, args, &kinds, &outputs);
+    let settled = outputs.conclude(recorded.is_ok());
+    let (files, events) = recorded?;
+    match settled.is_empty() {
+        true => Ok(RecordReport { files, events }),
+        false => Err(settled.join("\n")),
+    }
+}
+
+/// Writes each stream of `kinds` to its recording (through `outputs`) until the scene's end;
+/// returns the files and the number of events.
+fn record_streams(
+    world: &mut World,
+    args: &RecordArgs,
+    kinds: &[&str],
+    outputs: &Outputs,
+) -> Result<(Vec<(String, PathBuf)>, u64), String> {
+    let res: Resolution = world.camera.geometry.resolution;
     let mut files = Vec::new();
     let mut writers = Vec::new();
     for kind in kinds {
-        let path = if kind == "events" {
+        let path = if *kind == "events" {
             args.out.clone()
         } else {
             sibling(&args.out, kind)
         };
-        let writer = RecordingWriter::create(&path, &Header::new(kind, Some(res), 0))
+        let output = outputs.create(&path).map_err(|e| e.to_string())?;
+        let writer = RecordingWriter::create(output, &Header::new(kind, Some(res), 0))
             .map_err(|e| e.to_string())?;
         writers.push(writer);
-        files.push((kind.to_owned(), path));
+        files.push((kind.to_string(), path));
     }
     let write = |w: &mut RecordingWriter<_>, t: u64, p: &Payload| {
         w.write_payload(t, p).map_err(|e| e.to_string())
@@ -338,7 +359,7 @@ pub fn record(args: &RecordArgs) -> Result<RecordReport, String> {
         write(&mut writers[4], t, &Payload::RobotState(slice.states))?;
     }
     for w in &mut writers {
-        w.finish().map_err(|e| e.to_string())?;
+        w.commit().map_err(|e| e.to_string())?;
     }
-    Ok(RecordReport { files, events })
+    Ok((files, events))
 }

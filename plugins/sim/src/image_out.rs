@@ -1,6 +1,7 @@
 //! PNG output of the `sim render` images (8-bit grey or RGB) and a tiny digit font for the
 //! object ids on the top view.
 
+use flowgrasp_engine::output::{AtomicOutput, Commit};
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
@@ -34,9 +35,8 @@ impl Image {
     }
 
     pub fn write_png(&self, path: &Path) -> Result<(), String> {
-        let file =
-            File::create(path).map_err(|e| format!("{}: cannot create: {e}", path.display()))?;
-        let mut encoder = png::Encoder::new(BufWriter::new(file), self.width, self.height);
+        let mut file = BufWriter::new(AtomicOutput::create(path).map_err(|e| e.to_string())?);
+        let mut encoder = png::Encoder::new(&mut file, self.width, self.height);
         encoder.set_color(if self.channels == 3 {
             png::ColorType::Rgb
         } else {
@@ -51,7 +51,8 @@ impl Image {
             .map_err(|e| format!("{}: PNG data: {e}", path.display()))?;
         writer
             .finish()
-            .map_err(|e| format!("{}: PNG finish: {e}", path.display()))
+            .map_err(|e| format!("{}: PNG finish: {e}", path.display()))?;
+        file.commit().map_err(|e| e.to_string())
     }
 
     /// Draws `text` (digits only) with its top-left corner at (x, y), each font pixel a

@@ -7,9 +7,9 @@
 
 use super::header::{self, Compression, Stream};
 use super::packet;
+use flowgrasp_engine::output::{AtomicOutput, Commit};
 use flowgrasp_engine::replay::EventWriter;
 use flowgrasp_engine::{Event, OpError, Resolution};
-use std::fs::File;
 use std::io::{BufWriter, Seek, SeekFrom, Write};
 use std::path::Path;
 
@@ -29,16 +29,14 @@ pub struct Aedat4Writer<W: Write + Seek> {
     last_t: Option<u64>,
 }
 
-impl Aedat4Writer<BufWriter<File>> {
+impl Aedat4Writer<BufWriter<AtomicOutput>> {
     pub fn create(
         path: &Path,
         resolution: Option<Resolution>,
         compression: Compression,
     ) -> Result<Self, OpError> {
-        let file = File::create(path)
-            .map_err(|e| OpError::new(format!("{}: cannot create: {e}", path.display())))?;
         Aedat4Writer::new(
-            BufWriter::with_capacity(1 << 20, file),
+            BufWriter::with_capacity(1 << 20, AtomicOutput::create(path)?),
             &path.display().to_string(),
             resolution,
             compression,
@@ -109,7 +107,7 @@ impl<W: Write + Seek> Aedat4Writer<W> {
     }
 }
 
-impl<W: Write + Seek> EventWriter for Aedat4Writer<W> {
+impl<W: Write + Seek + Commit> EventWriter for Aedat4Writer<W> {
     fn write(&mut self, events: &[Event]) -> Result<(), OpError> {
         for e in events {
             // AEDAT4 holds signed 64-bit µs and 16-bit signed coordinates.
@@ -154,6 +152,6 @@ impl<W: Write + Seek> EventWriter for Aedat4Writer<W> {
             self.out.write_all(&head).map_err(|e| self.io(e))?;
             self.out.seek(SeekFrom::End(0)).map_err(|e| self.io(e))?;
         }
-        self.out.flush().map_err(|e| self.io(e))
+        self.out.commit()
     }
 }
