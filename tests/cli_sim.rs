@@ -77,3 +77,89 @@ fn an_unknown_scene_is_a_clear_error() {
         "{err}"
     );
 }
+
+/// The time of the last complete block of a recording (also a `.partial` one), and whether
+/// it read to its end without error.
+fn last_block_time(path: &std::path::Path) -> Option<u64> {
+    use flowgrasp::engine::recording::RecordingReader;
+    let mut reader = RecordingReader::open(path).unwrap_or_else(|e| panic!("{e}"));
+    let mut last = None;
+    let mut events = Vec::new();
+    while let Some((time, _)) = reader
+        .next_block(&mut events)
+        .unwrap_or_else(|e| panic!("{e}"))
+    {
+        last = Some(time);
+        events.clear();
+    }
+    last
+}
+
+#[test]
+fn a_recording_killed_with_sigkill_replays_every_stream_to_within_100_ms_of_the_cut() {
+    use std::time::{Duration, Instant};
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("cut.fgr");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_flowgrasp"))
+        .args(["sim", "record", "--scene", "single", "--seed", "3"])
+        .args(["--duration", "600", "--out", arg(&rec)])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("start sim record");
+    let events = flowgrasp::engine::output::partial_path(&rec);
+    // Let it record a while (at least 300 ms of event time on disk), then kill -9.
+    let started = Instant::now();
+    while last_time_on_disk(&events) < 300_000 && started.elapsed() < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    child.kill().expect("SIGKILL");
+    child.wait().expect("reap");
+    assert!(
+        !rec.exists(),
+        "the target exists before the recording finished"
+    );
+    let cut = last_block_time(&events).expect("events recorded");
+    assert!(cut >= 300_000, "only {cut} µs recorded");
+    for kind in ["labels", "poses", "objects", "robot_state", "camera"] {
+        let partial =
+            flowgrasp::engine::output::partial_path(&flowgrasp::sim::cli::sibling(&rec, kind));
+        let last = last_block_time(&partial).unwrap_or_else(|| panic!("{kind}: no block"));
+        if kind == "camera" {
+            assert_eq!(last, 0, "the camera is recorded once, at 0");
+        } else {
+            assert!(
+                last + 100_000 >= cut,
+                "{kind} ends at {last} µs, more than 100 ms before the events' {cut} µs"
+            );
+        }
+    }
+    // The cut events recording replays through the engine.
+    let g = write(
+        dir.path(),
+        "g.yaml",
+        &format!(
+            "version: 1\nname: t\nnodes:\n  - id: src\n    op: replay.native\n    params: {{ path: {} }}\n  - id: n\n    op: sink.count\n    inputs: {{ in: src.out }}\n",
+            events.display()
+        ),
+    );
+    let out = flowgrasp(&["run", arg(&g)]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert!(stdout(&out).starts_with("n: "), "{}", stdout(&out));
+}
+
+/// The last block time of a recording being written, 0 while it has none (or no header).
+fn last_time_on_disk(path: &std::path::Path) -> u64 {
+    use flowgrasp::engine::recording::RecordingReader;
+    let Ok(mut reader) = RecordingReader::open(path) else {
+        return 0;
+    };
+    let mut last = 0;
+    let mut events = Vec::new();
+    while let Ok(Some((time, _))) = reader.next_block(&mut events) {
+        last = time;
+        events.clear();
+    }
+    last
+}

@@ -3,6 +3,7 @@
 
 use super::Failure;
 use clap::{Args, Subcommand};
+use flowgrasp::engine::recording::FlushPolicy;
 use flowgrasp::sim::cli::{self, RecordArgs, RenderArgs};
 use std::path::PathBuf;
 
@@ -61,6 +62,13 @@ pub struct RecordOptions {
     /// Events recording (.fgr); the other streams are written beside it.
     #[arg(long)]
     out: PathBuf,
+    /// Write each stream's buffered blocks to its file at least every this many µs of event
+    /// time (bounds what a killed recording loses).
+    #[arg(long, default_value_t = FlushPolicy::default().interval_us)]
+    flush_interval_us: u64,
+    /// ... and at least every this many bytes.
+    #[arg(long, default_value_t = FlushPolicy::default().bytes)]
+    flush_bytes: u64,
 }
 
 pub fn run(command: SimCommand) -> Result<(), Failure> {
@@ -91,6 +99,10 @@ pub fn run(command: SimCommand) -> Result<(), Failure> {
                 duration_s: o.duration,
                 slice_us: o.slice_us,
                 out: o.out,
+                flush: FlushPolicy {
+                    interval_us: o.flush_interval_us,
+                    bytes: o.flush_bytes,
+                },
             };
             let report = cli::record(&args).map_err(|e| Failure::runtime(format!("error: {e}")))?;
             for (kind, path) in &report.files {

@@ -62,6 +62,13 @@ pub(crate) fn encode_json(time: u64, payload: &Payload, body: &mut Vec<u8>) -> R
     serde_json::to_writer(&mut *body, payload).map_err(|e| e.to_string())
 }
 
+/// The time of an encoded body (0 for a body too short to hold one).
+pub(crate) fn time(body: &[u8]) -> u64 {
+    body.get(1..9)
+        .and_then(|b| b.try_into().ok())
+        .map_or(0, u64::from_le_bytes)
+}
+
 /// A decoded block.
 pub(crate) enum Decoded {
     Events { time: u64 },

@@ -9,7 +9,7 @@ mod writer;
 
 pub use header::{FORMAT_VERSION, Header, MAGIC};
 pub use reader::{RecordingEnd, RecordingReader};
-pub use writer::RecordingWriter;
+pub use writer::{FlushPolicy, RecordingWriter};
 
 /// Bodies larger than this are refused: a corrupt length field must not allocate unbounded
 /// memory.

@@ -9,13 +9,36 @@ use crate::output::{AtomicOutput, Commit};
 use crate::payload::Payload;
 use std::io::{BufWriter, Write};
 
-/// A recording being written. Blocks reach the file as they are written (through a buffer);
-/// `finish` flushes. A crash leaves every complete block readable.
+/// When buffered blocks go to the file: the header at once, then whenever `interval_us` of
+/// event time (block time) or `bytes` have gathered since the last flush, so a killed writer
+/// loses less than either (docs/recording-format.md).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FlushPolicy {
+    pub interval_us: u64,
+    pub bytes: u64,
+}
+
+impl Default for FlushPolicy {
+    fn default() -> Self {
+        FlushPolicy {
+            interval_us: 100_000,
+            bytes: 64 << 10,
+        }
+    }
+}
+
+/// A recording being written. Blocks reach the file through a buffer flushed as
+/// [`FlushPolicy`] says; `finish` flushes. A crash leaves every complete block readable.
 pub struct RecordingWriter<W: Write> {
     out: W,
     name: String,
     offset: u64,
     body: Vec<u8>,
+    flush: FlushPolicy,
+    /// Bytes written since the last flush, and the block time of that flush (`None`
+    /// before the first block, which is flushed at once).
+    unflushed: u64,
+    flushed_at: Option<u64>,
 }
 
 /// How many leading events (at least one, at most `MAX_BLOCK_EVENTS`) go in one block with
@@ -47,16 +70,27 @@ impl RecordingWriter<BufWriter<AtomicOutput>> {
 }
 
 impl<W: Write> RecordingWriter<W> {
+    /// Writes the header and flushes it, so even a writer killed at once leaves a file that
+    /// reads as an empty recording.
     pub fn new(mut out: W, name: &str, header: &Header) -> Result<Self, OpError> {
         let offset = header
             .write_to(&mut out)
+            .and_then(|offset| out.flush().map(|_| offset))
             .map_err(|e| OpError::new(format!("{name}: write: {e}")))?;
         Ok(RecordingWriter {
             out,
             name: name.to_owned(),
             offset,
             body: Vec::new(),
+            flush: FlushPolicy::default(),
+            unflushed: 0,
+            flushed_at: None,
         })
+    }
+
+    pub fn with_flush(mut self, flush: FlushPolicy) -> Self {
+        self.flush = flush;
+        self
     }
 
     /// Writes events stamped with their first event's time (file conversion).
@@ -111,6 +145,28 @@ impl<W: Write> RecordingWriter<W> {
             ))
         })?;
         self.offset += 8 + self.body.len() as u64;
+        self.unflushed += 8 + self.body.len() as u64;
+        self.flush_if_due()
+    }
+
+    /// Flushes when the policy's bytes or event time have gathered since the last flush.
+    fn flush_if_due(&mut self) -> Result<(), OpError> {
+        let time = block::time(&self.body);
+        let due = self.unflushed >= self.flush.bytes
+            || self
+                .flushed_at
+                .is_none_or(|at| time.saturating_sub(at) >= self.flush.interval_us);
+        if !due {
+            return Ok(());
+        }
+        self.out.flush().map_err(|e| {
+            OpError::new(format!(
+                "{}: byte offset {}: write: {e}",
+                self.name, self.offset
+            ))
+        })?;
+        self.unflushed = 0;
+        self.flushed_at = Some(time);
         Ok(())
     }
 
@@ -133,8 +189,72 @@ impl<W: Write> RecordingWriter<W> {
 
 #[cfg(test)]
 mod tests {
-    use super::block_len;
+    use super::{FlushPolicy, RecordingWriter, block_len};
     use crate::event::Event;
+    use crate::payload::Payload;
+    use crate::recording::Header;
+    use std::io::Write;
+
+    /// Counts what reached the "file": bytes written and bytes flushed so far.
+    #[derive(Default)]
+    struct Flushes {
+        written: u64,
+        flushed: u64,
+    }
+
+    impl Write for Flushes {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            self.written += buf.len() as u64;
+            Ok(buf.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            self.flushed = self.written;
+            Ok(())
+        }
+    }
+
+    /// Writes one empty-events block every 10 ms of block time; returns for each block
+    /// whether it had reached the file once written.
+    fn flushed_blocks(policy: FlushPolicy, blocks: u64, events_per_block: usize) -> Vec<bool> {
+        let header = Header::new("events", None, 0);
+        let mut writer = RecordingWriter::new(Flushes::default(), "mem", &header)
+            .unwrap()
+            .with_flush(policy);
+        assert_eq!(
+            writer.out.flushed,
+            writer.offset(),
+            "header not flushed at once"
+        );
+        (0..blocks)
+            .map(|k| {
+                let t = k * 10_000;
+                let events = vec![Event::new(t, 1, 2, true); events_per_block];
+                writer.write_payload(t, &Payload::Events(events)).unwrap();
+                writer.out.flushed == writer.offset()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn blocks_are_flushed_every_interval_of_event_time() {
+        let flushed = flushed_blocks(FlushPolicy::default(), 25, 0);
+        // Block 0 at once, then the blocks 100 ms after the last flush: 10 and 20.
+        let at: Vec<usize> = (0..25).filter(|&k| flushed[k]).collect();
+        assert_eq!(at, [0, 10, 20]);
+    }
+
+    #[test]
+    fn blocks_are_flushed_every_so_many_bytes() {
+        // Blocks of 1000 events are 8 154 bytes with their prefix: 64 KiB after 9 blocks.
+        let policy = FlushPolicy {
+            interval_us: u64::MAX,
+            bytes: 64 << 10,
+        };
+        let at: Vec<usize> = (0..20)
+            .filter(|&k| flushed_blocks(policy, 20, 1000)[k])
+            .collect();
+        assert_eq!(at, [0, 9, 18]);
+    }
 
     fn at(times: &[u64]) -> Vec<Event> {
         times.iter().map(|&t| Event::new(t, 0, 0, true)).collect()

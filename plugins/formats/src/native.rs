@@ -4,7 +4,7 @@
 use crate::format::{Format, Options, no_params};
 use flowgrasp_engine::operator::{Operator, Output, Source, SourceOutput, SourceStatus};
 use flowgrasp_engine::output::AtomicOutput;
-use flowgrasp_engine::recording::{Header, MAGIC, RecordingReader, RecordingWriter};
+use flowgrasp_engine::recording::{FlushPolicy, Header, MAGIC, RecordingReader, RecordingWriter};
 use flowgrasp_engine::replay::{EventWriter, Pacer, ReplayOptions};
 use flowgrasp_engine::spec::{Exchange, OperatorSpec, ParamSpec, PortSpec};
 use flowgrasp_engine::{BuildContext, Event, OpError, Payload, PortKind, Resolution};
@@ -157,6 +157,22 @@ pub fn record_spec() -> OperatorSpec {
         )
         .range(0.0, 65535.0),
     )
+    .param(
+        ParamSpec::int(
+            "flush_interval_us",
+            FlushPolicy::default().interval_us as i64,
+            "write buffered blocks to the file at least every this many µs of event time",
+        )
+        .range(1.0, 1e12),
+    )
+    .param(
+        ParamSpec::int(
+            "flush_bytes",
+            FlushPolicy::default().bytes as i64,
+            "write buffered blocks to the file at least every this many bytes",
+        )
+        .range(1.0, 1073741824.0),
+    )
     .exchange(Exchange::Single)
     .ordered()
 }
@@ -170,6 +186,7 @@ struct RecordSink {
     output: Option<AtomicOutput>,
     writer: Option<RecordingWriter<BufWriter<AtomicOutput>>>,
     kind: Option<PortKind>,
+    flush: FlushPolicy,
 }
 
 #[derive(serde::Deserialize)]
@@ -177,6 +194,8 @@ struct RecordParams {
     path: String,
     width: u16,
     height: u16,
+    flush_interval_us: u64,
+    flush_bytes: u64,
 }
 
 impl RecordSink {
@@ -194,6 +213,10 @@ impl RecordSink {
             graph_hash: ctx.graph_hash,
             writer: None,
             kind: None,
+            flush: FlushPolicy {
+                interval_us: p.flush_interval_us,
+                bytes: p.flush_bytes,
+            },
         })
     }
 
@@ -203,7 +226,7 @@ impl RecordSink {
             return Ok(());
         };
         let header = Header::new(kind, self.resolution, self.graph_hash);
-        self.writer = Some(RecordingWriter::create(output, &header)?);
+        self.writer = Some(RecordingWriter::create(output, &header)?.with_flush(self.flush));
         Ok(())
     }
 }

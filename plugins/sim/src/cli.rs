@@ -8,7 +8,7 @@ use crate::scene::ObjectState;
 use crate::trajectory::Trajectory;
 use crate::world::World;
 use flowgrasp_engine::output::Outputs;
-use flowgrasp_engine::recording::{Header, RecordingWriter};
+use flowgrasp_engine::recording::{FlushPolicy, Header, RecordingWriter};
 use flowgrasp_engine::{Payload, Resolution};
 use nalgebra::Point2;
 use std::path::{Path, PathBuf};
@@ -236,6 +236,8 @@ pub struct RecordArgs {
     pub slice_us: u64,
     /// The events recording; the other streams go beside it (see `RecordReport`).
     pub out: PathBuf,
+    /// When each stream's buffered blocks reach its file (what a killed recording loses).
+    pub flush: FlushPolicy,
 }
 
 impl Default for RecordArgs {
@@ -249,6 +251,7 @@ impl Default for RecordArgs {
             duration_s: 1.0,
             slice_us: 10_000,
             out: PathBuf::from("sim.fgr"),
+            flush: FlushPolicy::default(),
         }
     }
 }
@@ -338,7 +341,8 @@ fn record_streams(
         };
         let output = outputs.create(&path).map_err(|e| e.to_string())?;
         let writer = RecordingWriter::create(output, &Header::new(kind, Some(res), 0))
-            .map_err(|e| e.to_string())?;
+            .map_err(|e| e.to_string())?
+            .with_flush(args.flush);
         writers.push(writer);
         files.push((kind.to_string(), path));
     }
