@@ -23,4 +23,10 @@ pub trait EventReader {
     fn resolution(&self) -> Option<Resolution> {
         None
     }
+
+    /// Counts of the format's own that `flowgrasp info` lists under these names (e.g. the
+    /// messages of a bag that name no topic), read after the whole stream.
+    fn info_fields(&self) -> Vec<(&'static str, u64)> {
+        Vec::new()
+    }
 }

@@ -41,10 +41,33 @@ pub trait MessageSource {
     fn next(&mut self) -> Result<Option<Message>, OpError>;
     /// The serialised bytes of the message `next` returned last.
     fn data(&self) -> &[u8];
+    /// Damage found while opening (a cut or corrupt index, summary or record), naming its
+    /// byte offset. Where it lies past the messages, the stream still ends cleanly and the
+    /// event reader warns with it; damage among the messages ends the stream with an error.
+    fn damage(&self) -> Option<String> {
+        None
+    }
+    /// Messages left out of the stream so far because they name no topic of the bag.
+    fn messages_without_topic(&self) -> u64 {
+        0
+    }
 }
 
 /// The message types that carry events.
 pub const EVENT_TYPES: &[&str] = &["event_camera_msgs/EventPacket", "dvs_msgs/EventArray"];
+
+/// `name (type), ...` of every topic known so far, for error lines.
+pub fn topic_list(source: &dyn MessageSource) -> String {
+    let topics = source.topics();
+    if topics.is_empty() {
+        return "none".to_owned();
+    }
+    topics
+        .iter()
+        .map(|t| format!("{} ({})", t.name, t.msg_type))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
 
 /// The topic named `wanted`, or the first topic of one of `types`.
 pub fn choose_topic(
@@ -54,13 +77,7 @@ pub fn choose_topic(
     what: &str,
 ) -> Result<usize, OpError> {
     let topics = source.topics();
-    let listing = || {
-        topics
-            .iter()
-            .map(|t| format!("{} ({})", t.name, t.msg_type))
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
+    let listing = || topic_list(source);
     match wanted.filter(|w| !w.is_empty()) {
         Some(name) => {
             let index = topics.iter().position(|t| t.name == name).ok_or_else(|| {

@@ -8,7 +8,7 @@
 //! (event_camera_codecs `mono`); their µs time is `(time_base + dt) / 1000`, rounded down.
 //! `dvs_msgs/Event` times are ROS times, in µs.
 
-use crate::bag::{EVENT_TYPES, MessageSource, choose_topic};
+use crate::bag::{EVENT_TYPES, MessageSource, choose_topic, topic_list};
 use crate::evt3::Evt3Decoder;
 use crate::format::Options;
 use crate::ros_msgs::{self, Wire};
@@ -35,6 +35,8 @@ pub struct BagEventReader {
     kind: Payload,
     /// Message number of the payload being decoded.
     message: u64,
+    /// Messages of the topic read so far.
+    messages: u64,
     events: u64,
     /// (first event index, message number) per message that produced events, for `locate`.
     marks: Vec<(u64, u64)>,
@@ -50,7 +52,15 @@ impl BagEventReader {
     /// Reads the `topic` option's topic, or the first event topic.
     pub fn new(mut source: Box<dyn MessageSource>, options: &Options) -> Result<Self, OpError> {
         let wanted = options.get("topic").and_then(|t| t.as_str());
-        let index = choose_topic(source.as_ref(), wanted, EVENT_TYPES, "events")?;
+        let index = choose_topic(source.as_ref(), wanted, EVENT_TYPES, "events").map_err(|e| {
+            // Topics missing because the file is damaged: say where.
+            match source.damage() {
+                Some(damage) => {
+                    OpError::new(format!("{}; the topics stop at {damage}", e.message()))
+                }
+                None => e,
+            }
+        })?;
         source.select(&[index]);
         let topic = source.topics()[index].name.clone();
         let dvs = source.topics()[index].msg_type == "dvs_msgs/EventArray";
@@ -65,6 +75,7 @@ impl BagEventReader {
             payload_pos: 0,
             kind: Payload::Evt3,
             message: 0,
+            messages: 0,
             events: 0,
             marks: Vec::new(),
             skipped: 0,
@@ -122,9 +133,18 @@ impl BagEventReader {
 
     /// Loads the next message: its payload into `self.payload`, or (dvs) its events into `out`.
     fn next_message(&mut self, out: &mut Vec<Event>) -> Result<bool, OpError> {
-        let Some(message) = self.source.next()? else {
+        let message = self.source.next().map_err(|e| {
+            OpError::new(format!(
+                "{}; read before it: {}; topics: {}",
+                e.message(),
+                self.read_so_far(),
+                topic_list(self.source.as_ref())
+            ))
+        })?;
+        let Some(message) = message else {
             return Ok(false);
         };
+        self.messages += 1;
         let number = message.number;
         let data = self.source.data();
         self.message = number;
@@ -186,6 +206,38 @@ impl BagEventReader {
             return self.corrupt(number, what).map(|_| true);
         }
         Ok(true)
+    }
+
+    /// How much of the topic was read, for damage reports.
+    fn read_so_far(&self) -> String {
+        format!(
+            "{} messages, {} events on {}",
+            self.messages, self.events, self.topic
+        )
+    }
+
+    /// Warns of what the stream left out: damage past the messages, messages of no topic.
+    fn warn_at_end(&self) {
+        if self.skipped > 0 {
+            tracing::warn!(
+                file = self.source.name(),
+                skipped = self.skipped,
+                "skipped corrupt messages"
+            );
+        }
+        if let Some(damage) = self.source.damage() {
+            tracing::warn!(
+                "{damage}; every message before it was read: {}",
+                self.read_so_far()
+            );
+        }
+        let orphans = self.source.messages_without_topic();
+        if orphans > 0 {
+            tracing::warn!(
+                "{}: {orphans} messages name no topic of the bag and were left out",
+                self.source.name()
+            );
+        }
     }
 
     fn mark(&mut self, before: usize, after: usize, number: u64) {
@@ -290,13 +342,7 @@ impl EventReader for BagEventReader {
             }
             if !self.next_message(out)? {
                 self.done = true;
-                if self.skipped > 0 {
-                    tracing::warn!(
-                        file = self.source.name(),
-                        skipped = self.skipped,
-                        "skipped corrupt messages"
-                    );
-                }
+                self.warn_at_end();
                 return Ok(false);
             }
         }
@@ -317,6 +363,13 @@ impl EventReader for BagEventReader {
 
     fn resolution(&self) -> Option<Resolution> {
         self.resolution
+    }
+
+    fn info_fields(&self) -> Vec<(&'static str, u64)> {
+        vec![(
+            "messages_without_topic",
+            self.source.messages_without_topic(),
+        )]
     }
 }
 

@@ -5,6 +5,7 @@ pub mod aedat4;
 pub mod bag;
 pub mod bag_events;
 pub mod bag_poses;
+pub mod db3;
 pub mod es;
 pub mod evt2;
 pub mod evt3;

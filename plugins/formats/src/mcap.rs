@@ -6,7 +6,9 @@
 //! time, `u64 uncompressed_size`, `u32 uncompressed_crc`, compression `""`/`lz4`/`zstd`,
 //! `u64` length of records), 0x0F Data End; the others are skipped. Strings are `u32` length +
 //! UTF-8. Channels come from the summary section (found through the footer) or, in files
-//! without one, from a first pass over the data.
+//! without one (a recording cut short, a damaged summary), from a first linear pass over the
+//! data as `mcap recover` reads it: every record up to the first damaged one counts, and the
+//! damage is kept for [`MessageSource::damage`].
 
 use crate::bag::{Message, MessageSource, Topic, normalise_type};
 use crate::ros_msgs::Wire;
@@ -47,6 +49,8 @@ pub struct Mcap<R = BufReader<File>> {
     current: std::ops::Range<usize>,
     current_in_chunk: bool,
     number: u64,
+    /// The first damaged record found while opening, as an error line.
+    damage: Option<String>,
 }
 
 /// A little-endian reader over one record's content.
@@ -135,6 +139,7 @@ impl<R: Read + Seek> Mcap<R> {
             current: 0..0,
             current_in_chunk: false,
             number: 0,
+            damage: None,
         };
         let mut magic = [0u8; 8];
         m.read_exact(&mut magic, "magic")?;
@@ -142,14 +147,29 @@ impl<R: Read + Seek> Mcap<R> {
             return Err(m.error(0, "bad magic: not an MCAP file"));
         }
         let data_start = m.pos;
-        let summary = m.summary_start().unwrap_or(0);
-        if summary >= data_start && summary < file_len {
-            m.end = summary;
-            m.seek(summary)?;
-            m.scan(false)?;
-        } else {
-            // A damaged tail ends the scan; streaming reports it where the events stop.
-            let _ = m.scan(true);
+        let summary = m
+            .summary_start()
+            .filter(|s| *s >= data_start && *s < file_len);
+        let from_summary = match summary {
+            Some(summary) => {
+                m.end = summary;
+                m.seek(summary)?;
+                m.scan(false)
+                    .map_err(|e| m.damage = Some(e.message().to_owned()))
+            }
+            None => Err(()),
+        };
+        if from_summary.is_err() {
+            m.end = file_len;
+            m.seek(data_start)?;
+            match m.scan(true) {
+                Ok(true) => {}
+                Ok(false) => {
+                    let end = m.error(file_len, "truncated file: it ends without a footer");
+                    m.damage.get_or_insert(end.message().to_owned());
+                }
+                Err(e) => m.damage = Some(e.message().to_owned()),
+            }
             m.in_chunk = false;
         }
         m.seek(data_start)?;
@@ -204,7 +224,11 @@ impl<R: Read + Seek> Mcap<R> {
         if len > self.file_len.saturating_sub(self.pos) {
             return Err(self.error(
                 at,
-                format!("truncated file: record of {len} bytes runs past the end"),
+                format!(
+                    "truncated file: {} record of {len} bytes runs past the end of the file ({} bytes)",
+                    record_name(head[0]),
+                    self.file_len
+                ),
             ));
         }
         Ok((head[0], len))
@@ -224,7 +248,8 @@ impl<R: Read + Seek> Mcap<R> {
     }
 
     /// Collects schemas and channels: from the summary (`whole_file` false) or the whole data.
-    fn scan(&mut self, whole_file: bool) -> Result<(), OpError> {
+    /// Returns whether the footer was reached.
+    fn scan(&mut self, whole_file: bool) -> Result<bool, OpError> {
         let stop = self.file_len.saturating_sub(8);
         while self.pos < stop {
             let at = self.pos;
@@ -250,11 +275,20 @@ impl<R: Read + Seek> Mcap<R> {
                     }
                     self.in_chunk = false;
                 }
-                OP_FOOTER | OP_DATA_END if !whole_file || op == OP_FOOTER => break,
+                OP_FOOTER => {
+                    self.seek(self.pos + len)?;
+                    let mut magic = [0u8; 8];
+                    self.read_exact(&mut magic, "closing magic")?;
+                    if magic != MAGIC {
+                        return Err(self.error(self.pos - 8, "bad closing magic after the footer"));
+                    }
+                    return Ok(true);
+                }
+                OP_DATA_END if !whole_file => return Ok(false),
                 _ => self.seek(self.pos + len)?,
             }
         }
-        Ok(())
+        Ok(false)
     }
 
     /// Adds a schema or channel record.
@@ -406,6 +440,28 @@ impl<R: Read + Seek> Mcap<R> {
     }
 }
 
+/// The record kinds named in errors.
+fn record_name(op: u8) -> &'static str {
+    match op {
+        0x01 => "header",
+        OP_FOOTER => "footer",
+        OP_SCHEMA => "schema",
+        OP_CHANNEL => "channel",
+        OP_MESSAGE => "message",
+        OP_CHUNK => "chunk",
+        0x07 => "message index",
+        0x08 => "chunk index",
+        0x09 => "attachment",
+        0x0A => "attachment index",
+        0x0B => "statistics",
+        0x0C => "metadata",
+        0x0D => "metadata index",
+        0x0E => "summary offset",
+        OP_DATA_END => "data end",
+        _ => "unknown",
+    }
+}
+
 impl<R: Read + Seek> MessageSource for Mcap<R> {
     fn name(&self) -> &str {
         &self.name
@@ -432,6 +488,10 @@ impl<R: Read + Seek> MessageSource for Mcap<R> {
             &self.record
         };
         buf.get(self.current.clone()).unwrap_or(&[])
+    }
+
+    fn damage(&self) -> Option<String> {
+        self.damage.clone()
     }
 
     fn next(&mut self) -> Result<Option<Message>, OpError> {

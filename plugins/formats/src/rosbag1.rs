@@ -7,7 +7,10 @@
 //!
 //! Chunks may be uncompressed, lz4 (LZ4 frame format) or bz2. Messages stream in file order,
 //! one chunk in memory at a time; the connection records of the
-//! index (at `index_pos`) give the topics before streaming.
+//! index (at `index_pos`) give the topics before streaming. Without a usable index (a
+//! recording cut short, a damaged index), a first pass over the chunks from the start finds
+//! the connections, as `rosbag reindex` does; it stops at the first damaged record, which
+//! [`MessageSource::damage`] then names.
 
 use crate::bag::{Message, MessageSource, Topic, normalise_type};
 use crate::ros_msgs::Wire;
@@ -51,6 +54,8 @@ pub struct Bag1<R = BufReader<File>> {
     /// The current message's bytes: a range of `chunk`, or `record` when `None`.
     current: Option<std::ops::Range<usize>>,
     number: u64,
+    /// The first damaged record found while opening, as an error line.
+    damage: Option<String>,
 }
 
 /// One record's header fields and where its data is.
@@ -163,6 +168,7 @@ impl<R: Read + Seek> Bag1<R> {
             record: Vec::new(),
             current: None,
             number: 0,
+            damage: None,
         };
         let mut magic = [0u8; 13];
         bag.input
@@ -179,24 +185,23 @@ impl<R: Read + Seek> Bag1<R> {
         let index_pos = header.u64(b"index_pos").unwrap_or(0);
         bag.skip_data(header.data_len)?;
         let data_start = bag.pos;
-        if index_pos >= data_start && index_pos < file_len {
+        let indexed = index_pos >= data_start && index_pos < file_len;
+        if indexed {
+            // The chunks end where the index starts, whether or not the index is whole.
             bag.end = index_pos;
-            bag.seek(index_pos)?;
-            while bag.pos < file_len {
-                let record = bag.read_record_header()?;
-                if record.op() == Some(OP_CONNECTION) {
-                    let data = bag.read_data(record.data_len)?;
-                    bag.add_connection(&record, &data)?;
-                } else {
-                    bag.skip_data(record.data_len)?;
-                }
+            if let Err(e) = bag.read_index(index_pos) {
+                bag.damage = Some(e.message().to_owned());
+                // The topics then come from the chunks alone, in the order they appear.
+                bag.topics.clear();
+                bag.connections.clear();
             }
-        } else {
-            // Not indexed (a recording cut short): find the connections in a first pass.
-            // A damaged tail ends the scan; streaming reports it where the events stop.
-            let _ = bag.scan_connections(data_start);
+        }
+        if !indexed || bag.damage.is_some() {
+            // Streaming reports damage among the chunks where the events stop.
+            if let Err(e) = bag.scan_connections(data_start) {
+                bag.damage.get_or_insert(e.message().to_owned());
+            }
             bag.in_chunk = false;
-            bag.end = file_len;
         }
         bag.seek(data_start)?;
         bag.selected = vec![true; bag.topics.len()];
@@ -259,7 +264,8 @@ impl<R: Read + Seek> Bag1<R> {
             return Err(self.error(
                 at,
                 format!(
-                    "truncated file: record data of {data_len} bytes runs past the end ({} bytes)",
+                    "truncated file: {} record data of {data_len} bytes runs past the end of the file ({} bytes)",
+                    record_name(fields.iter().find(|(k, _)| k == b"op").and_then(|(_, v)| v.first().copied())),
                     self.file_len
                 ),
             ));
@@ -319,9 +325,25 @@ impl<R: Read + Seek> Bag1<R> {
         Ok(())
     }
 
+    /// The connections of the index at `index_pos`.
+    fn read_index(&mut self, index_pos: u64) -> Result<(), OpError> {
+        self.seek(index_pos)?;
+        while self.pos < self.file_len {
+            let record = self.read_record_header()?;
+            if record.op() == Some(OP_CONNECTION) {
+                let data = self.read_data(record.data_len)?;
+                self.add_connection(&record, &data)?;
+            } else {
+                self.skip_data(record.data_len)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The connections of the records and chunks from `from` to the end of the chunks.
     fn scan_connections(&mut self, from: u64) -> Result<(), OpError> {
         self.seek(from)?;
-        while self.pos < self.file_len {
+        while self.pos < self.end {
             let at = self.pos;
             let record = self.read_record_header()?;
             match record.op() {
@@ -440,6 +462,10 @@ impl<R: Read + Seek> MessageSource for Bag1<R> {
         }
     }
 
+    fn damage(&self) -> Option<String> {
+        self.damage.clone()
+    }
+
     fn next(&mut self) -> Result<Option<Message>, OpError> {
         loop {
             if self.in_chunk {
@@ -519,6 +545,19 @@ impl<R: Read + Seek> MessageSource for Bag1<R> {
                 _ => self.skip_data(record.data_len)?,
             }
         }
+    }
+}
+
+/// The record kinds named in errors.
+fn record_name(op: Option<u8>) -> &'static str {
+    match op {
+        Some(OP_MESSAGE) => "message",
+        Some(OP_BAG_HEADER) => "bag header",
+        Some(0x04) => "index data",
+        Some(OP_CHUNK) => "chunk",
+        Some(0x06) => "chunk info",
+        Some(OP_CONNECTION) => "connection",
+        _ => "unknown",
     }
 }
 

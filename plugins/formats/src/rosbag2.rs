@@ -1,17 +1,13 @@
 //! ROS 2 bags: a bag directory (with `metadata.yaml`) or one of its storage files, `.db3`
-//! (rosbag2 sqlite3 storage: tables `topics(id, name, type, serialization_format)` and
-//! `messages(id, topic_id, timestamp, data)`) or `.mcap` (see [`crate::mcap`]). Messages are CDR.
+//! (see [`crate::db3`]) or `.mcap` (see [`crate::mcap`]). Messages are CDR.
 //! A bag split into several files is read file after file, in the order `metadata.yaml` lists.
 
-use crate::bag::{Message, MessageSource, Topic, normalise_type};
+use crate::bag::{Message, MessageSource, Topic};
 use crate::ros_msgs::Wire;
 use flowgrasp_engine::OpError;
 use std::path::{Path, PathBuf};
 
-pub const SQLITE_MAGIC: &[u8] = b"SQLite format 3\0";
-
-/// Rows fetched from sqlite per query: bounds memory while streaming.
-const PAGE: i64 = 64;
+pub use crate::db3::SQLITE_MAGIC;
 
 /// The storage files of a ROS 2 bag given as a directory or a file.
 pub fn storage_files(path: &Path) -> Result<Vec<PathBuf>, OpError> {
@@ -60,7 +56,7 @@ fn open_file(path: &Path) -> Result<Box<dyn MessageSource>, OpError> {
         .and_then(|mut f| std::io::Read::read(&mut f, &mut head))
         .map_err(|e| OpError::new(format!("{}: cannot open: {e}", path.display())))?;
     if head[..n].starts_with(SQLITE_MAGIC) {
-        Ok(Box::new(Db3::open(path)?))
+        Ok(Box::new(crate::db3::Db3::open(path)?))
     } else if head[..n].starts_with(crate::mcap::MAGIC) {
         Ok(Box::new(crate::mcap::Mcap::open(path)?))
     } else {
@@ -81,6 +77,10 @@ pub struct Bag2 {
     selected: Option<Vec<(String, String)>>,
     /// Messages of the files before the current one.
     offset: u64,
+    /// Messages naming no topic in the files before the current one.
+    without_topic: u64,
+    /// The first damage found past the messages of a file before the current one.
+    earlier_damage: Option<String>,
 }
 
 impl Bag2 {
@@ -94,6 +94,8 @@ impl Bag2 {
             index: 0,
             selected: None,
             offset: 0,
+            without_topic: 0,
+            earlier_damage: None,
         })
     }
 
@@ -152,6 +154,10 @@ impl MessageSource for Bag2 {
             }
             self.index += 1;
             self.offset += 1 << 40; // message numbers of the next file, distinct from the last
+            self.without_topic += self.current.messages_without_topic();
+            if self.earlier_damage.is_none() {
+                self.earlier_damage = self.current.damage();
+            }
             self.current = open_file(&self.files[self.index])?;
             self.apply_selection();
         }
@@ -160,153 +166,15 @@ impl MessageSource for Bag2 {
     fn data(&self) -> &[u8] {
         self.current.data()
     }
-}
 
-/// A rosbag2 sqlite3 storage file.
-pub struct Db3 {
-    name: String,
-    db: rusqlite::Connection,
-    topics: Vec<Topic>,
-    /// Topic ids of `topics`.
-    ids: Vec<i64>,
-    selected: Vec<i64>,
-    page: std::collections::VecDeque<(i64, usize, i64, Vec<u8>)>,
-    last_id: i64,
-    current: Vec<u8>,
-    exhausted: bool,
-}
-
-impl Db3 {
-    pub fn open(path: &Path) -> Result<Db3, OpError> {
-        let name = path.display().to_string();
-        let err = |e: rusqlite::Error| OpError::new(format!("{name}: sqlite: {e}"));
-        let db =
-            rusqlite::Connection::open_with_flags(path, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)
-                .map_err(err)?;
-        let mut topics = Vec::new();
-        let mut ids = Vec::new();
-        {
-            let mut stmt = db
-                .prepare("SELECT id, name, type, serialization_format FROM topics ORDER BY id")
-                .map_err(err)?;
-            let rows = stmt
-                .query_map([], |r| {
-                    Ok((
-                        r.get::<_, i64>(0)?,
-                        r.get::<_, String>(1)?,
-                        r.get::<_, String>(2)?,
-                        r.get::<_, String>(3)?,
-                    ))
-                })
-                .map_err(err)?;
-            for row in rows {
-                let (id, topic, msg_type, serialization) = row.map_err(err)?;
-                // Only CDR topics can be decoded; others are listed under their format.
-                let mut msg_type = normalise_type(&msg_type);
-                if serialization != "cdr" {
-                    msg_type = format!("{msg_type} ({serialization})");
-                }
-                ids.push(id);
-                topics.push(Topic {
-                    name: topic,
-                    msg_type,
-                    // Not counted: a count would read the whole table at open.
-                    messages: None,
-                });
-            }
-        }
-        let selected = ids.clone();
-        Ok(Db3 {
-            name,
-            db,
-            topics,
-            ids,
-            selected,
-            page: Default::default(),
-            last_id: i64::MIN,
-            current: Vec::new(),
-            exhausted: false,
-        })
+    fn damage(&self) -> Option<String> {
+        self.earlier_damage
+            .clone()
+            .or_else(|| self.current.damage())
     }
 
-    fn fetch_page(&mut self) -> Result<(), OpError> {
-        if self.selected.is_empty() {
-            self.exhausted = true;
-            return Ok(());
-        }
-        let list = self
-            .selected
-            .iter()
-            .map(|id| id.to_string())
-            .collect::<Vec<_>>()
-            .join(",");
-        let sql = format!(
-            "SELECT id, topic_id, timestamp, data FROM messages WHERE id > ?1 AND topic_id IN ({list}) ORDER BY id LIMIT {PAGE}"
-        );
-        let name = &self.name;
-        let err = |e: rusqlite::Error| OpError::new(format!("{name}: sqlite: {e}"));
-        let mut stmt = self.db.prepare_cached(&sql).map_err(err)?;
-        let rows = stmt
-            .query_map([self.last_id], |r| {
-                Ok((
-                    r.get::<_, i64>(0)?,
-                    r.get::<_, i64>(1)?,
-                    r.get::<_, i64>(2)?,
-                    r.get::<_, Vec<u8>>(3)?,
-                ))
-            })
-            .map_err(err)?;
-        let mut n = 0;
-        for row in rows {
-            let (id, topic_id, timestamp, data) = row.map_err(err)?;
-            let topic = self.ids.iter().position(|t| *t == topic_id).unwrap_or(0);
-            self.page.push_back((id, topic, timestamp, data));
-            self.last_id = id;
-            n += 1;
-        }
-        self.exhausted = n < PAGE;
-        Ok(())
-    }
-}
-
-impl MessageSource for Db3 {
-    fn name(&self) -> &str {
-        &self.name
-    }
-
-    fn wire(&self) -> Wire {
-        Wire::Cdr
-    }
-
-    fn topics(&self) -> &[Topic] {
-        &self.topics
-    }
-
-    fn select(&mut self, topics: &[usize]) {
-        self.selected = topics
-            .iter()
-            .filter_map(|i| self.ids.get(*i).copied())
-            .collect();
-    }
-
-    fn data(&self) -> &[u8] {
-        &self.current
-    }
-
-    fn next(&mut self) -> Result<Option<Message>, OpError> {
-        if self.page.is_empty() && !self.exhausted {
-            self.fetch_page()?;
-        }
-        let Some((id, topic, timestamp, data)) = self.page.pop_front() else {
-            return Ok(None);
-        };
-        self.current = data;
-        // Message numbers are the rows' ids (1-based in rosbag2), as a sqlite user sees them.
-        Ok(Some(Message {
-            topic,
-            number: id as u64,
-            log_time_ns: timestamp.max(0) as u64,
-        }))
+    fn messages_without_topic(&self) -> u64 {
+        self.without_topic + self.current.messages_without_topic()
     }
 }
 

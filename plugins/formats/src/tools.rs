@@ -59,6 +59,14 @@ pub fn info(path: &Path, format_name: &str, options: &Options) -> Result<Value, 
         }
     }
     let mut info = describe(format.name, reader.as_ref(), &span);
+    if let Value::Object(map) = &mut info {
+        map.extend(
+            reader
+                .info_fields()
+                .into_iter()
+                .map(|(k, v)| (k.into(), json!(v))),
+        );
+    }
     // AEDAT4 files also hold frames, IMU samples and triggers: list every stream.
     if format.name == "aedat4"
         && let (Value::Object(map), Ok(Value::Object(streams))) =
