@@ -5,31 +5,14 @@
 #[path = "common_digest.rs"]
 mod common;
 
-use common::data;
+use common::{data, read};
 use flowgrasp_engine::Event;
 use flowgrasp_formats::format::{self, Options};
-use std::path::Path;
 
 fn skip() -> Options {
     [("on_error".to_string(), serde_json::Value::from("skip"))]
         .into_iter()
         .collect()
-}
-
-/// Reads until the end or an error: (events, error message).
-fn read(path: &Path, format_name: &str, options: &Options) -> (Vec<Event>, Option<String>) {
-    let mut reader = match format::open(path, format_name, options) {
-        Ok(r) => r,
-        Err(e) => return (Vec::new(), Some(e.message().to_string())),
-    };
-    let mut events = Vec::new();
-    loop {
-        match reader.read(&mut events, 1000) {
-            Ok(true) => {}
-            Ok(false) => return (events, None),
-            Err(e) => return (events, Some(e.message().to_string())),
-        }
-    }
 }
 
 fn write(dir: &tempfile::TempDir, name: &str, bytes: &[u8]) -> std::path::PathBuf {

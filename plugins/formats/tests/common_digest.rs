@@ -29,6 +29,22 @@ pub fn read_all(path: &Path, format_name: &str, options: &Options) -> Vec<Event>
     events
 }
 
+/// Reads until the end or an error: (events, error message).
+pub fn read(path: &Path, format_name: &str, options: &Options) -> (Vec<Event>, Option<String>) {
+    let mut reader = match format::open(path, format_name, options) {
+        Ok(r) => r,
+        Err(e) => return (Vec::new(), Some(e.message().to_string())),
+    };
+    let mut events = Vec::new();
+    loop {
+        match reader.read(&mut events, 1000) {
+            Ok(true) => {}
+            Ok(false) => return (events, None),
+            Err(e) => return (events, Some(e.message().to_string())),
+        }
+    }
+}
+
 pub fn summarise(events: &[Event]) -> Summary {
     let mut hash = Sha256::new();
     for e in events {

@@ -8,7 +8,7 @@ mod common;
 
 use common::data;
 use flowgrasp_engine::Event;
-use flowgrasp_formats::format::{self, Options};
+use flowgrasp_formats::format::Options;
 use std::path::{Path, PathBuf};
 
 const MCAP: &str = "evt3_ros2_subset_lz4.mcap";
@@ -19,18 +19,7 @@ const TOPICS: &str = "/event_camera/events (event_camera_msgs/EventPacket)";
 
 /// Reads until the end or an error: (events, error message).
 fn read(path: &Path) -> (Vec<Event>, Option<String>) {
-    let mut reader = match format::open(path, "auto", &Options::new()) {
-        Ok(r) => r,
-        Err(e) => return (Vec::new(), Some(e.message().to_string())),
-    };
-    let mut events = Vec::new();
-    loop {
-        match reader.read(&mut events, 1000) {
-            Ok(true) => {}
-            Ok(false) => return (events, None),
-            Err(e) => return (events, Some(e.message().to_string())),
-        }
-    }
+    common::read(path, "auto", &Options::new())
 }
 
 /// The first `len` bytes of a fixture, as a file of the same name in `dir`.
