@@ -11,6 +11,11 @@ use std::fs::File;
 use std::io::{BufWriter, Read, Write};
 use std::path::Path;
 
+/// Longest event line accepted, in bytes without its line end. An event line is under 40
+/// bytes; the limit bounds the memory and the scan of input that is not event text (a
+/// binary file or `/dev/zero` has no line end at all). Documented in docs/event-files.md.
+pub const MAX_LINE: usize = 4096;
+
 pub fn text_format() -> Format {
     Format {
         name: "text",
@@ -51,7 +56,8 @@ enum Style {
     Csv,
 }
 
-/// Streaming reader of text events; reads 1 MiB at a time.
+/// Streaming reader of text events; reads 1 MiB at a time and holds at most one block plus
+/// one line of [`MAX_LINE`] bytes.
 pub struct TextReader<R: Read> {
     input: R,
     name: String,
@@ -85,10 +91,15 @@ impl<R: Read> TextReader<R> {
         }
     }
 
-    /// Refills the buffer, keeping the unparsed tail. Returns false at end of input.
+    /// Refills the buffer, keeping the unparsed tail (a partial line, at most [`MAX_LINE`]
+    /// bytes, so the tail moved and scanned again per refill stays small). Returns false at
+    /// end of input.
     fn refill(&mut self) -> Result<bool, OpError> {
         if self.eof {
             return Ok(false);
+        }
+        if self.buf.len() - self.start > MAX_LINE {
+            return Err(self.too_long());
         }
         self.buf.drain(..self.start);
         self.start = 0;
@@ -114,6 +125,14 @@ impl<R: Read> TextReader<R> {
             }
         }
         Ok(true)
+    }
+
+    #[cold]
+    fn too_long(&self) -> OpError {
+        OpError::new(format!(
+            "{}:{}: line longer than {MAX_LINE} bytes: not event text",
+            self.name, self.line
+        ))
     }
 
     fn skip_line(&mut self) {
@@ -173,6 +192,9 @@ impl<R: Read> EventReader for TextReader<R> {
                 let Some(nl) = self.buf[self.start..].iter().position(|b| *b == b'\n') else {
                     break;
                 };
+                if nl > MAX_LINE {
+                    return Err(self.too_long());
+                }
                 let end = self.start + nl;
                 let line = std::mem::take(&mut self.buf);
                 let result = self.parse_line(&line[self.start..end], out);
@@ -437,5 +459,59 @@ mod tests {
                 .starts_with("mem.txt:1: malformed event line \"0.1 70000 1 1\""),
             "{err}"
         );
+    }
+
+    #[test]
+    fn a_line_over_the_limit_is_refused_with_its_number_after_the_events_before_it() {
+        // A 4096-byte event line (padded with spaces) is accepted, one byte more is not.
+        let longest = format!("{:<width$}", "3 3 3 1", width = MAX_LINE);
+        let too_long = format!("{:<width$}", "4 4 4 1", width = MAX_LINE + 1);
+        let text = format!("1 1 1 1\n# comment\n{longest}\n{too_long}\n5 5 5 1\n");
+        let (events, err) = read_all(&text).unwrap_err();
+        assert_eq!(
+            events,
+            vec![Event::new(1_000_000, 1, 1, true), Event::new(3_000_000, 3, 3, true)]
+        );
+        assert_eq!(
+            err.message(),
+            "mem.txt:4: line longer than 4096 bytes: not event text"
+        );
+        // The same when the long line is the last, without a line end.
+        let (events, err) = read_all(&format!("1 1 1 1\n{too_long}")).unwrap_err();
+        assert_eq!(events.len(), 1);
+        assert_eq!(
+            err.message(),
+            "mem.txt:2: line longer than 4096 bytes: not event text"
+        );
+    }
+
+    /// Counts the bytes taken from an endless input.
+    struct Counted<R> {
+        inner: R,
+        taken: u64,
+    }
+
+    impl<R: Read> Read for Counted<R> {
+        fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+            let n = self.inner.read(buf)?;
+            self.taken += n as u64;
+            Ok(n)
+        }
+    }
+
+    #[test]
+    fn endless_input_without_line_end_stops_after_one_block() {
+        let mut input = Counted {
+            inner: std::io::repeat(0),
+            taken: 0,
+        };
+        let mut reader = TextReader::new(&mut input, "zero");
+        let err = reader.read(&mut Vec::new(), 100).unwrap_err();
+        assert_eq!(
+            err.message(),
+            "zero:1: line longer than 4096 bytes: not event text"
+        );
+        drop(reader);
+        assert!(input.taken <= 1 << 20, "read {} bytes", input.taken);
     }
 }
