@@ -23,6 +23,9 @@ pub enum Encoding {
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct RawHeader {
     pub encoding: Option<Encoding>,
+    /// A format the header names that is neither EVT 2.0 nor EVT 3.0 (e.g. `EVT4`, `EVT21`),
+    /// with the 1-based number of its header line: such words must not be decoded as either.
+    pub unknown: Option<(usize, String)>,
     pub resolution: Option<Resolution>,
     /// Byte length of the header: where the event words start.
     pub len: usize,
@@ -93,23 +96,30 @@ fn parse_bytes(buf: &[u8]) -> Option<RawHeader> {
     let (mut width, mut height) = (None, None);
     let mut sensor_hint = None;
     let mut at = 0;
+    let mut number = 0;
     while at < buf.len() && buf[at] == b'%' {
         let nl = buf[at..].iter().position(|b| *b == b'\n')?;
         let line = &buf[at..at + nl];
         at += nl + 1;
+        number += 1;
         if is_end(line) {
             break;
         }
         let line = std::str::from_utf8(&line[1..]).ok()?.trim();
         let (key, value) = line.split_once(char::is_whitespace).unwrap_or((line, ""));
         let value = value.trim();
+        let mut declare = |name: &str| match encoding_of(name) {
+            Some(e) => header.encoding = Some(e),
+            None if !name.trim().is_empty() => {
+                header.unknown.get_or_insert((number, name.trim().to_owned()));
+            }
+            None => {}
+        };
         match key.to_ascii_lowercase().as_str() {
-            "evt" => header.encoding = encoding_of(value),
+            "evt" => declare(value),
             "format" => {
                 let mut parts = value.split(';');
-                if let Some(e) = parts.next().and_then(encoding_of) {
-                    header.encoding = Some(e);
-                }
+                declare(parts.next().unwrap_or_default());
                 for part in parts {
                     match part.split_once('=') {
                         Some(("width", w)) => width = w.trim().parse().ok(),
@@ -217,6 +227,17 @@ mod tests {
     }
 
     #[test]
+    fn unknown_formats_are_kept_by_name_and_line() {
+        let (h, _) = parse(b"% date 2024-01-01\n% format EVT4;height=720;width=1280\n% end\n");
+        assert_eq!(h.encoding, None);
+        assert_eq!(h.unknown, Some((2, "EVT4".to_owned())));
+        let (h, _) = parse(b"% evt 2.1\n% end\n");
+        assert_eq!((h.encoding, h.unknown), (None, Some((1, "2.1".to_owned()))));
+        let (h, _) = parse(b"% evt 3.0\n% format EVT3;height=480;width=640\n% end\n");
+        assert_eq!((h.encoding, h.unknown), (Some(Encoding::Evt3), None));
+    }
+
+    #[test]
     fn a_percent_byte_after_end_is_data() {
         let (h, rest) = parse(b"% evt 3.0\n% end\n%\x80");
         assert_eq!(h.len, 16);
@@ -239,6 +260,11 @@ where
     D: crate::word_stream::WordDecoder + 'static,
 {
     let (header, rest) = read(&mut file, name)?;
+    if let Some((line, format)) = &header.unknown {
+        return Err(OpError::new(format!(
+            "{name}: header line {line}: unknown event format '{format}' (flowgrasp reads EVT 2.0 and EVT 3.0)"
+        )));
+    }
     match header.encoding {
         Some(found) if found != expected => {
             let (what, format) = match found {
