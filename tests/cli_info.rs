@@ -41,3 +41,27 @@ fn a_raw_file_of_an_unknown_format_is_refused_by_name() {
         );
     }
 }
+
+#[test]
+fn info_of_damaged_evt3_data_counts_its_anomalies() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bytes = b"% evt 3.0\n% format EVT3;height=480;width=640\n% end\n".to_vec();
+    // A TIME_HIGH one step back (a flipped bit) and an unknown word type.
+    for word in [0x8002u16, 0x0005, 0x2001, 0x8001, 0x2002, 0x9000, 0x8002, 0x2003] {
+        bytes.extend(word.to_le_bytes());
+    }
+    let path = dir.path().join("damaged.raw");
+    std::fs::write(&path, &bytes).unwrap();
+    let out = flowgrasp(&["info", arg(&path), "--opt", "on_error=skip"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let info: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(info["events"], 3);
+    assert_eq!(info["skipped"], 1);
+    assert_eq!(
+        info["anomalies"],
+        serde_json::json!({
+            "time_backwards": 1, "outside_geometry": 0, "negative_times": 0,
+            "unknown_word_types": 1, "unknown_streams": 0, "corrupt_packets": 0, "truncated": 0
+        })
+    );
+}

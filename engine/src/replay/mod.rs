@@ -1,5 +1,6 @@
 //! Replay of recorded event streams with exact timestamps.
 
+mod anomalies;
 mod options;
 mod pacer;
 mod reader;
@@ -7,6 +8,7 @@ mod reorder;
 mod source;
 mod writer;
 
+pub use anomalies::{Anomalies, Anomaly, EventChecks};
 pub use options::ReplayOptions;
 pub use pacer::Pacer;
 pub use reader::EventReader;

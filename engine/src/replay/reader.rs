@@ -1,5 +1,6 @@
 //! The interface of an event file reader: a streaming decoder of event chunks.
 
+use super::anomalies::Anomalies;
 use crate::OpError;
 use crate::event::{Event, Resolution};
 
@@ -17,6 +18,12 @@ pub trait EventReader {
     /// How many corrupt packets, messages or words were skipped so far (`on_error: skip`).
     fn skipped(&self) -> u64 {
         0
+    }
+
+    /// What the reader saw wrong and dropped so far (`on_error: skip`), by kind. The
+    /// anomalies of the events it delivers are counted by their consumer (`EventChecks`).
+    fn anomalies(&self) -> Anomalies {
+        Anomalies::default()
     }
 
     /// The sensor geometry declared by the file, if any.

@@ -13,7 +13,7 @@
 use crate::format::{Format, Options};
 use crate::prophesee_header::{self, Encoding};
 use crate::word_stream::{Fault, OnError, WordDecoder};
-use flowgrasp_engine::replay::EventReader;
+use flowgrasp_engine::replay::{Anomaly, EventReader};
 use flowgrasp_engine::{Event, OpError, Resolution};
 use std::path::Path;
 
@@ -98,6 +98,7 @@ impl WordDecoder for Evt2Decoder {
                                     "event at x={x}, y={y} outside the declared {}x{} geometry",
                                     self.width, self.height
                                 ),
+                                kind: Anomaly::OutsideGeometry,
                             });
                         }
                         let t = (self.high << 6) | ((word >> 22) & 0x3F) as u64;
@@ -124,6 +125,7 @@ impl WordDecoder for Evt2Decoder {
                     return Err(Fault {
                         at: 4 * i,
                         what: format!("unknown EVT 2.0 word type {kind:#x} (word {word:#010x})"),
+                        kind: Anomaly::UnknownWordType,
                     });
                 }
             }

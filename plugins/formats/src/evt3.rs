@@ -17,7 +17,7 @@
 use crate::format::{Format, Options};
 use crate::prophesee_header::{self, Encoding};
 use crate::word_stream::{Fault, OnError, WordDecoder};
-use flowgrasp_engine::replay::EventReader;
+use flowgrasp_engine::replay::{Anomaly, EventReader};
 use flowgrasp_engine::{Event, OpError, Resolution};
 use std::path::Path;
 
@@ -149,6 +149,7 @@ impl WordDecoder for Evt3Decoder {
                             return Err(Fault {
                                 at: used,
                                 what: self.outside(x as u32),
+                                kind: Anomaly::OutsideGeometry,
                             });
                         }
                         out.push(Event {
@@ -175,6 +176,7 @@ impl WordDecoder for Evt3Decoder {
                             return Err(Fault {
                                 at: used,
                                 what: self.outside(top),
+                                kind: Anomaly::OutsideGeometry,
                             });
                         }
                         let t = self.high | self.low;
@@ -195,6 +197,7 @@ impl WordDecoder for Evt3Decoder {
                     return Err(Fault {
                         at: used,
                         what: format!("unknown EVT 3.0 word type {kind:#x} (word {word:#06x})"),
+                        kind: Anomaly::UnknownWordType,
                     });
                 }
             }

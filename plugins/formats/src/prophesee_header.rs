@@ -111,7 +111,9 @@ fn parse_bytes(buf: &[u8]) -> Option<RawHeader> {
         let mut declare = |name: &str| match encoding_of(name) {
             Some(e) => header.encoding = Some(e),
             None if !name.trim().is_empty() => {
-                header.unknown.get_or_insert((number, name.trim().to_owned()));
+                header
+                    .unknown
+                    .get_or_insert((number, name.trim().to_owned()));
             }
             None => {}
         };

@@ -470,7 +470,10 @@ mod tests {
         let (events, err) = read_all(&text).unwrap_err();
         assert_eq!(
             events,
-            vec![Event::new(1_000_000, 1, 1, true), Event::new(3_000_000, 3, 3, true)]
+            vec![
+                Event::new(1_000_000, 1, 1, true),
+                Event::new(3_000_000, 3, 3, true)
+            ]
         );
         assert_eq!(
             err.message(),

@@ -2,7 +2,7 @@
 
 use crate::format::{self, Options};
 use flowgrasp_engine::recording::{RecordingEnd, RecordingReader};
-use flowgrasp_engine::replay::EventReader;
+use flowgrasp_engine::replay::{Anomalies, EventChecks, EventReader};
 use flowgrasp_engine::{Event, OpError};
 use serde_json::{Value, json};
 use std::path::Path;
@@ -18,10 +18,16 @@ struct Span {
     last: Option<u64>,
     max_x: u16,
     max_y: u16,
+    checks: EventChecks,
+    /// The anomalies of the events themselves (those the reader dropped are its own).
+    anomalies: Anomalies,
 }
 
 impl Span {
-    fn add(&mut self, events: &[Event]) {
+    /// Adds the next events of `reader`.
+    fn add(&mut self, events: &[Event], reader: &dyn EventReader) {
+        self.checks
+            .check(events, reader.resolution(), &mut self.anomalies);
         for e in events {
             self.on += e.polarity as u64;
             self.max_x = self.max_x.max(e.x);
@@ -36,7 +42,8 @@ impl Span {
 }
 
 /// A JSON description of an event file: `format`, `width`, `height` (null when the file has
-/// no geometry), `events`, `t_first_us`, `t_last_us`, and more. Streams the whole file.
+/// no geometry), `events`, `t_first_us`, `t_last_us`, `anomalies` (counts by kind), and more
+/// (docs/event-files.md). Streams the whole file.
 pub fn info(path: &Path, format_name: &str, options: &Options) -> Result<Value, OpError> {
     let format = if format_name == "auto" {
         format::detect(path)?
@@ -53,7 +60,7 @@ pub fn info(path: &Path, format_name: &str, options: &Options) -> Result<Value, 
     loop {
         chunk.clear();
         let more = reader.read(&mut chunk, CHUNK);
-        span.add(&chunk);
+        span.add(&chunk, reader.as_ref());
         if !more? {
             break;
         }
@@ -62,7 +69,7 @@ pub fn info(path: &Path, format_name: &str, options: &Options) -> Result<Value, 
     // AEDAT4 files also hold frames, IMU samples and triggers: list every stream.
     if format.name == "aedat4"
         && let (Value::Object(map), Ok(Value::Object(streams))) =
-            (&mut info, crate::aedat4::aedat4_streams(path))
+            (&mut info, crate::aedat4::aedat4_streams(path, options))
     {
         map.extend(streams);
     }
@@ -83,6 +90,12 @@ fn describe(format: &str, reader: &dyn EventReader, span: &Span) -> Value {
         "x_max": (span.events > 0).then_some(span.max_x),
         "y_max": (span.events > 0).then_some(span.max_y),
         "skipped": reader.skipped(),
+        "anomalies": reader
+            .anomalies()
+            .merged(&span.anomalies)
+            .iter()
+            .map(|(name, count)| (name.to_owned(), json!(count)))
+            .collect::<serde_json::Map<_, _>>(),
     })
 }
 
@@ -95,7 +108,7 @@ fn recording_info(path: &Path) -> Result<Value, OpError> {
     let (mut first_time, mut last_time) = (None, None);
     let mut events = Vec::with_capacity(CHUNK);
     while let Some((time, payload)) = reader.next_block(&mut events)? {
-        span.add(&events);
+        span.add(&events, &reader);
         events.clear();
         records += payload.map_or(0, |p| p.len() as u64);
         first_time.get_or_insert(time);

@@ -1,17 +1,19 @@
 //! Streaming file reader for word-oriented event encodings (EVT 2.0, EVT 3.0): reads the file
 //! in 1 MiB blocks and feeds whole words to a [`WordDecoder`], keeping byte offsets for errors.
 
-use flowgrasp_engine::replay::EventReader;
+use flowgrasp_engine::replay::{Anomalies, Anomaly, EventReader};
 use flowgrasp_engine::{Event, OpError, Resolution};
 use std::io::Read;
 
 const BLOCK: usize = 1 << 20;
 
-/// A decoding fault: where (byte offset in the slice given to `decode`) and what.
+/// A decoding fault: where (byte offset in the slice given to `decode`), what, and its kind
+/// (counted when skipped).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Fault {
     pub at: usize,
     pub what: String,
+    pub kind: Anomaly,
 }
 
 /// A stateful decoder of a stream of fixed-size little-endian words.
@@ -77,6 +79,8 @@ pub struct WordStreamReader<R: Read, D: WordDecoder> {
     /// `locate`: one entry per 1 MiB block.
     marks: Vec<(u64, u64)>,
     skipped: u64,
+    /// What was skipped, by kind.
+    anomalies: Anomalies,
 }
 
 impl<R: Read, D: WordDecoder> WordStreamReader<R, D> {
@@ -103,6 +107,7 @@ impl<R: Read, D: WordDecoder> WordStreamReader<R, D> {
             events: 0,
             marks: Vec::new(),
             skipped: 0,
+            anomalies: Anomalies::default(),
         }
     }
 
@@ -152,6 +157,7 @@ impl<R: Read, D: WordDecoder> WordStreamReader<R, D> {
             ))),
             OnError::Skip => {
                 self.skipped += 1;
+                self.anomalies.note(fault.kind);
                 tracing::warn!(file = %self.name, offset, skipped = self.skipped, "skipping corrupt word: {}", fault.what);
                 None
             }
@@ -162,6 +168,10 @@ impl<R: Read, D: WordDecoder> WordStreamReader<R, D> {
 impl<R: Read, D: WordDecoder> EventReader for WordStreamReader<R, D> {
     fn skipped(&self) -> u64 {
         Self::skipped(self)
+    }
+
+    fn anomalies(&self) -> Anomalies {
+        self.anomalies
     }
 
     fn read(&mut self, out: &mut Vec<Event>, max: usize) -> Result<bool, OpError> {
@@ -209,6 +219,7 @@ impl<R: Read, D: WordDecoder> EventReader for WordStreamReader<R, D> {
                         )));
                     }
                     self.skipped += 1;
+                    self.anomalies.note(Anomaly::Truncated);
                     tracing::warn!(file = %self.name, offset, "{what}");
                 }
                 return Ok(false);

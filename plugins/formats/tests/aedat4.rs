@@ -68,7 +68,8 @@ fn lz4_and_zstd_fixtures_decode_like_dv_processing_and_faery() {
 
 #[test]
 fn streams_report_lists_imu_and_triggers() {
-    let report = aedat4::aedat4_streams(&data("aedat4_lz4_346x260.aedat4")).unwrap();
+    let report =
+        aedat4::aedat4_streams(&data("aedat4_lz4_346x260.aedat4"), &Default::default()).unwrap();
     assert_eq!(report["compression"], "LZ4");
     let streams = report["streams"].as_array().unwrap();
     let types: Vec<_> = streams

@@ -87,9 +87,10 @@ pub fn open(path: &Path, options: &Options) -> Result<Aedat4Reader<BufReader<Fil
 /// packets decode) element count, as JSON for `info`: `{"compression", "streams": [{"id",
 /// "type", "name", "width", "height", "packets", "bytes", "elements"}], "skipped_packets"}`.
 /// Reads every packet header; decompresses the non-event packets only to count elements.
-pub fn aedat4_streams(path: &Path) -> Result<Value, OpError> {
+/// `options` are the reader's (`stream`, `on_error`).
+pub fn aedat4_streams(path: &Path, options: &Options) -> Result<Value, OpError> {
     let name = path.display().to_string();
-    let mut reader = open(path, &Options::new())?;
+    let mut reader = open(path, options)?;
     let header = reader.header().clone();
     // Count events through the reader (the event stream), other streams by walking packets.
     let mut events = Vec::new();

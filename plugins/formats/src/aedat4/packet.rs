@@ -118,6 +118,10 @@ pub struct BadEvent {
     /// Index of the event within the packet.
     pub index: usize,
     pub what: String,
+    /// Events of the whole packet with a negative timestamp, and (of the others) at
+    /// coordinates outside the sensor.
+    pub negative: u64,
+    pub outside: u64,
 }
 
 /// Decodes the Event structs of `bytes` into `out`, checking timestamps (>= 0) and
@@ -135,11 +139,14 @@ pub fn decode_events(
     if events::append_checked(structs, w, h, out) {
         return Ok(());
     }
-    // Rare: find the first bad event again to say which and why.
-    let index = out[start..]
+    // Rare: find the first bad event again to say which and why, and count them all.
+    let decoded = &out[start..];
+    let index = decoded
         .iter()
         .position(|e| !events::valid(e, w, h))
         .unwrap_or(0);
+    let negative = decoded.iter().filter(|e| e.t > i64::MAX as u64).count() as u64;
+    let bad = decoded.iter().filter(|e| !events::valid(e, w, h)).count() as u64;
     let e = out[start + index];
     out.truncate(start + index);
     let what = if e.t > i64::MAX as u64 {
@@ -153,7 +160,12 @@ pub fn decode_events(
             e.x as i16, e.y as i16
         )
     };
-    Err(BadEvent { index, what })
+    Err(BadEvent {
+        index,
+        what,
+        negative,
+        outside: bad - negative,
+    })
 }
 
 /// Encodes events as one size-prefixed `EventPacket` flatbuffer, laid out as dv-processing
@@ -238,8 +250,14 @@ mod tests {
     }
 
     #[test]
-    fn coordinates_outside_the_sensor_keep_the_events_before() {
-        let events = vec![Event::new(1, 1, 2, true), Event::new(2, 9, 4, false)];
+    fn coordinates_outside_the_sensor_keep_the_events_before_and_all_are_counted() {
+        let events = vec![
+            Event::new(1, 1, 2, true),
+            Event::new(2, 9, 4, false),
+            Event::new(3, 1, 1, false),
+            Event::new(-7i64 as u64, 1, 1, false),
+            Event::new(4, 7, 7, false),
+        ];
         let mut packet = Vec::new();
         encode_events(&events, &mut packet);
         let body = flatbuffer(&packet, "EVTS").unwrap();
@@ -256,6 +274,7 @@ mod tests {
         .err()
         .unwrap();
         assert_eq!((bad.index, out.len()), (1, 1));
+        assert_eq!((bad.negative, bad.outside), (1, 2));
         assert_eq!(
             bad.what,
             "event 1 of the packet at (9, 4) is outside the 5x5 sensor"

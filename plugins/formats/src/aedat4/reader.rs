@@ -2,7 +2,7 @@
 
 use super::header::{self, Compression, Header, Stream};
 use super::packet::{self, EVENT_SIZE, MAX_PACKET};
-use flowgrasp_engine::replay::EventReader;
+use flowgrasp_engine::replay::{Anomalies, Anomaly, EventReader};
 use flowgrasp_engine::{Event, OpError, Resolution};
 use std::collections::{BTreeMap, VecDeque};
 use std::io::{BufRead, Seek, SeekFrom};
@@ -69,6 +69,8 @@ pub struct Aedat4Reader<R: BufRead + Seek> {
     /// Corrupt packets skipped (with `on_error: skip`) and a description of the first.
     skipped: u64,
     first_skip: Option<String>,
+    /// What was skipped, by kind.
+    anomalies: Anomalies,
     done: bool,
 }
 
@@ -142,6 +144,7 @@ impl<R: BufRead + Seek> Aedat4Reader<R> {
             counts: BTreeMap::new(),
             skipped: 0,
             first_skip: None,
+            anomalies: Anomalies::default(),
             done: false,
         })
     }
@@ -171,13 +174,23 @@ impl<R: BufRead + Seek> Aedat4Reader<R> {
         ))
     }
 
-    /// A corrupt packet: an error, or (skip) counted and passed over.
-    fn corrupt(&mut self, packet: u64, offset: u64, what: &str) -> Result<(), OpError> {
+    /// A corrupt packet: an error, or (skip) counted, with what was `seen` in it, and
+    /// passed over.
+    fn corrupt(
+        &mut self,
+        packet: u64,
+        offset: u64,
+        what: &str,
+        seen: &[(Anomaly, u64)],
+    ) -> Result<(), OpError> {
         let error = self.error(packet, offset, what);
         match self.on_error {
             OnError::Fail => Err(error),
             OnError::Skip => {
                 self.skipped += 1;
+                for &(anomaly, count) in seen {
+                    self.anomalies.add(anomaly, count);
+                }
                 self.first_skip
                     .get_or_insert_with(|| error.message().to_owned());
                 Ok(())
@@ -235,6 +248,7 @@ impl<R: BufRead + Seek> Aedat4Reader<R> {
                     number,
                     offset,
                     "file ends inside the packet header (truncated)",
+                    &[(Anomaly::Truncated, 1)],
                 )?;
                 return Ok(Next::End);
             }
@@ -253,6 +267,7 @@ impl<R: BufRead + Seek> Aedat4Reader<R> {
                     number,
                     offset,
                     &format!("impossible packet size {size} (stream {stream_id})"),
+                    &[(Anomaly::CorruptPacket, 1)],
                 )?;
                 return Ok(Next::End);
             }
@@ -263,6 +278,7 @@ impl<R: BufRead + Seek> Aedat4Reader<R> {
                     number,
                     offset,
                     &format!("packet of {size} bytes but only {available} remain (truncated file, stream {stream_id})"),
+                    &[(Anomaly::Truncated, 1)],
                 )?;
                 return Ok(Next::End);
             }
@@ -276,7 +292,7 @@ impl<R: BufRead + Seek> Aedat4Reader<R> {
                         format!("unknown stream id {stream_id} (not in the header's stream list)");
                     self.skip(size as usize)
                         .map_err(|e| self.error(number, offset, &e.to_string()))?;
-                    self.corrupt(number, offset, &what)?;
+                    self.corrupt(number, offset, &what, &[(Anomaly::UnknownStream, 1)])?;
                     continue;
                 }
                 self.skip(size as usize)
@@ -289,7 +305,7 @@ impl<R: BufRead + Seek> Aedat4Reader<R> {
             let used = match loaded {
                 Ok(n) => n,
                 Err(what) => {
-                    self.corrupt(number, offset, &what)?;
+                    self.corrupt(number, offset, &what, &[(Anomaly::CorruptPacket, 1)])?;
                     continue;
                 }
             };
@@ -327,7 +343,7 @@ impl<R: BufRead + Seek> Aedat4Reader<R> {
         let (bytes, count) = match located {
             Ok(found) => found,
             Err(what) => {
-                self.corrupt(number, offset, &what)?;
+                self.corrupt(number, offset, &what, &[(Anomaly::CorruptPacket, 1)])?;
                 return Ok(None);
             }
         };
@@ -356,7 +372,11 @@ impl<R: BufRead + Seek> Aedat4Reader<R> {
                 out.truncate(before);
                 self.pending.clear();
                 self.recent.pop_back();
-                self.corrupt(number, offset, &bad.what)?;
+                let seen = [
+                    (Anomaly::NegativeTime, bad.negative),
+                    (Anomaly::OutsideGeometry, bad.outside),
+                ];
+                self.corrupt(number, offset, &bad.what, &seen)?;
                 Ok(None)
             }
         }
@@ -395,6 +415,10 @@ fn list(streams: &[Stream]) -> String {
 impl<R: BufRead + Seek> EventReader for Aedat4Reader<R> {
     fn skipped(&self) -> u64 {
         Self::skipped(self)
+    }
+
+    fn anomalies(&self) -> Anomalies {
+        self.anomalies
     }
 
     fn read(&mut self, out: &mut Vec<Event>, max: usize) -> Result<bool, OpError> {
