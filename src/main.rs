@@ -6,6 +6,7 @@ use clap::Parser;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
+    cli::closed_pipe::exit_quietly_on_broken_pipe();
     cli::logging::init();
     let args = cli::Cli::parse();
     match cli::dispatch(args) {

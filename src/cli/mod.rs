@@ -4,6 +4,7 @@
 mod calibrate;
 mod catalogue;
 mod child_run;
+pub mod closed_pipe;
 mod experiments;
 mod files;
 pub mod logging;
