@@ -8,7 +8,7 @@ pub use flowgrasp_sim as sim;
 
 use flowgrasp_engine::Registry;
 use flowgrasp_engine::graph::{self, Diagnostics, ValidatedGraph};
-pub use flowgrasp_engine::runtime::{RunOptions, RunSummary};
+pub use flowgrasp_engine::runtime::{RunError, RunOptions, RunSummary};
 
 use flowgrasp_engine::runtime;
 use std::sync::Arc;
@@ -60,8 +60,8 @@ pub fn run_checked(
 pub enum RunGraphError {
     /// The graph has problems (every one of them).
     Graph(Diagnostics),
-    /// The workers could not start.
-    Start(String),
+    /// The workers could not start, or the cluster failed (a mismatch, a lost peer).
+    Start(RunError),
     /// A node failed; what ran before the failure is in the summary.
     Failed(RunSummary),
 }
@@ -70,7 +70,7 @@ impl std::fmt::Display for RunGraphError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             RunGraphError::Graph(diags) => write!(f, "{diags}"),
-            RunGraphError::Start(e) => write!(f, "cannot start the workers: {e}"),
+            RunGraphError::Start(e) => write!(f, "{e}"),
             RunGraphError::Failed(summary) => write!(f, "{}", summary.errors.join("\n")),
         }
     }

@@ -1,6 +1,11 @@
 //! Runs a checked graph on timely workers: threads in this process, and optionally several
-//! processes on a cluster (timely's `Config::Cluster`, built here so that the CLI keeps
-//! `-h` for help).
+//! processes on a cluster. A cluster's processes connect and check each other first
+//! (`handshake`), then timely gets the sockets (`network`); a peer lost during the run is
+//! told apart from other failures (`peer_loss`).
+
+mod handshake;
+mod network;
+mod peer_loss;
 
 use crate::dataflow::{self, Monitor, NodeStats, WorkerRun};
 use crate::graph::ValidatedGraph;
@@ -26,7 +31,36 @@ pub struct RunOptions {
 pub struct Cluster {
     pub process: usize,
     pub hosts: Vec<String>,
+    /// How long to wait for every other process to connect.
+    pub connect_timeout: Duration,
 }
+
+impl Cluster {
+    /// The default `connect_timeout`.
+    pub const CONNECT_TIMEOUT: Duration = Duration::from_secs(30);
+}
+
+/// Why a run did not start, or was cut short by its cluster; a node's failure is not one
+/// (it is in `RunSummary::errors`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum RunError {
+    /// The processes of a cluster were started differently (graph, `-w`, process count,
+    /// hosts): bad usage, nothing ran.
+    Mismatch(String),
+    /// The workers could not start (a peer did not connect in time, a socket error), or a
+    /// peer was lost during the run.
+    Failed(String),
+}
+
+impl std::fmt::Display for RunError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunError::Mismatch(m) | RunError::Failed(m) => f.write_str(m),
+        }
+    }
+}
+
+impl std::error::Error for RunError {}
 
 impl Default for RunOptions {
     fn default() -> Self {
@@ -87,32 +121,41 @@ impl RunSummary {
 }
 
 /// Runs `graph` to completion. Returns `Err` when the workers cannot be started (cluster
-/// connection, a worker thread that died); node failures are in `RunSummary::errors`.
+/// connection or mismatch) or a cluster peer is lost; node failures are in
+/// `RunSummary::errors`.
 pub fn run(
     graph: &ValidatedGraph,
     registry: Arc<Registry>,
     options: &RunOptions,
-) -> Result<RunSummary, String> {
-    let config = timely::Config {
-        communication: match &options.cluster {
-            None if options.workers <= 1 => timely::CommunicationConfig::Thread,
-            None => timely::CommunicationConfig::Process(options.workers),
-            Some(cluster) => timely::CommunicationConfig::Cluster {
-                threads: options.workers.max(1),
+) -> Result<RunSummary, RunError> {
+    let workers = options.workers.max(1);
+    let (builders, network) = match &options.cluster {
+        None => {
+            let config = if workers == 1 {
+                timely::CommunicationConfig::Thread
+            } else {
+                timely::CommunicationConfig::Process(workers)
+            };
+            (config.try_build().map_err(RunError::Failed)?.0, None)
+        }
+        Some(cluster) => {
+            let me = handshake::Hello {
                 process: cluster.process,
-                addresses: cluster.hosts.clone(),
-                report: false,
-                zerocopy: false,
-            },
-        },
-        worker: timely::WorkerConfig::default(),
+                processes: cluster.hosts.len(),
+                workers,
+                graph_hash: graph.hash,
+            };
+            let sockets = handshake::connect(cluster, me)?;
+            let (builders, network) = network::hand_over(sockets, cluster, workers)?;
+            (builders, Some(network))
+        }
     };
     let started = Instant::now();
     tracing::info!(
         "running graph '{}' ({} nodes) on {} worker(s) per process{}",
         graph.name,
         graph.nodes.len(),
-        options.workers.max(1),
+        workers,
         options.cluster.as_ref().map_or(String::new(), |c| format!(
             ", process {} of {}",
             c.process,
@@ -121,19 +164,29 @@ pub fn run(
     );
     let shared_graph = Arc::new(graph.clone());
     let monitor = options.monitor.clone();
-    let guards = timely::execute(config, move |worker| {
-        let run = Rc::new(WorkerRun::new(shared_graph.nodes.len()));
-        let probe = ProbeHandle::new();
-        worker.dataflow::<u64, _, _>(|scope| {
-            dataflow::build(scope, &shared_graph, &registry, &run, &monitor, &probe);
-        });
-        while worker.step_or_park(None) {}
-        run.take_parts()
-    })?;
+    let guards = timely::execute::execute_from(
+        builders,
+        Box::new(()),
+        timely::WorkerConfig::default(),
+        move |worker| {
+            let run = Rc::new(WorkerRun::new(shared_graph.nodes.len()));
+            let probe = ProbeHandle::new();
+            worker.dataflow::<u64, _, _>(|scope| {
+                dataflow::build(scope, &shared_graph, &registry, &run, &monitor, &probe);
+            });
+            while worker.step_or_park(None) {}
+            run.take_parts()
+        },
+    )
+    .map_err(RunError::Failed)?;
+    let results = guards.join();
+    if let Some(network) = network {
+        network.shut_down()?;
+    }
     let mut errors = Vec::new();
     let mut stats = vec![NodeStats::default(); graph.nodes.len()];
     let mut contributions = Vec::new();
-    for result in guards.join() {
+    for result in results {
         match result {
             Ok(parts) => {
                 errors.extend(parts.errors);

@@ -3,9 +3,10 @@
 use super::{Failure, experiments, progress, report};
 use clap::Args;
 use flowgrasp_engine::graph;
-use flowgrasp_engine::runtime::{self, Cluster, RunOptions};
+use flowgrasp_engine::runtime::{self, Cluster, RunError, RunOptions};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+use std::time::Duration;
 
 #[derive(Args)]
 pub struct RunArgs {
@@ -24,14 +25,25 @@ pub struct RunArgs {
     #[arg(long)]
     stats: bool,
     /// Number of processes in a cluster run.
-    #[arg(long, default_value_t = 1, requires_if("2..", "hosts"))]
-    processes: usize,
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..))]
+    processes: u16,
     /// Index of this process in the cluster (0-based).
     #[arg(long, default_value_t = 0)]
     process: usize,
     /// File with one host:port per line, one line per process.
     #[arg(long, value_name = "FILE")]
     hosts: Option<PathBuf>,
+    /// Seconds to wait for every process of the cluster to connect.
+    #[arg(long, value_name = "SECONDS", default_value = "30", value_parser = positive_seconds)]
+    connect_timeout: Duration,
+}
+
+fn positive_seconds(text: &str) -> Result<Duration, String> {
+    text.parse::<f64>()
+        .ok()
+        .filter(|s| s.is_finite() && *s > 0.0)
+        .and_then(|s| Duration::try_from_secs_f64(s).ok())
+        .ok_or_else(|| format!("expected a number of seconds above 0, got '{text}'"))
 }
 
 fn load(
@@ -67,7 +79,8 @@ pub fn check(graphs: &[PathBuf], set: &[String]) -> Result<(), Failure> {
 }
 
 fn cluster(args: &RunArgs) -> Result<Option<Cluster>, Failure> {
-    if args.processes <= 1 {
+    let processes = usize::from(args.processes);
+    if processes == 1 {
         return Ok(None);
     }
     let Some(hosts_file) = &args.hosts else {
@@ -82,23 +95,23 @@ fn cluster(args: &RunArgs) -> Result<Option<Cluster>, Failure> {
         .filter(|l| !l.is_empty() && !l.starts_with('#'))
         .map(String::from)
         .collect();
-    if hosts.len() != args.processes {
+    if hosts.len() != processes {
         return Err(Failure::usage(format!(
-            "error: {}: {} hosts for --processes {}",
+            "error: {}: {} hosts for --processes {processes}",
             hosts_file.display(),
             hosts.len(),
-            args.processes
         )));
     }
-    if args.process >= args.processes {
+    if args.process >= processes {
         return Err(Failure::usage(format!(
-            "error: --process {} is not below --processes {}",
-            args.process, args.processes
+            "error: --process {} is not below --processes {processes}",
+            args.process
         )));
     }
     Ok(Some(Cluster {
         process: args.process,
         hosts,
+        connect_timeout: args.connect_timeout,
     }))
 }
 
@@ -113,8 +126,10 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
     let bar = progress::start(options.monitor.clone());
     let result = runtime::run(&graph, Arc::new(registry), &options);
     bar.finish();
-    let summary =
-        result.map_err(|e| Failure::runtime(format!("error: cannot start the workers: {e}")))?;
+    let summary = result.map_err(|e| match e {
+        RunError::Mismatch(m) => Failure::usage(format!("error: {m}")),
+        RunError::Failed(m) => Failure::runtime(format!("error: {m}")),
+    })?;
     eprintln!("{}", report::summary_line(&summary));
     eprint!("{}", report::text_blocks(&summary));
     if args.stats {
