@@ -4,8 +4,7 @@
 mod common;
 use common::*;
 use std::path::Path;
-use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 fn graph(dir: &Path) -> std::path::PathBuf {
     let sample = std::fs::canonicalize("data/sample.txt").unwrap();
@@ -62,14 +61,6 @@ fn outputs_are_byte_identical_for_any_worker_count() {
     assert_eq!(String::from_utf8_lossy(&files[1]).lines().count(), 100);
 }
 
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
 #[test]
 fn two_processes_on_loopback_give_the_same_bytes_as_one_worker() {
     let dir = tempfile::tempdir().unwrap();
@@ -79,43 +70,13 @@ fn two_processes_on_loopback_give_the_same_bytes_as_one_worker() {
     let single = outputs(dir.path());
     clear(dir.path());
 
-    let hosts = write(
-        dir.path(),
-        "hosts.txt",
-        &format!("127.0.0.1:{}\n127.0.0.1:{}\n", free_port(), free_port()),
-    );
-    let spawn = |process: &str| {
-        Command::new(env!("CARGO_BIN_EXE_flowgrasp"))
-            .args([
-                "run",
-                arg(&g),
-                "-w",
-                "2",
-                "--processes",
-                "2",
-                "--process",
-                process,
-                "--hosts",
-                arg(&hosts),
-            ])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap()
-    };
-    let mut children = vec![spawn("1"), spawn("0")];
-    let started = Instant::now();
-    while children.iter_mut().any(|c| c.try_wait().unwrap().is_none()) {
-        if started.elapsed() > Duration::from_secs(120) {
-            for c in &mut children {
-                let _ = c.kill();
-            }
-            panic!("cluster run did not finish in 120 s");
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    let hosts = hosts_file(dir.path(), &free_ports(2));
+    let children: Vec<_> = [1, 0]
+        .into_iter()
+        .map(|process| spawn_cluster_process(&g, &hosts, 2, process, &["-w", "2"]))
+        .collect();
     for child in children {
-        let out = child.wait_with_output().unwrap();
+        let out = wait_at_most(child, Duration::from_secs(120));
         assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     }
     let cluster = outputs(dir.path());

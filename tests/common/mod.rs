@@ -56,3 +56,55 @@ pub fn ground_truth_graph(scene: &str) -> String {
         "version: 1\nname: ground_truth\nnodes:\n  - id: cell\n    op: sim.cell\n    params: {{ scene: {scene}, binning: 8, duration_s: 30, labels: false }}\n  - id: sequencer\n    op: task.sequencer\n    inputs: {{ robot_state: cell.robot_state, camera: cell.camera, objects: cell.objects }}\n    params: {{ mode: model_based }}\n  - id: arm\n    op: sim.robot\n    inputs: {{ commands: sequencer.commands }}\n  - id: progress\n    op: sink.log\n    inputs: {{ in: sequencer.progress }}\n    params: {{ skip: servo }}\n  - id: metrics\n    op: sink.jsonl\n    inputs: {{ in: cell.metrics }}\n    params: {{ path: metrics.jsonl }}\n"
     )
 }
+
+/// `n` distinct free TCP ports on 127.0.0.1 (each held until all are chosen, so they differ).
+pub fn free_ports(n: usize) -> Vec<u16> {
+    let listeners: Vec<std::net::TcpListener> = (0..n)
+        .map(|_| std::net::TcpListener::bind("127.0.0.1:0").expect("bind a free port"))
+        .collect();
+    listeners
+        .iter()
+        .map(|l| l.local_addr().expect("local address").port())
+        .collect()
+}
+
+/// A cluster hosts file in `dir`: one `127.0.0.1:PORT` line per port.
+pub fn hosts_file(dir: &Path, ports: &[u16]) -> PathBuf {
+    let lines: String = ports.iter().map(|p| format!("127.0.0.1:{p}\n")).collect();
+    write(dir, "hosts.txt", &lines)
+}
+
+/// Starts process `process` of a cluster run of `graph`, with more arguments; its stdout and
+/// stderr are piped.
+pub fn spawn_cluster_process(
+    graph: &Path,
+    hosts: &Path,
+    processes: usize,
+    process: usize,
+    more: &[&str],
+) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_flowgrasp"))
+        .args(["run", arg(graph), "--hosts", arg(hosts)])
+        .args(["--processes", &processes.to_string()])
+        .args(["--process", &process.to_string()])
+        .args(more)
+        .env_remove("RUST_LOG")
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("start flowgrasp")
+}
+
+/// Waits for `child` at most `limit`; past it the child is killed and the test fails.
+pub fn wait_at_most(mut child: std::process::Child, limit: std::time::Duration) -> Output {
+    let started = std::time::Instant::now();
+    while child.try_wait().expect("wait for flowgrasp").is_none() {
+        if started.elapsed() > limit {
+            let _ = child.kill();
+            panic!("flowgrasp did not finish within {limit:?}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.wait_with_output().expect("flowgrasp output")
+}

@@ -29,6 +29,9 @@ const HELLO_LEN: usize = 8 + 4 * 8;
 const RETRY: Duration = Duration::from_millis(100);
 /// Pause between polls of the listener.
 const POLL: Duration = Duration::from_millis(20);
+/// How long an accepted connection may take to say hello: a peer sends it as soon as it is
+/// connected, so a silent one (not flowgrasp) must not hold up the processes behind it.
+const HELLO_WAIT: Duration = Duration::from_secs(5);
 
 impl Hello {
     fn encode(&self) -> [u8; HELLO_LEN] {
@@ -148,7 +151,9 @@ impl Peers<'_> {
             }
         };
         self.send_hello(&mut stream, process)?;
-        let theirs = self.read_hello(&mut stream, process)?;
+        // The peer may still be dialling the processes below it: wait up to the deadline.
+        let wait = self.remaining().unwrap_or(Duration::from_millis(1));
+        let theirs = self.read_hello(&mut stream, process, wait, &self.timeout())?;
         self.compare(theirs, Some(process))?;
         Ok(stream)
     }
@@ -175,7 +180,9 @@ impl Peers<'_> {
             };
             let unset = stream.set_nonblocking(false);
             unset.map_err(|e| RunError::Failed(format!("cluster socket: {e}")))?;
-            let theirs = match self.read_hello(&mut stream, usize::MAX) {
+            let wait = self.remaining().map_or(Duration::from_millis(1), |r| r.min(HELLO_WAIT));
+            let limit = format!("{} s", wait.as_secs_f64());
+            let theirs = match self.read_hello(&mut stream, usize::MAX, wait, &limit) {
                 Ok(hello) => hello,
                 Err(RunError::Failed(e)) => {
                     tracing::warn!("{e}: connection ignored");
@@ -220,12 +227,18 @@ impl Peers<'_> {
             .map_err(|e| RunError::Failed(format!("{}: start-up: {e}", self.peer_name(peer))))
     }
 
-    /// Reads the peer's hello before the deadline. `peer` is `usize::MAX` when not known yet.
-    fn read_hello(&self, stream: &mut TcpStream, peer: usize) -> Result<Hello, RunError> {
-        let timeout = self.remaining().unwrap_or(Duration::from_millis(1));
+    /// Reads the peer's hello within `wait` (`limit` says how long that is, for the
+    /// message). `peer` is `usize::MAX` when not known yet.
+    fn read_hello(
+        &self,
+        stream: &mut TcpStream,
+        peer: usize,
+        wait: Duration,
+        limit: &str,
+    ) -> Result<Hello, RunError> {
         let mut bytes = [0u8; HELLO_LEN];
         let read = stream
-            .set_read_timeout(Some(timeout))
+            .set_read_timeout(Some(wait))
             .and_then(|_| stream.read_exact(&mut bytes));
         let who = || match stream.peer_addr() {
             Ok(addr) if peer == usize::MAX => format!("a connection from {addr}"),
@@ -236,11 +249,7 @@ impl Peers<'_> {
                 RunError::Failed(format!("{}: not a flowgrasp process", who()))
             }),
             Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {
-                Err(RunError::Failed(format!(
-                    "{}: no answer within {}",
-                    who(),
-                    self.timeout()
-                )))
+                Err(RunError::Failed(format!("{}: no answer within {limit}", who())))
             }
             Err(e) => Err(RunError::Failed(format!("{}: start-up: {e}", who()))),
         }
