@@ -7,6 +7,9 @@ name: calibrate
 nodes:
   - id: cell
     op: sim.cell
+    # The closed loop: the sequencer's commands come back to the cell, which applies
+    # those stamped before each slice at its start (docs/graph-files.md, feedback edges).
+    inputs: { commands: { from: sequencer.commands, feedback: true } }
     params:
       scene: fixture
       seed: 1
@@ -46,9 +49,6 @@ nodes:
       camera: cell.camera
       objects: register.objects
     params: { mode: model_based, explore_s: 4.0, explore_speed: 0.1 }
-  - id: arm
-    op: sim.robot
-    inputs: { commands: sequencer.commands }
   - id: estimates
     op: sink.jsonl
     inputs: { in: register.objects }

@@ -7,6 +7,9 @@ name: model_based
 nodes:
   - id: cell
     op: sim.cell
+    # The closed loop: the sequencer's commands come back to the cell, which applies
+    # those stamped before each slice at its start (docs/graph-files.md, feedback edges).
+    inputs: { commands: { from: sequencer.commands, feedback: true } }
     # The scan (a 10 cm square, see the sequencer) starts here so that its middle, EMVS's
     # reference view, puts the camera (8 cm beside the hand) 85 cm above the region's centre:
     # high enough to see the whole region in that one view. Mounting errors: the paper's sources ("the camera is not installed exactly
@@ -58,9 +61,6 @@ nodes:
       camera: cell.camera
       objects: register.objects
     params: { mode: model_based, explore_s: 4.0, explore_speed: 0.1 }
-  - id: arm
-    op: sim.robot
-    inputs: { commands: sequencer.commands }
   # One readable line per phase, target, attempt and skip on stderr (servo debug records
   # left out); the metrics stay JSON lines on stdout.
   - id: progress

@@ -7,6 +7,9 @@ name: model_free
 nodes:
   - id: cell
     op: sim.cell
+    # The closed loop: the sequencer's commands come back to the cell, which applies
+    # those stamped before each slice at its start (docs/graph-files.md, feedback edges).
+    inputs: { commands: { from: sequencer.commands, feedback: true } }
     # Start 8 cm off-axis in y so the camera (8 cm beside the hand) looks at the region's
     # centre. Mounting errors: the paper's sources ("the camera is not installed exactly
     # parallel to the work plane", camera-gripper offset), at a fraction of a degree / mm.
@@ -65,9 +68,6 @@ nodes:
       corners: corners.stable
       depth: depth.cloud
     params: { mode: model_free, corner_weight: 0.0 }
-  - id: arm
-    op: sim.robot
-    inputs: { commands: sequencer.commands }
   # One readable line per phase, target, attempt and skip on stderr (servo debug records
   # left out); the metrics stay JSON lines on stdout.
   - id: progress

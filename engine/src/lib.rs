@@ -19,7 +19,7 @@ pub mod spec;
 pub use camera::{CameraGeometry, Distortion, Intrinsics};
 pub use error::OpError;
 pub use event::{Event, EventBatch, Resolution};
-pub use operator::{Operator, Output, Source, SourceOutput, SourceStatus};
+pub use operator::{Device, Operator, Output, Source, SourceOutput, SourceStatus};
 pub use payload::{Payload, PortKind};
 pub use plugin::BuildContext;
 pub use registry::Registry;

@@ -60,9 +60,10 @@ pub enum SourceStatus {
     Continue,
     /// Poll again at this instant (wall-clock pacing).
     WaitUntil(Instant),
-    /// Poll again when every sink has consumed everything before the source's frontier
-    /// (closed-loop lock-step with actuator sinks).
-    WaitForSinks,
+    /// Poll again once the input frontier has passed the time the core advanced to, so that
+    /// every input stamped at or before it has been delivered: a device's lock-step with a
+    /// controller behind a feedback edge. A source has no inputs: the same as `Continue`.
+    WaitForInputs,
     /// No more data.
     Done,
 }
@@ -103,4 +104,24 @@ impl SourceOutput {
 /// A source's core: polled by the engine on worker 0.
 pub trait Source {
     fn poll(&mut self, out: &mut SourceOutput) -> Result<SourceStatus, OpError>;
+}
+
+/// A device's core: it owns an external world (a simulated cell, a robot controller),
+/// advances its own time like a source, and takes inputs like an operator, typically
+/// commands fed back from a controller through a feedback edge. Built on worker 0 only; its
+/// inputs are exchanged there.
+pub trait Device {
+    /// Input for `time` on port `input` (index into the declared inputs). Delivered in time
+    /// order once the input frontier has passed `time`; within a time by input port, then in
+    /// arrival order. Only `poll` emits.
+    fn on_data(&mut self, input: usize, time: u64, data: Payload) -> Result<(), OpError>;
+
+    /// Advances the device. `inputs` is the input frontier: every input stamped before it
+    /// has been delivered (`None`: every input is closed). With `WaitForInputs` the next
+    /// poll comes once it has passed the time the device advanced to.
+    fn poll(
+        &mut self,
+        inputs: Option<u64>,
+        out: &mut SourceOutput,
+    ) -> Result<SourceStatus, OpError>;
 }

@@ -2,7 +2,7 @@
 //! `flowgrasp describe` and the dataflow builder all read these declarations.
 
 use crate::OpError;
-use crate::operator::{Operator, Source};
+use crate::operator::{Device, Operator, Source};
 use crate::payload::PortKind;
 use crate::plugin::BuildContext;
 use std::sync::Arc;
@@ -194,11 +194,16 @@ pub type OperatorConstructor =
 pub type SourceConstructor =
     Arc<dyn Fn(&mut BuildContext) -> Result<Box<dyn Source>, OpError> + Send + Sync>;
 
+/// Builds a device core (on worker 0 only).
+pub type DeviceConstructor =
+    Arc<dyn Fn(&mut BuildContext) -> Result<Box<dyn Device>, OpError> + Send + Sync>;
+
 /// Builds the core of a node on a worker.
 #[derive(Clone)]
 pub enum Constructor {
     Operator(OperatorConstructor),
     Source(SourceConstructor),
+    Device(DeviceConstructor),
 }
 
 /// Declares the output kinds from the parameters, for nodes whose outputs depend on them
@@ -257,6 +262,24 @@ impl OperatorSpec {
         }
     }
 
+    /// A device: owns an external world, has inputs and outputs, advances its own time
+    /// (see [`Device`]); built on worker 0 only, its inputs exchanged there, its outputs
+    /// spread over the workers like a source's.
+    pub fn device(
+        name: &'static str,
+        doc: &'static str,
+        build: impl Fn(&mut BuildContext) -> Result<Box<dyn Device>, OpError> + Send + Sync + 'static,
+    ) -> Self {
+        OperatorSpec {
+            constructor: Constructor::Device(Arc::new(build)),
+            exchange: Exchange::Single,
+            delivery: Delivery::Ordered,
+            ..Self::operator(name, doc, |_| {
+                Err(OpError::new("a device has no operator constructor"))
+            })
+        }
+    }
+
     pub fn input(mut self, port: PortSpec) -> Self {
         self.inputs.push(port);
         self
@@ -294,6 +317,9 @@ impl OperatorSpec {
 
     pub fn is_source(&self) -> bool {
         matches!(self.constructor, Constructor::Source(_))
+    }
+    pub fn is_device(&self) -> bool {
+        matches!(self.constructor, Constructor::Device(_))
     }
     pub fn is_sink(&self) -> bool {
         self.outputs.is_empty() && !self.is_source()

@@ -6,6 +6,8 @@ use flowgrasp_engine::spec::{Delivery, Exchange, OperatorSpec, ParamDefault};
 fn role(spec: &OperatorSpec) -> &'static str {
     if spec.is_source() {
         "source"
+    } else if spec.is_device() {
+        "device"
     } else if spec.is_sink() {
         "sink"
     } else {

@@ -219,7 +219,7 @@ fn markdown(
         "\nMeans over every grasp attempt of every seed; SS = successful attempts / attempts. \
         Completed: the run exited cleanly; all placed: and every object lay in the drop box. \
         RTF: mean real-time factor of the runs; latency: median of the runs' p50, largest run p99 \
-        (slice emitted by sim.cell to its last command at sim.robot, docs/report.md).\n",
+        (slice emitted by sim.cell to its last command back at the cell, docs/report.md).\n",
     );
     for (name, graph) in experiments {
         let grasps: Vec<Value> = outcomes

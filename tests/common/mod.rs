@@ -53,6 +53,6 @@ pub fn replay_graph(source_op: &str, input: &str, extra: &str, out: &str) -> Str
 /// cell's metrics to `metrics.jsonl` beside the graph.
 pub fn ground_truth_graph(scene: &str) -> String {
     format!(
-        "version: 1\nname: ground_truth\nnodes:\n  - id: cell\n    op: sim.cell\n    params: {{ scene: {scene}, binning: 8, duration_s: 30, labels: false }}\n  - id: sequencer\n    op: task.sequencer\n    inputs: {{ robot_state: cell.robot_state, camera: cell.camera, objects: cell.objects }}\n    params: {{ mode: model_based }}\n  - id: arm\n    op: sim.robot\n    inputs: {{ commands: sequencer.commands }}\n  - id: progress\n    op: sink.log\n    inputs: {{ in: sequencer.progress }}\n    params: {{ skip: servo }}\n  - id: metrics\n    op: sink.jsonl\n    inputs: {{ in: cell.metrics }}\n    params: {{ path: metrics.jsonl }}\n"
+        "version: 1\nname: ground_truth\nnodes:\n  - id: cell\n    op: sim.cell\n    inputs: {{ commands: {{ from: sequencer.commands, feedback: true }} }}\n    params: {{ scene: {scene}, binning: 8, duration_s: 30, labels: false }}\n  - id: sequencer\n    op: task.sequencer\n    inputs: {{ robot_state: cell.robot_state, camera: cell.camera, objects: cell.objects }}\n    params: {{ mode: model_based }}\n  - id: progress\n    op: sink.log\n    inputs: {{ in: sequencer.progress }}\n    params: {{ skip: servo }}\n  - id: metrics\n    op: sink.jsonl\n    inputs: {{ in: cell.metrics }}\n    params: {{ path: metrics.jsonl }}\n"
     )
 }

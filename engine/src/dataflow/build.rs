@@ -1,19 +1,22 @@
 //! Graph to dataflow: nodes in topological order, each input port fed by the stream of the
-//! output port it names, sinks probed.
+//! output port it names, sinks probed. A feedback input is a timely loop variable whose
+//! summary is the edge's delay, connected to its producer once that is built.
 
+use super::device_node::{DeviceInfo, device_node};
 use super::operator_node::{NodeInfo, operator_node};
 use super::source_node::{SourceInfo, source_node};
 use super::stats::{Monitor, WorkerRun};
 use super::{PortStream, Tagged, TaggedStream};
 use crate::graph::ValidatedGraph;
 use crate::payload::Payload;
-use crate::plugin::{BuildContext, SharedState};
+use crate::plugin::BuildContext;
 use crate::registry::Registry;
 use crate::spec::{Constructor, Exchange, OperatorSpec};
 use std::rc::Rc;
 use std::sync::Arc;
 use timely::container::CapacityContainerBuilder;
-use timely::dataflow::operators::core::{Concatenate, Map, Partition, Probe};
+use timely::dataflow::operators::core::feedback::Handle;
+use timely::dataflow::operators::core::{ConnectLoop, Concatenate, Feedback, Map, Partition, Probe};
 use timely::dataflow::operators::generic::operator::empty;
 use timely::dataflow::{ProbeHandle, Scope};
 
@@ -29,8 +32,8 @@ pub fn build<'s>(
     monitor: &Arc<Monitor>,
     probe: &ProbeHandle<u64>,
 ) {
-    let shared = SharedState::default();
     let mut streams: Vec<Vec<PortStream<'s>>> = Vec::with_capacity(graph.nodes.len());
+    let mut loops = Loops::default();
     for (index, node) in graph.nodes.iter().enumerate() {
         let Some(spec) = registry.get(node.op) else {
             run.fail(
@@ -39,10 +42,11 @@ pub fn build<'s>(
                 monitor,
             );
             streams.push(Vec::new());
+            loops.connect(index, &streams);
             continue;
         };
-        let runs_here =
-            scope.index() == 0 || !(spec.is_source() || spec.exchange == Exchange::Single);
+        let runs_here = scope.index() == 0
+            || !(spec.is_source() || spec.is_device() || spec.exchange == Exchange::Single);
         let mut ctx = BuildContext {
             node: node.id.clone(),
             params: node.params.clone(),
@@ -50,7 +54,6 @@ pub fn build<'s>(
             peers: scope.peers(),
             base_dir: graph.base_dir.clone(),
             graph_hash: graph.hash,
-            shared: shared.clone(),
             results: run.results_for(index, &node.id, scope.index()),
         };
         let outputs = node.output_kinds.len();
@@ -81,21 +84,80 @@ pub fn build<'s>(
                 } else {
                     None
                 };
-                let input = merge_inputs(scope, &node.inputs, &streams);
-                operator_node(
-                    input,
-                    node_info(&node.id, index, spec, outputs),
-                    core,
-                    run.clone(),
-                    monitor.clone(),
-                )
+                let input = merge_inputs(scope, input_streams(scope, node, &streams, &mut loops));
+                let mut info = node_info(&node.id, index, spec, outputs);
+                info.worker = scope.index();
+                operator_node(input, info, core, run.clone(), monitor.clone())
+            }
+            Constructor::Device(construct) => {
+                let core = if runs_here {
+                    construct_or_fail(|| construct(&mut ctx), node.id.as_str(), run, monitor)
+                } else {
+                    None
+                };
+                let input = merge_inputs(scope, input_streams(scope, node, &streams, &mut loops));
+                let info = DeviceInfo {
+                    id: node.id.clone(),
+                    index,
+                    input_kinds: spec.inputs.iter().map(|p| p.kind).collect(),
+                    outputs,
+                };
+                device_node(input, info, core, probe.clone(), run.clone(), monitor.clone())
             }
         };
         if spec.is_sink() {
             tagged.clone().probe_with(probe);
         }
         streams.push(split_outputs(tagged, outputs));
+        loops.connect(index, &streams);
     }
+}
+
+/// Feedback inputs whose producer is not built yet: (producer, output port, loop handle).
+#[derive(Default)]
+struct Loops<'s> {
+    pending: Vec<(usize, usize, Handle<'s, u64, Vec<Payload>>)>,
+}
+
+impl<'s> Loops<'s> {
+    /// Closes the loops whose producer is node `built`, now that its streams exist.
+    fn connect(&mut self, built: usize, streams: &[Vec<PortStream<'s>>]) {
+        let (ready, waiting) = std::mem::take(&mut self.pending)
+            .into_iter()
+            .partition(|(from, _, _)| *from <= built);
+        self.pending = waiting;
+        for (from, port, handle) in ready {
+            // A producer that failed to register has no streams: its loop stays empty.
+            if let Some(stream) = streams.get(from).and_then(|s| s.get(port)) {
+                stream.clone().connect_loop(handle);
+            }
+        }
+    }
+}
+
+/// The streams feeding each connected input port of `node`; a feedback input gets a loop
+/// variable delayed by its edge's delay, closed when its producer is built.
+fn input_streams<'s>(
+    scope: Scope<'s, u64>,
+    node: &crate::graph::ValidNode,
+    streams: &[Vec<PortStream<'s>>],
+    loops: &mut Loops<'s>,
+) -> Vec<(usize, PortStream<'s>)> {
+    node.inputs
+        .iter()
+        .enumerate()
+        .filter_map(|(port, edge)| {
+            let (from, out) = (*edge)?;
+            match node.feedback.get(port).copied().flatten() {
+                Some(delay) => {
+                    let (handle, stream) = scope.feedback::<Vec<Payload>>(delay);
+                    loops.pending.push((from, out, handle));
+                    Some((port, stream))
+                }
+                None => Some((port, streams.get(from)?.get(out)?.clone())),
+            }
+        })
+        .collect()
 }
 
 fn construct_or_fail<T>(
@@ -121,23 +183,20 @@ fn node_info(id: &str, index: usize, spec: &OperatorSpec, outputs: usize) -> Nod
         outputs,
         exchange: spec.exchange,
         delivery: spec.delivery,
+        worker: 0,
     }
 }
 
 /// One stream of the node's inputs, each record tagged with its input port.
 fn merge_inputs<'s>(
     scope: Scope<'s, u64>,
-    inputs: &[Option<(usize, usize)>],
-    streams: &[Vec<PortStream<'s>>],
+    inputs: Vec<(usize, PortStream<'s>)>,
 ) -> TaggedStream<'s> {
     let tagged: Vec<TaggedStream<'s>> = inputs
-        .iter()
-        .enumerate()
-        .filter_map(|(port, edge)| {
-            let (from, out) = (*edge)?;
-            let stream = streams.get(from)?.get(out)?.clone();
+        .into_iter()
+        .map(|(port, stream)| {
             let port = port as u8;
-            Some(stream.map::<Vec<Tagged>, _, _>(move |payload| (port, payload)))
+            stream.map::<Vec<Tagged>, _, _>(move |payload| (port, payload))
         })
         .collect();
     match tagged.len() {

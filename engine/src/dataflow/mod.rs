@@ -1,11 +1,14 @@
 //! Builds a timely dataflow from a checked graph: every node becomes a source or an operator
-//! through the engine's generic adapters, streams carry [`Payload`]s, and a probe after the
+//! or a device through the engine's generic adapters, streams carry [`Payload`]s, and a probe after the
 //! sinks tells sources how far the run has come.
 
 mod build;
+mod device_node;
 mod guard;
 mod operator_node;
+mod pacing;
 mod source_node;
+mod stall;
 mod stats;
 
 pub use build::build;

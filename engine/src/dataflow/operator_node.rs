@@ -32,6 +32,18 @@ pub(crate) struct NodeInfo {
     pub outputs: usize,
     pub exchange: Exchange,
     pub delivery: Delivery,
+    /// The worker it is built on (names its holds for a stalled device).
+    pub worker: usize,
+}
+
+/// Whether `payload` may arrive on input `port` of a node with these input kinds.
+pub(crate) fn check_kind(kinds: &[PortKind], port: usize, payload: &Payload) -> Result<(), String> {
+    let expected = kinds.get(port).copied().unwrap_or(PortKind::Any);
+    if payload.kind().feeds(expected) {
+        Ok(())
+    } else {
+        Err(format!("input {port} expects {expected}, got {}", payload.kind()))
+    }
 }
 
 /// Wraps `core` (absent on workers where the node does not run) into a timely operator.
@@ -124,14 +136,7 @@ impl Driver {
         if self.failed {
             return;
         }
-        let expected = self
-            .info
-            .input_kinds
-            .get(port)
-            .copied()
-            .unwrap_or(PortKind::Any);
-        if !payload.kind().feeds(expected) {
-            let message = format!("input {port} expects {expected}, got {}", payload.kind());
+        if let Err(message) = check_kind(&self.info.input_kinds, port, &payload) {
             return self.fail(message);
         }
         match self.info.delivery {
@@ -165,7 +170,9 @@ impl Driver {
         let items = payload.len() as u64;
         let mut out = Output::default();
         let started = Instant::now();
-        let result = guarded(|| core.on_data(port, time, payload, &mut out));
+        let result = self
+            .monitor
+            .in_core_call(|| guarded(|| core.on_data(port, time, payload, &mut out)));
         let busy = started.elapsed();
         self.run.with_stats(self.info.index, |s| {
             s.records_in += 1;
@@ -207,7 +214,9 @@ impl Driver {
         };
         let mut out = Output::default();
         let started = Instant::now();
-        let result = guarded(|| core.on_frontier(frontier, &mut out));
+        let result = self
+            .monitor
+            .in_core_call(|| guarded(|| core.on_frontier(frontier, &mut out)));
         let busy = started.elapsed();
         self.run.with_stats(self.info.index, |s| s.busy += busy);
         let held = self.held.clone();
@@ -224,7 +233,15 @@ impl Driver {
         }
         if frontier.is_none() {
             self.held = None;
+            self.publish_hold();
         }
+    }
+
+    /// Tells the process's monitor the time this node holds (for a stalled device).
+    fn publish_hold(&self) {
+        let held = self.held.as_ref().map(|c| *c.time());
+        self.monitor
+            .set_hold(self.info.index, self.info.worker, &self.info.id, held);
     }
 
     /// Sends emitted records, each with a capability for its time derived from `basis`.
@@ -281,6 +298,7 @@ impl Driver {
                 }
             },
         }
+        self.publish_hold();
         Ok(())
     }
 
@@ -288,6 +306,7 @@ impl Driver {
         self.run.fail(&self.info.id, message, &self.monitor);
         self.failed = true;
         self.held = None;
+        self.publish_hold();
         self.buffer.clear();
     }
 }

@@ -4,15 +4,23 @@
 use crate::results::{Contribution, Results};
 use std::cell::RefCell;
 use std::rc::Rc;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::collections::BTreeMap;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::time::Duration;
 
-/// Counters shared by every worker of a process (read by the progress bar).
+/// Counters shared by every worker of a process (read by the progress bar, and by a
+/// waiting device to tell a stall from slow work).
 #[derive(Debug, Default)]
 pub struct Monitor {
     events: AtomicU64,
     event_time: AtomicU64,
     failed: AtomicBool,
+    /// Calls into operator cores so far, and those under way.
+    activity: AtomicU64,
+    in_core: AtomicUsize,
+    /// The times operator cores hold (`Operator::hold`), per (node index, worker).
+    holds: Mutex<BTreeMap<(usize, usize), (String, u64)>>,
 }
 
 impl Monitor {
@@ -37,6 +45,45 @@ impl Monitor {
     }
     pub(crate) fn fail(&self) {
         self.failed.store(true, Ordering::Relaxed);
+    }
+
+    /// Runs `f`, a call into an operator core, counted as activity.
+    pub(crate) fn in_core_call<R>(&self, f: impl FnOnce() -> R) -> R {
+        self.in_core.fetch_add(1, Ordering::SeqCst);
+        let result = f();
+        self.activity.fetch_add(1, Ordering::SeqCst);
+        self.in_core.fetch_sub(1, Ordering::SeqCst);
+        result
+    }
+    pub(crate) fn activity(&self) -> u64 {
+        self.activity.load(Ordering::SeqCst)
+    }
+    /// Whether an operator core is running now (on any worker of the process).
+    pub(crate) fn in_core(&self) -> bool {
+        self.in_core.load(Ordering::SeqCst) > 0
+    }
+    /// Node `node` (index `index`) on `worker` holds `time`, or nothing.
+    pub(crate) fn set_hold(&self, index: usize, worker: usize, node: &str, time: Option<u64>) {
+        let mut holds = self.holds.lock().unwrap_or_else(|e| e.into_inner());
+        match time {
+            Some(t) => {
+                holds.insert((index, worker), (node.to_owned(), t));
+            }
+            None => {
+                holds.remove(&(index, worker));
+            }
+        }
+    }
+    /// The nodes that hold a time at or before `time`, each once with its earliest hold.
+    pub(crate) fn holders_at_or_before(&self, time: u64) -> Vec<(String, u64)> {
+        let holds = self.holds.lock().unwrap_or_else(|e| e.into_inner());
+        let mut earliest: BTreeMap<usize, (String, u64)> = BTreeMap::new();
+        for (&(index, _), (node, held)) in holds.iter() {
+            if *held <= time && earliest.get(&index).is_none_or(|(_, t)| held < t) {
+                earliest.insert(index, (node.clone(), *held));
+            }
+        }
+        earliest.into_values().collect()
     }
 }
 

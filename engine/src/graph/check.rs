@@ -9,7 +9,7 @@ use crate::payload::PortKind;
 use crate::registry::{Registry, nearest_name};
 use crate::spec::{OperatorSpec, ParamDefault, ParamSpec, ParamType};
 use serde_json::Value;
-use std::collections::{BTreeSet, HashMap};
+use std::collections::HashMap;
 use std::path::Path;
 
 fn hint(name: Option<&str>) -> String {
@@ -92,7 +92,14 @@ pub fn check(
             None => Vec::new(),
         });
     }
-    let order = topological_order(file, &edges, diags);
+    let feedback: Vec<Vec<Option<u64>>> = file
+        .nodes
+        .iter()
+        .zip(&specs)
+        .zip(&edges)
+        .map(|((node, spec), edges)| super::cycles::feedback_ports(node, *spec, edges))
+        .collect();
+    let order = super::cycles::topological_order(file, &edges, &feedback, diags);
     if diags.list.len() > before {
         return None;
     }
@@ -108,6 +115,7 @@ pub fn check(
                 .iter()
                 .map(|e| e.map(|(n, p)| (position[&n], p)))
                 .collect(),
+            feedback: feedback[i].clone(),
             output_kinds: output_kinds[i].clone().unwrap_or_default(),
         })
         .collect();
@@ -369,90 +377,4 @@ fn check_inputs(
         }
     }
     edges
-}
-
-/// Kahn's algorithm, taking ready nodes in file order so the order is deterministic. Nodes
-/// left over lie on or behind a cycle; one cycle is reported per strongly connected group.
-fn topological_order(
-    file: &GraphFile,
-    edges: &[Vec<Option<(usize, usize)>>],
-    diags: &mut Diagnostics,
-) -> Vec<usize> {
-    let n = file.nodes.len();
-    let mut consumers: Vec<Vec<usize>> = vec![Vec::new(); n];
-    let mut pending: Vec<usize> = vec![0; n];
-    for (to, inputs) in edges.iter().enumerate() {
-        for (from, _) in inputs.iter().flatten() {
-            consumers[*from].push(to);
-            pending[to] += 1;
-        }
-    }
-    let mut ready: BTreeSet<usize> = (0..n).filter(|&i| pending[i] == 0).collect();
-    let mut order = Vec::with_capacity(n);
-    while let Some(i) = ready.pop_first() {
-        order.push(i);
-        for &c in &consumers[i] {
-            pending[c] -= 1;
-            if pending[c] == 0 {
-                ready.insert(c);
-            }
-        }
-    }
-    let mut reported = vec![false; n];
-    for start in 0..n {
-        if pending[start] == 0 || reported[start] {
-            continue;
-        }
-        if let Some(cycle) = find_cycle(start, edges, &pending) {
-            for &i in &cycle {
-                reported[i] = true;
-            }
-            let first = *cycle.iter().min().unwrap_or(&start);
-            let at = cycle.iter().position(|&i| i == first).unwrap_or(0);
-            let mut path: Vec<&str> = cycle[at..]
-                .iter()
-                .chain(&cycle[..at])
-                .map(|&i| file.nodes[i].id.as_str())
-                .collect();
-            path.push(&file.nodes[first].id);
-            diags.at(
-                file.nodes[first].id_pos,
-                format!(
-                    "node '{}': cycle {} (feedback edges are not supported)",
-                    file.nodes[first].id,
-                    path.join(" -> ")
-                ),
-            );
-        }
-    }
-    order
-}
-
-/// A cycle upstream of the blocked node `start`, as node indices in data-flow order. Every
-/// blocked node has a blocked producer, so walking upstream through blocked producers must
-/// repeat a node.
-fn find_cycle(
-    start: usize,
-    edges: &[Vec<Option<(usize, usize)>>],
-    pending: &[usize],
-) -> Option<Vec<usize>> {
-    let mut path = vec![start];
-    let mut seen = vec![usize::MAX; edges.len()];
-    seen[start] = 0;
-    let mut current = start;
-    loop {
-        let next = edges[current]
-            .iter()
-            .flatten()
-            .map(|(from, _)| *from)
-            .find(|&f| pending[f] > 0)?;
-        if seen[next] != usize::MAX {
-            let mut cycle = path[seen[next]..].to_vec();
-            cycle.reverse(); // upstream walk -> data-flow order
-            return Some(cycle);
-        }
-        seen[next] = path.len();
-        path.push(next);
-        current = next;
-    }
 }

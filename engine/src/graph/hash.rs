@@ -19,11 +19,13 @@ pub(crate) fn graph_hash(file: &GraphFile) -> u64 {
         let mut inputs: Vec<_> = node
             .inputs
             .iter()
-            .map(|i| (i.port.as_str(), i.source.as_str()))
+            .map(|i| (i.port.as_str(), i.source.as_str(), i.feedback))
             .collect();
         inputs.sort();
-        for (port, source) in inputs {
-            text.push_str(&format!(" <{port}={source}\n"));
+        for (port, source, feedback) in inputs {
+            // A plain edge hashes as before feedback edges existed.
+            let delay = feedback.map(|d| format!(" feedback {d}")).unwrap_or_default();
+            text.push_str(&format!(" <{port}={source}{delay}\n"));
         }
     }
     fnv1a(text.as_bytes())

@@ -3,20 +3,24 @@
 
 mod check;
 mod diag;
+mod cycles;
 mod hash;
+mod input_entry;
 mod model;
 mod overrides;
 mod parse;
 
 pub use diag::{Diagnostic, Diagnostics, Location, Pos};
 pub use hash::fnv1a;
+pub use input_entry::DEFAULT_FEEDBACK_DELAY_US;
 pub use model::{GraphFile, InputDecl, NodeDecl, ParamDecl};
 
 use crate::payload::PortKind;
 use crate::registry::Registry;
 use std::path::{Path, PathBuf};
 
-/// A checked graph, nodes in a topological order (producers before consumers).
+/// A checked graph, nodes in a topological order (producers before consumers, feedback
+/// edges aside).
 #[derive(Clone, Debug)]
 pub struct ValidatedGraph {
     pub name: String,
@@ -39,6 +43,9 @@ pub struct ValidNode {
     pub params: serde_json::Map<String, serde_json::Value>,
     /// Per declared input port: (index of the producing node in `nodes`, its output port).
     pub inputs: Vec<Option<(usize, usize)>>,
+    /// Per declared input port: `Some(delay µs)` when it is a feedback edge. The producer
+    /// of a feedback input may come after the node in `nodes`.
+    pub feedback: Vec<Option<u64>>,
     pub output_kinds: Vec<PortKind>,
 }
 

@@ -35,7 +35,8 @@ pub struct ParamDecl {
     pub from_override: Option<String>,
 }
 
-/// `port: node.port` under `inputs`.
+/// `port: node.port` under `inputs`, or `port: { from: node.port, feedback: true,
+/// delay_us: N }` for an edge that closes a loop.
 #[derive(Clone, Debug, PartialEq)]
 pub struct InputDecl {
     pub port: String,
@@ -43,4 +44,7 @@ pub struct InputDecl {
     /// The text `node.port` as written.
     pub source: String,
     pub source_pos: Pos,
+    /// `Some(delay in µs)` on a feedback edge: its records arrive that much later in event
+    /// time, which is what lets a cycle make progress.
+    pub feedback: Option<u64>,
 }

@@ -10,7 +10,7 @@ use saphyr::{LoadableYamlNode, MarkedYaml, Scalar, YamlData};
 const TOP_KEYS: &[&str] = &["version", "name", "nodes"];
 const NODE_KEYS: &[&str] = &["id", "op", "params", "inputs"];
 
-fn pos(node: &MarkedYaml) -> Pos {
+pub(super) fn pos(node: &MarkedYaml) -> Pos {
     Pos {
         line: node.span.start.line(),
         col: node.span.start.col() + 1,
@@ -214,23 +214,14 @@ fn parse_inputs(id: &str, value: &MarkedYaml, diags: &mut Diagnostics) -> Vec<In
             );
             continue;
         };
-        match scalar_string(v) {
-            Some(source) => out.push(InputDecl {
-                port: port.to_owned(),
-                port_pos: pos(key),
-                source,
-                source_pos: pos(v),
-            }),
-            None => diags.at(
-                pos(v),
-                format!("node '{id}': input '{port}' must be NODE.PORT"),
-            ),
-        }
+        out.extend(super::input_entry::parse_input_entry(
+            id, port, key, v, diags,
+        ));
     }
     out
 }
 
-fn key_str<'a>(key: &'a MarkedYaml) -> Option<&'a str> {
+pub(super) fn key_str<'a>(key: &'a MarkedYaml) -> Option<&'a str> {
     match &key.data {
         YamlData::Value(Scalar::String(s)) => Some(s.as_ref()),
         _ => None,
@@ -238,7 +229,7 @@ fn key_str<'a>(key: &'a MarkedYaml) -> Option<&'a str> {
 }
 
 /// A scalar as a string: strings as they are, numbers and booleans as written.
-fn scalar_string(value: &MarkedYaml) -> Option<String> {
+pub(super) fn scalar_string(value: &MarkedYaml) -> Option<String> {
     match &value.data {
         YamlData::Value(Scalar::String(s)) => Some(s.to_string()),
         YamlData::Value(Scalar::Integer(i)) => Some(i.to_string()),

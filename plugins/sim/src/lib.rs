@@ -1,5 +1,5 @@
 //! flowgrasp-sim: the simulated work cell (UR10 arm, eye-in-hand DAVIS346, Barrett hand,
-//! objects on a table) as the source `sim.cell` and the sink `sim.robot`.
+//! objects on a table) as the device `sim.cell`.
 
 pub mod arm;
 pub mod cli;
@@ -18,11 +18,9 @@ pub mod world;
 
 use flowgrasp_engine::Registry;
 
-/// Registers the simulated cell's source and sink.
+/// Registers the simulated cell.
 pub fn register(registry: &mut Registry) {
-    registry
-        .register(plugin::cell_spec())
-        .register(plugin::robot_spec());
+    registry.register(plugin::cell_spec());
 }
 
 #[cfg(test)]
@@ -30,16 +28,15 @@ mod tests {
     use super::*;
 
     #[test]
-    fn registers_the_cell_source_and_the_robot_sink() {
+    fn registers_the_cell_device_alone() {
         let mut registry = Registry::new();
         register(&mut registry);
         let cell = registry.get("sim.cell").expect("sim.cell registered");
-        assert!(cell.is_source());
+        assert!(cell.is_device());
         assert_eq!(cell.output_index("events"), Some(plugin::cell::EVENTS));
         assert_eq!(cell.output_index("metrics"), Some(plugin::cell::METRICS));
-        let robot = registry.get("sim.robot").expect("sim.robot registered");
-        assert!(robot.is_sink());
-        assert_eq!(robot.exchange, flowgrasp_engine::Exchange::Single);
-        assert_eq!(robot.delivery, flowgrasp_engine::Delivery::Ordered);
+        assert_eq!(cell.input_index("commands"), Some(plugin::cell::COMMANDS));
+        assert!(registry.get("sim.robot").is_none());
+        assert_eq!(registry.iter().count(), 1);
     }
 }

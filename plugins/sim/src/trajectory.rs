@@ -5,7 +5,7 @@
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Trajectory {
-    /// No scripted motion (closed loop: commands come from `sim.robot`).
+    /// No scripted motion (closed loop: commands come in on `sim.cell`'s `commands` input).
     None,
     /// Constant TCP velocity along the base y axis, m/s.
     Linear { speed: f64 },

@@ -1,5 +1,5 @@
 //! The simulated world: scene, arm, hand and camera advanced slice by slice. `sim.cell`
-//! drives it; `sim.robot` queues commands that are applied at the start of the next slice.
+//! drives it; commands fed back to `sim.cell` are applied at the start of the next slice.
 
 use crate::arm::{ArmSim, TICK_US};
 use crate::events::{EventConfig, EventSim};

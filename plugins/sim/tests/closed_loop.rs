@@ -1,4 +1,4 @@
-//! The closed loop through the real engine: `sim.cell` -> a controller -> `sim.robot`, run on
+//! The closed loop through the real engine: `sim.cell` -> a controller -> back to `sim.cell` over a feedback edge, run on
 //! 1 and 2 workers. The controller lifts the arm once it sees the first robot state; the
 //! lifted trajectory must be the same whatever the worker count (lock-step, DESIGN.md).
 
@@ -90,13 +90,11 @@ name: loop
 nodes:
   - id: cell
     op: sim.cell
+    inputs: { commands: { from: ctl.commands, feedback: true } }
     params: { scene: single, duration_s: 0.3, stop_when_done: false, binning: 4 }
   - id: ctl
     op: test.lift
     inputs: { state: cell.robot_state }
-  - id: arm
-    op: sim.robot
-    inputs: { commands: ctl.commands }
   - id: probe
     op: test.capture
     inputs: { state: cell.robot_state }

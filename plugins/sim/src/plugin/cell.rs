@@ -1,19 +1,19 @@
-//! `sim.cell`: the source of the simulated work cell. Each poll simulates one slice
-//! [t, t + slice) after applying every command `sim.robot` received (all stamped before t, as
-//! the engine polls again only when the sinks have consumed everything before t), emits the
-//! slice's outputs at time t, advances to t + slice and waits for the sinks (lock-step).
+//! `sim.cell`: the device of the simulated work cell. Its `commands` input comes back from
+//! the controller over a feedback edge; each poll at time t applies every command stamped
+//! before t (the engine polls again only once the input frontier has passed t, and the
+//! edge's delay of 1 µs makes a command stamped s arrive at s + 1), simulates one slice
+//! [t, t + slice), emits the slice's outputs at t and advances to t + slice (lock-step).
 //! When it finishes it publishes the run's grasps, summary and timing (`results`).
 
-use super::link::{LINK_KEY, SimLink};
+use super::latency::Latency;
 use super::params::{CellParams, cell_params};
 use super::results::RunLog;
 use crate::world::World;
-use flowgrasp_engine::payload::Record;
+use flowgrasp_engine::payload::{Command, Record};
 use flowgrasp_engine::spec::{OperatorSpec, PortSpec};
 use flowgrasp_engine::{
-    BuildContext, OpError, Payload, PortKind, Results, Source, SourceOutput, SourceStatus,
+    BuildContext, Device, OpError, Payload, PortKind, Results, SourceOutput, SourceStatus,
 };
-use std::rc::Rc;
 use std::time::Instant;
 
 pub const EVENTS: usize = 0;
@@ -24,9 +24,15 @@ pub const ROBOT_STATE: usize = 4;
 pub const OBJECTS: usize = 5;
 pub const METRICS: usize = 6;
 
-pub struct CellSource {
+/// The input port of the arm and gripper commands.
+pub const COMMANDS: usize = 0;
+
+pub struct CellDevice {
     world: World,
-    link: Rc<SimLink>,
+    /// Commands delivered since the last slice, in arrival order.
+    commands: Vec<Command>,
+    /// Slice-to-command wall time (the cell sees both ends).
+    latency: Latency,
     slice_us: u64,
     end_us: u64,
     stop_when_done: bool,
@@ -36,11 +42,18 @@ pub struct CellSource {
     results: Results,
 }
 
-impl CellSource {
-    pub fn new(world: World, link: Rc<SimLink>, params: &CellParams, results: Results) -> Self {
-        CellSource {
+fn stamp(command: &Command) -> u64 {
+    match command {
+        Command::Arm { t, .. } | Command::Gripper { t, .. } => *t,
+    }
+}
+
+impl CellDevice {
+    pub fn new(world: World, params: &CellParams, results: Results) -> Self {
+        CellDevice {
             world,
-            link,
+            commands: Vec::new(),
+            latency: Latency::default(),
             slice_us: params.slice_us,
             end_us: (params.duration_s * 1e6) as u64,
             stop_when_done: params.stop_when_done,
@@ -54,10 +67,38 @@ impl CellSource {
     pub fn world(&self) -> &World {
         &self.world
     }
+
+    /// The queued commands in stamp order (stable: equal stamps keep arrival order).
+    fn take_commands(&mut self) -> Vec<Command> {
+        let mut commands = std::mem::take(&mut self.commands);
+        commands.sort_by_key(stamp);
+        commands
+    }
 }
 
-impl Source for CellSource {
-    fn poll(&mut self, out: &mut SourceOutput) -> Result<SourceStatus, OpError> {
+impl Device for CellDevice {
+    fn on_data(&mut self, input: usize, _time: u64, data: Payload) -> Result<(), OpError> {
+        match (input, data) {
+            (COMMANDS, Payload::Commands(commands)) => {
+                let now = Instant::now();
+                for command in commands {
+                    self.latency.command(stamp(&command), now);
+                    self.commands.push(command);
+                }
+                Ok(())
+            }
+            (_, other) => Err(OpError::new(format!(
+                "sim.cell: input 'commands' got a '{}' payload",
+                other.kind()
+            ))),
+        }
+    }
+
+    fn poll(
+        &mut self,
+        _inputs: Option<u64>,
+        out: &mut SourceOutput,
+    ) -> Result<SourceStatus, OpError> {
         let t = self.world.now_us();
         if !self.started {
             self.started = true;
@@ -65,7 +106,7 @@ impl Source for CellSource {
             out.emit(CAMERA, t, Payload::Camera(self.world.geometry()));
         }
         let mut records: Vec<Record> = Vec::new();
-        for command in self.link.drain() {
+        for command in self.take_commands() {
             records.extend(self.world.apply(&command));
         }
         let done = t >= self.end_us || (self.stop_when_done && self.world.all_placed());
@@ -73,7 +114,7 @@ impl Source for CellSource {
             self.log.observe(&mut records);
             records.push(self.world.summary());
             out.emit(METRICS, t, Payload::Records(records));
-            let latency = self.link.latency.borrow_mut().stats();
+            let latency = self.latency.stats();
             self.log.publish(&self.results, &self.world, latency);
             return Ok(SourceStatus::Done);
         }
@@ -96,32 +137,25 @@ impl Source for CellSource {
         emit(out, METRICS, Payload::Records(records));
         out.advance_to(t + self.slice_us);
         // The slice is out: its commands' latency is counted from here.
-        self.link
-            .latency
-            .borrow_mut()
+        self.latency
             .emitted(t, t + self.slice_us, Instant::now());
-        Ok(SourceStatus::WaitForSinks)
+        Ok(SourceStatus::WaitForInputs)
     }
 }
 
-fn build(ctx: &mut BuildContext) -> Result<Box<dyn Source>, OpError> {
+fn build(ctx: &mut BuildContext) -> Result<Box<dyn Device>, OpError> {
     let params: CellParams = ctx.params()?;
     let config = params
         .world_config(&ctx.base_dir)
         .map_err(|e| OpError::new(format!("node '{}': {e}", ctx.node)))?;
     let world =
         World::new(config).map_err(|e| OpError::new(format!("node '{}': {e}", ctx.node)))?;
-    let link = ctx.shared.get_or_init(LINK_KEY, SimLink::default)?;
-    Ok(Box::new(CellSource::new(
-        world,
-        link,
-        &params,
-        ctx.results.clone(),
-    )))
+    Ok(Box::new(CellDevice::new(world, &params, ctx.results.clone())))
 }
 
 pub fn cell_spec() -> OperatorSpec {
-    OperatorSpec::source("sim.cell", "simulated work cell: UR10, eye-in-hand DAVIS346, Barrett hand, objects (closed loop with sim.robot)", build)
+    OperatorSpec::device("sim.cell", "simulated work cell: UR10, eye-in-hand DAVIS346, Barrett hand, objects (a device: commands in over a feedback edge)", build)
+        .input(PortSpec::new("commands", PortKind::Commands, "arm and gripper commands, fed back from the controller (feedback: true); applied at the start of the first slice after their stamp").optional())
         .output(PortSpec::new("events", PortKind::Events, "DAVIS346 events"))
         .output(PortSpec::new("labels", PortKind::Labels, "the same events with the id of the object that caused them (0: background, noise)"))
         .output(PortSpec::new("poses", PortKind::Poses, "camera-to-world poses at 500 Hz (nominal hand-eye unless true_poses)"))
@@ -135,12 +169,10 @@ pub fn cell_spec() -> OperatorSpec {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plugin::robot_spec;
-    use flowgrasp_engine::Operator;
     use flowgrasp_engine::payload::{ArmCommand, Command};
     use flowgrasp_engine::spec::Constructor;
 
-    fn build_pair(params: serde_json::Value) -> (Box<dyn Source>, Box<dyn Operator>) {
+    fn build_cell(params: serde_json::Value) -> Box<dyn Device> {
         let mut ctx = BuildContext::for_test("cell", params);
         // Defaults as the engine fills them.
         for p in cell_params() {
@@ -148,25 +180,20 @@ mod tests {
                 ctx.params.entry(p.name).or_insert(v);
             }
         }
-        let Constructor::Source(make_cell) = cell_spec().constructor else {
-            panic!("sim.cell is a source")
+        let Constructor::Device(make_cell) = cell_spec().constructor else {
+            panic!("sim.cell is a device")
         };
-        let Constructor::Operator(make_robot) = robot_spec().constructor else {
-            panic!("sim.robot is an operator")
-        };
-        let cell = make_cell(&mut ctx).unwrap_or_else(|e| panic!("{e}"));
-        let robot = make_robot(&mut ctx).unwrap_or_else(|e| panic!("{e}"));
-        (cell, robot)
+        make_cell(&mut ctx).unwrap_or_else(|e| panic!("{e}"))
     }
 
     #[test]
-    fn commands_through_the_sink_reach_the_world_in_lock_step() {
-        let (mut cell, mut robot) =
-            build_pair(serde_json::json!({"scene": "single", "duration_s": 0.1, "binning": 4}));
+    fn commands_reach_the_world_at_the_next_slice() {
+        let mut cell =
+            build_cell(serde_json::json!({"scene": "single", "duration_s": 0.1, "binning": 4}));
         let mut out = SourceOutput::new(0);
         assert_eq!(
-            cell.poll(&mut out).expect("poll"),
-            SourceStatus::WaitForSinks
+            cell.poll(Some(1), &mut out).expect("poll"),
+            SourceStatus::WaitForInputs
         );
         let first = out.take();
         assert!(
@@ -201,19 +228,13 @@ mod tests {
                 },
             },
         ];
-        robot
-            .on_data(
-                0,
-                5000,
-                Payload::Commands(commands),
-                &mut flowgrasp_engine::Output::default(),
-            )
-            .expect("sink");
+        cell.on_data(COMMANDS, 5001, Payload::Commands(commands))
+            .expect("commands");
         let mut z_last = z0;
         let mut refused = 0;
-        let mut status = SourceStatus::WaitForSinks;
-        while status == SourceStatus::WaitForSinks {
-            status = cell.poll(&mut out).expect("poll");
+        let mut status = SourceStatus::WaitForInputs;
+        while status == SourceStatus::WaitForInputs {
+            status = cell.poll(None, &mut out).expect("poll");
             for (port, time, payload) in out.take() {
                 assert!(time < 100_001);
                 match (port, payload) {
@@ -241,8 +262,8 @@ mod tests {
             }
         }
         ctx.params.insert("scene".into(), "three_box".into());
-        let Constructor::Source(make_cell) = cell_spec().constructor else {
-            panic!("source")
+        let Constructor::Device(make_cell) = cell_spec().constructor else {
+            panic!("device")
         };
         let err = make_cell(&mut ctx)
             .err()
@@ -263,10 +284,10 @@ mod tests {
     fn outputs_are_deterministic_for_a_seed() {
         let run = |seed: u64| -> Vec<u8> {
             let params = serde_json::json!({"scene": "shapes", "seed": seed, "duration_s": 0.03, "trajectory": "slosh", "lighting": "low", "binning": 2});
-            let (mut cell, _) = build_pair(params);
+            let mut cell = build_cell(params);
             let mut out = SourceOutput::new(0);
             let mut bytes = Vec::new();
-            while cell.poll(&mut out).expect("poll") != SourceStatus::Done {
+            while cell.poll(None, &mut out).expect("poll") != SourceStatus::Done {
                 for (port, time, payload) in out.take() {
                     bytes.extend(format!("{port} {time} ").bytes());
                     bytes.extend(serde_json::to_vec(&payload.to_json()).expect("json"));

@@ -1,7 +1,7 @@
-//! The control latency of the closed loop, measured in the sim link: for each slice
-//! [start, end) that `sim.cell` hands to the engine, the wall time from the end of the poll
-//! that emitted it (its last event is out) to the arrival at `sim.robot` of the last command
-//! stamped within [start, end). Slices that produce no command give no sample. Rendering the
+//! The control latency of the closed loop, measured in `sim.cell`, which sees both ends: for
+//! each slice [start, end) it hands to the engine, the wall time from the end of the poll
+//! that emitted it (its last event is out) to the delivery back to the cell (over the
+//! feedback edge) of the last command stamped within [start, end). Slices that produce no command give no sample. Rendering the
 //! slice is not included (it happens before the poll returns); the dataflow's whole
 //! perception-to-command path, exchanges between workers included, is.
 //!
@@ -71,13 +71,13 @@ pub struct LatencyStats {
 
 impl Latency {
     /// The cell emitted the slice [start, end) now; the one before it is complete (the cell
-    /// polls again only once the sinks have consumed every time before `start`).
+    /// polls again only once its commands input has passed every time before `start`).
     pub fn emitted(&mut self, start: u64, end: u64, at: Instant) {
         self.close();
         self.current = Some((start, end, Mark::now(at), None));
     }
 
-    /// `sim.robot` received a command stamped `stamp` at `at`.
+    /// The cell received a command stamped `stamp` at `at`.
     pub fn command(&mut self, stamp: u64, at: Instant) {
         if let Some((start, end, _, last)) = &mut self.current
             && (*start..*end).contains(&stamp)

@@ -1,14 +1,10 @@
-//! The engine-facing plugins: the source `sim.cell` and the sink `sim.robot`, which meet in
-//! the worker's shared state (`link`).
+//! The engine-facing plugin: the device `sim.cell`, which owns the simulated world, takes
+//! the controller's commands over a feedback edge and emits what the cell senses.
 
 pub mod cell;
 mod latency;
-mod link;
 mod params;
 mod results;
-mod robot;
 
-pub use cell::{CellSource, cell_spec};
-pub use link::{LINK_KEY, SimLink};
+pub use cell::{CellDevice, cell_spec};
 pub use params::CellParams;
-pub use robot::{RobotSink, robot_spec};

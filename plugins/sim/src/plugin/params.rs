@@ -54,7 +54,7 @@ pub fn cell_params() -> Vec<ParamSpec> {
             "trajectory",
             &["none", "linear", "slosh", "circle"],
             "none",
-            "scripted camera motion (none: driven by sim.robot)",
+            "scripted camera motion (none: driven by the commands input)",
         ),
         ParamSpec::float("speed", 0.1, "speed of the linear trajectory, m/s").range(0.0, 1.0),
         list(

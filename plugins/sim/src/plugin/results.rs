@@ -274,7 +274,7 @@ impl RunLog {
                 _ => String::new(),
             };
             text.push_str(&format!(
-                "control latency (slice emitted -> its last command at sim.robot): p50 {:.0} us, p99 {:.0} us, max {:.0} us over {} slices{cpu}\n",
+                "control latency (slice emitted -> its last command back at sim.cell): p50 {:.0} us, p99 {:.0} us, max {:.0} us over {} slices{cpu}\n",
                 num(&l["p50_us"]),
                 num(&l["p99_us"]),
                 num(&l["max_us"]),
