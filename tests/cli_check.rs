@@ -23,7 +23,7 @@ fn every_problem_of_a_bad_graph_is_reported_with_its_position() {
         "23:23: error: node 'kinds': input 'events' expects events, but 'win.counts' carries records",
         "24:9: error: node 'dangling': required input 'events' (events) is not connected",
         "26:21: error: node 'dangling': parameter 'keep' must be one of on, off, got \"both\"",
-        "27:9: error: node 'a': cycle a -> b -> a (feedback edges are not supported)",
+        "29:23: error: cycle a -> b -> a: mark one input of the cycle as feedback",
     ];
     let expected: String = expected
         .iter()

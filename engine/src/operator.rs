@@ -112,13 +112,14 @@ pub trait Source {
 /// inputs are exchanged there.
 pub trait Device {
     /// Input for `time` on port `input` (index into the declared inputs). Delivered in time
-    /// order once the input frontier has passed `time`; within a time by input port, then in
-    /// arrival order. Only `poll` emits.
+    /// order once the input frontier has passed `time` and the device's own time has reached
+    /// it; within a time by input port, then in arrival order. Only `poll` emits.
     fn on_data(&mut self, input: usize, time: u64, data: Payload) -> Result<(), OpError>;
 
-    /// Advances the device. `inputs` is the input frontier: every input stamped before it
-    /// has been delivered (`None`: every input is closed). With `WaitForInputs` the next
-    /// poll comes once it has passed the time the device advanced to.
+    /// Advances the device from its time (`out.frontier()`). Every input stamped before
+    /// `inputs` has been delivered (`None`: every input is closed and delivered). With
+    /// `WaitForInputs` the next poll comes once the inputs have passed the time the device
+    /// advanced to.
     fn poll(
         &mut self,
         inputs: Option<u64>,

@@ -21,7 +21,9 @@ use timely::dataflow::ProbeHandle;
 use timely::dataflow::channels::pact::Exchange as ExchangePact;
 use timely::dataflow::operators::Capability;
 use timely::dataflow::operators::core::{Exchange, Map};
-use timely::dataflow::operators::generic::{Operator as _, OutputBuilderSession};
+use timely::dataflow::operators::generic::builder_rc::OperatorBuilder;
+use timely::dataflow::operators::generic::{OutputBuilder, OutputBuilderSession};
+use timely::progress::Antichain;
 use timely::scheduling::Activator;
 
 /// A record as the adapter emits it: its sequence number picks the worker it goes to.
@@ -47,38 +49,47 @@ pub(crate) fn device_node<'s>(
     monitor: Arc<Monitor>,
 ) -> TaggedStream<'s> {
     let scope = input.scope();
-    let name = info.id.clone();
-    let raw = input.unary_frontier::<CapacityContainerBuilder<Vec<Numbered>>, _, _, _>(
+    let mut builder = OperatorBuilder::new(info.id.clone(), scope);
+    let address = builder.operator_info().address;
+    let (output, raw) = builder.new_output::<Vec<Numbered>>();
+    let mut output = OutputBuilder::<u64, CapacityContainerBuilder<Vec<Numbered>>>::from(output);
+    // No connection from the input to the output: the device emits only at its own time,
+    // so the frontier of what it emits is its capability alone. This is what lets a loop
+    // through it close once the device is done, whatever operators on the loop still hold.
+    let no_connection: [(usize, Antichain<u64>); 0] = [];
+    let mut input = builder.new_input_connection(
+        input,
         ExchangePact::new(|_: &Tagged| 0u64),
-        &name,
-        move |cap, op| {
-            let activator = scope.activator_for(op.address.clone());
-            let mut driver = Driver {
-                cap: core.is_some().then_some(cap),
-                core,
-                pacing: Pacing::new(scope.peers()),
-                stall: StallWatch::default(),
-                buffer: BTreeMap::new(),
-                sequence: 0,
-                info,
-                probe,
-                run,
-                monitor,
-            };
-            move |(input, frontier), output| {
-                input.for_each(|cap, data| {
-                    let Some(&time) = cap.least() else {
-                        return; // an empty stamp carries no data
-                    };
-                    for (port, payload) in data.drain(..) {
-                        driver.receive(time, port as usize, payload);
-                    }
-                });
-                let frontier = frontier.frontier().first().copied();
-                driver.step(frontier, output, &activator);
-            }
-        },
+        no_connection,
     );
+    builder.build(move |mut capabilities| {
+        let activator = scope.activator_for(address);
+        let mut driver = Driver {
+            cap: if core.is_some() { capabilities.pop() } else { None },
+            core,
+            pacing: Pacing::new(scope.peers()),
+            stall: StallWatch::default(),
+            buffer: BTreeMap::new(),
+            sequence: 0,
+            info,
+            probe,
+            run,
+            monitor,
+        };
+        move |frontiers| {
+            let mut output = output.activate();
+            input.for_each(|cap, data| {
+                let Some(&time) = cap.least() else {
+                    return; // an empty stamp carries no data
+                };
+                for (port, payload) in data.drain(..) {
+                    driver.receive(time, port as usize, payload);
+                }
+            });
+            let frontier = frontiers[0].frontier().first().copied();
+            driver.step(frontier, &mut output, &activator);
+        }
+    });
     // Round-robin over the workers: record k goes to worker k mod peers.
     raw.exchange(|(sequence, _, _): &Numbered| *sequence)
         .map::<Vec<Tagged>, _, _>(|(_, port, payload)| (port, payload))
@@ -116,10 +127,16 @@ impl Driver {
             self.stop();
             return;
         }
-        self.deliver(frontier);
+        let Some(now) = self.cap.as_ref().map(|c| *c.time()) else {
+            return;
+        };
+        self.deliver(frontier, now);
         if self.cap.is_none() {
             return;
         }
+        // Everything before this has been delivered: the oldest input still buffered, or
+        // the inputs' frontier.
+        let delivered = self.buffer.keys().next().copied().into_iter().chain(frontier).min();
         match self.pacing.ready(&self.probe, frontier) {
             Ok(()) => self.stall.clear(),
             Err(NotYet::After(wait)) => return activator.activate_after(wait),
@@ -132,14 +149,16 @@ impl Driver {
                 return;
             }
         }
-        self.poll(frontier, output, activator);
+        self.poll(delivered, output, activator);
     }
 
-    /// Hands the core every buffered input the frontier has passed, in time order; within
-    /// a time by input port, then in arrival order (the sort is stable).
-    fn deliver(&mut self, frontier: Option<u64>) {
+    /// Hands the core every buffered input the frontier has passed and that is not later
+    /// than the device's time `now`, in time order; within a time by input port, then in
+    /// arrival order (the sort is stable). An input ahead of the device waits for its step,
+    /// whatever the scheduling, so the run is the same on any worker count.
+    fn deliver(&mut self, frontier: Option<u64>, now: u64) {
         while let Some(entry) = self.buffer.first_entry() {
-            if frontier.is_some_and(|f| *entry.key() >= f) {
+            if *entry.key() > now || frontier.is_some_and(|f| *entry.key() >= f) {
                 break;
             }
             let time = *entry.key();
@@ -165,14 +184,14 @@ impl Driver {
         }
     }
 
-    fn poll(&mut self, frontier: Option<u64>, output: &mut Out<'_>, activator: &Activator) {
+    fn poll(&mut self, delivered: Option<u64>, output: &mut Out<'_>, activator: &Activator) {
         let (Some(capability), Some(core)) = (self.cap.as_mut(), self.core.as_mut()) else {
             return;
         };
         let now = *capability.time();
         let mut out = SourceOutput::new(now);
         let started = Instant::now();
-        let status = guarded(|| core.poll(frontier, &mut out));
+        let status = guarded(|| core.poll(delivered, &mut out));
         let busy = started.elapsed();
         let mut items = 0u64;
         for (port, time, payload) in out.take() {
