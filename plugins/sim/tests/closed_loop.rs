@@ -6,10 +6,13 @@ use flowgrasp_engine::payload::{ArmCommand, Command};
 use flowgrasp_engine::runtime::{RunOptions, run};
 use flowgrasp_engine::spec::{Exchange, OperatorSpec, PortSpec};
 use flowgrasp_engine::{BuildContext, OpError, Operator, Output, Payload, PortKind, Registry};
+use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex};
 
-/// Robot states seen by the capture sink: (t, TCP z).
-static CAPTURED: Mutex<Vec<(u64, f64)>> = Mutex::new(Vec::new());
+/// Robot states seen by each capture sink (by node id): (t, TCP z).
+static CAPTURED: Mutex<BTreeMap<String, Vec<(u64, f64)>>> = Mutex::new(BTreeMap::new());
+/// One run at a time: the tests share `CAPTURED`.
+static SERIAL: Mutex<()> = Mutex::new(());
 
 struct Lift {
     sent: bool,
@@ -41,7 +44,9 @@ impl Operator for Lift {
     }
 }
 
-struct Capture;
+struct Capture {
+    node: String,
+}
 
 impl Operator for Capture {
     fn on_data(
@@ -55,7 +60,10 @@ impl Operator for Capture {
             let mut captured = CAPTURED
                 .lock()
                 .map_err(|_| OpError::new("capture lock poisoned"))?;
-            captured.extend(states.iter().map(|s| (s.t, s.tcp_pose.translation.z)));
+            captured
+                .entry(self.node.clone())
+                .or_default()
+                .extend(states.iter().map(|s| (s.t, s.tcp_pose.translation.z)));
         }
         Ok(())
     }
@@ -67,8 +75,11 @@ fn registry() -> Registry {
     let lift = |_: &mut BuildContext| -> Result<Box<dyn Operator>, OpError> {
         Ok(Box::new(Lift { sent: false }))
     };
-    let capture =
-        |_: &mut BuildContext| -> Result<Box<dyn Operator>, OpError> { Ok(Box::new(Capture)) };
+    let capture = |ctx: &mut BuildContext| -> Result<Box<dyn Operator>, OpError> {
+        Ok(Box::new(Capture {
+            node: ctx.node.clone(),
+        }))
+    };
     registry.register(
         OperatorSpec::operator("test.lift", "lifts the arm once", lift)
             .input(PortSpec::new("state", PortKind::RobotState, "robot state"))
@@ -100,22 +111,52 @@ nodes:
     inputs: { state: cell.robot_state }
 ";
 
-fn run_on(workers: usize) -> Vec<(u64, f64)> {
+/// The same loop, beside a second cell that gets no command.
+const TWO_CELLS: &str = "version: 1
+name: two_cells
+nodes:
+  - id: cell
+    op: sim.cell
+    inputs: { commands: { from: ctl.commands, feedback: true } }
+    params: { scene: single, duration_s: 0.3, stop_when_done: false, binning: 4 }
+  - id: ctl
+    op: test.lift
+    inputs: { state: cell.robot_state }
+  - id: probe
+    op: test.capture
+    inputs: { state: cell.robot_state }
+  - id: still
+    op: sim.cell
+    params: { scene: single, duration_s: 0.3, stop_when_done: false, binning: 4 }
+  - id: still_probe
+    op: test.capture
+    inputs: { state: still.robot_state }
+";
+
+/// Runs `graph` on `workers`; the states each capture node saw, in time order.
+fn run_graph(graph: &str, workers: usize) -> BTreeMap<String, Vec<(u64, f64)>> {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    CAPTURED.lock().expect("lock").clear();
     let registry = registry();
     let graph = flowgrasp_engine::graph::load_str(
-        GRAPH,
+        graph,
         "loop.yaml",
         std::path::Path::new("."),
         &registry,
         &[],
     )
     .unwrap_or_else(|d| panic!("graph: {d:?}"));
-    CAPTURED.lock().expect("lock").clear();
     let summary = run(&graph, Arc::new(registry), &RunOptions::workers(workers)).expect("run");
     assert!(summary.ok(), "{:?}", summary.errors);
-    let mut captured = CAPTURED.lock().expect("lock").clone();
-    captured.sort_by_key(|(t, _)| *t);
+    let mut captured = std::mem::take(&mut *CAPTURED.lock().expect("lock"));
+    for states in captured.values_mut() {
+        states.sort_by_key(|(t, _)| *t);
+    }
     captured
+}
+
+fn run_on(workers: usize) -> Vec<(u64, f64)> {
+    run_graph(GRAPH, workers).remove("probe").unwrap_or_default()
 }
 
 #[test]
@@ -135,4 +176,17 @@ fn closed_loop_is_lock_step_and_worker_count_independent() {
     assert!(z_end > z0 + 0.008, "rose only {} m", z_end - z0);
     let two = run_on(2);
     assert_eq!(one, two, "1 and 2 workers differ");
+}
+
+/// Each cell owns its world: the commands of one cell's controller move only that cell's
+/// arm (the old shared link let two cells drain one queue).
+#[test]
+fn two_cells_in_one_graph_each_run_their_own_world() {
+    let alone = run_on(1);
+    let mut both = run_graph(TWO_CELLS, 1);
+    assert_eq!(both.remove("probe").unwrap_or_default(), alone);
+    let still = both.remove("still_probe").unwrap_or_default();
+    assert_eq!(still.len(), 150);
+    let z0 = still[0].1;
+    assert!(still.iter().all(|(_, z)| (z - z0).abs() < 1e-12), "the still cell moved");
 }
