@@ -4,6 +4,7 @@
 use super::Failure;
 use clap::{Args, Subcommand};
 use flowgrasp::sim::cli::{self, RecordArgs, RenderArgs};
+use flowgrasp::sim::serve::{self, ServeArgs};
 use std::path::PathBuf;
 
 #[derive(Subcommand)]
@@ -12,6 +13,9 @@ pub enum SimCommand {
     Render(RenderOptions),
     /// Record events, poses and ground truth of a camera trajectory to native recordings.
     Record(RecordOptions),
+    /// Run the cell in real time as a Universal Robots controller on loopback (dashboard,
+    /// script ports, RTDE; docs/robots.md).
+    Serve(ServeOptions),
 }
 
 #[derive(Args)]
@@ -63,6 +67,30 @@ pub struct RecordOptions {
     out: PathBuf,
 }
 
+#[derive(Args)]
+pub struct ServeOptions {
+    #[command(flatten)]
+    scene: Scene,
+    /// Address to listen on.
+    #[arg(long, default_value = "127.0.0.1")]
+    bind: String,
+    /// Port base P: dashboard P, script ports P+2..P+4, RTDE P+5 (29999: the standard ports).
+    #[arg(long, default_value_t = serve::STANDARD_BASE)]
+    ports_base: u16,
+    /// Serve for this many seconds (default: until the dashboard's `shutdown`).
+    #[arg(long)]
+    duration_s: Option<f64>,
+    /// Write the grasp metrics report (JSON) at the end.
+    #[arg(long)]
+    report: Option<PathBuf>,
+    /// Write every tick's time, joints and TCP pose (CSV).
+    #[arg(long)]
+    trace: Option<PathBuf>,
+    /// Answer as a CB3 controller (RTDE output at most 125 Hz).
+    #[arg(long)]
+    cb3: bool,
+}
+
 pub fn run(command: SimCommand) -> Result<(), Failure> {
     match command {
         SimCommand::Render(o) => {
@@ -97,6 +125,23 @@ pub fn run(command: SimCommand) -> Result<(), Failure> {
                 println!("{kind}: {}", path.display());
             }
             eprintln!("recorded {} events", report.events);
+            Ok(())
+        }
+        SimCommand::Serve(o) => {
+            let args = ServeArgs {
+                scene: o.scene.scene,
+                seed: o.scene.seed,
+                lighting: o.scene.lighting,
+                bind: o.bind,
+                ports_base: o.ports_base,
+                duration_s: o.duration_s,
+                report: o.report,
+                trace: o.trace,
+                cb3: o.cb3,
+            };
+            let outcome =
+                serve::serve(&args).map_err(|e| Failure::runtime(format!("error: {e}")))?;
+            eprint!("{}", outcome.text);
             Ok(())
         }
     }

@@ -47,7 +47,7 @@ pub struct RenderReport {
     pub event_count: usize,
 }
 
-fn world_for(
+pub(crate) fn world_for(
     scene: &str,
     seed: u64,
     lighting: &str,

@@ -12,6 +12,7 @@ pub mod plugin;
 pub mod render;
 pub mod rng;
 pub mod scene;
+pub mod serve;
 pub mod table;
 pub mod trajectory;
 pub mod world;

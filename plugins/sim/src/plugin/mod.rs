@@ -5,7 +5,7 @@ pub mod cell;
 mod latency;
 mod link;
 mod params;
-mod results;
+pub(crate) mod results;
 mod robot;
 
 pub use cell::{CellSource, cell_spec};

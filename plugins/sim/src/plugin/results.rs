@@ -14,6 +14,14 @@ use flowgrasp_engine::payload::Record;
 use serde_json::{Value, json};
 use std::time::{Duration, Instant};
 
+/// A run's result as `RunLog::sections` builds it.
+pub(crate) struct Sections {
+    pub text: String,
+    pub grasps: Value,
+    pub summary: Value,
+    pub timing: Value,
+}
+
 /// What the cell saw during the run.
 #[derive(Debug, Default)]
 pub struct RunLog {
@@ -284,15 +292,27 @@ impl RunLog {
         text
     }
 
-    /// Publishes the sections and the text block (called when the cell finishes).
-    pub fn publish(&self, results: &Results, world: &World, latency: Option<LatencyStats>) {
+    /// The report's sections `grasps`, `summary` and `timing`, and the text block (the
+    /// served cell writes them itself: it has no engine run to publish through).
+    pub(crate) fn sections(&self, world: &World, latency: Option<LatencyStats>) -> Sections {
         let wall = self.started.map_or(Duration::ZERO, |s| s.elapsed());
         let summary = self.summary_section(world);
         let timing = self.timing_section(world, wall, latency);
-        results.text("sim", self.text(&summary, &timing));
-        results.section("grasps", self.grasps_section());
-        results.section("summary", summary);
-        results.section("timing", timing);
+        Sections {
+            text: self.text(&summary, &timing),
+            grasps: self.grasps_section(),
+            summary,
+            timing,
+        }
+    }
+
+    /// Publishes the sections and the text block (called when the cell finishes).
+    pub fn publish(&self, results: &Results, world: &World, latency: Option<LatencyStats>) {
+        let s = self.sections(world, latency);
+        results.text("sim", s.text);
+        results.section("grasps", s.grasps);
+        results.section("summary", s.summary);
+        results.section("timing", s.timing);
     }
 }
 
