@@ -2,7 +2,8 @@
 reads it back with RTDEReceiveInterface; prints one JSON object with what happened.
 
 Usage: ur_rtde_control.py HOST SCENARIO, SCENARIO one of:
-  movel   moveL to a pose 10 cm below and 5 cm aside, pose samples on the way
+  movel   moveL (asynchronous) 10 cm down and 5 cm aside, sampled on the way, then a
+          blocking moveL back
   speedl  speedL(xd, a, t=1) then the displacement once at rest
   stopl   a long speedL, stopL after 0.5 s, then the drift over 0.3 s
   limits  moveJ beyond the elbow limit, the safety mode, the dashboard unlock
@@ -48,11 +49,15 @@ if scenario == "movel":
     target[2] -= 0.10
     out["start"] = start
     out["target"] = target
+    # Asynchronous: returns at once, the path is sampled while the arm moves.
+    out["ok_async"] = c.moveL(target, 0.25, 1.2, True)
+    out["samples"] = sample_while(1.2)
+    out["reached"] = r.getActualTCPPose()
+    # Blocking: returns when the controller reports the move done.
     t0 = time.monotonic()
-    out["ok"] = c.moveL(target, 0.25, 1.2)
-    out["seconds"] = time.monotonic() - t0
-    out["reached"] = settle(0.05)
-    out["samples"] = sample_while(0.2)
+    out["ok_back"] = c.moveL(start, 0.25, 1.2)
+    out["seconds_back"] = time.monotonic() - t0
+    out["back"] = r.getActualTCPPose()
 elif scenario == "speedl":
     start = r.getActualTCPPose()
     xd = [0.0, 0.1, 0.0, 0.0, 0.0, 0.0]

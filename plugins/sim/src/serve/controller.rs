@@ -253,52 +253,48 @@ impl Controller {
         }
     }
 
-    /// Starts a motion or refuses it; a refusal raises a protective stop.
+    /// Starts a motion or refuses it; a refusal raises a protective stop (or, while one is
+    /// latched or the arm is not running, ends the program).
     fn start_motion(&mut self, motion: &Motion) -> Result<Wait, String> {
-        self.stats.commands += 1;
-        if let Some(reason) = &self.stop_reason {
-            let e = format!("protective stop until 'unlock protective stop' ({reason})");
-            self.stats.refused += 1;
-            self.end_program();
-            return Err(e);
-        }
-        if self.robot_mode != RobotMode::Running {
-            self.stats.refused += 1;
-            self.end_program();
-            return Err(format!(
-                "robot mode {}: power on and release the brakes first",
-                self.robot_mode.name()
-            ));
-        }
         let now = self.world.now_us();
-        let refuse = |this: &mut Controller, reason: String| {
-            this.stats.refused += 1;
-            let mut records = vec![Record::new(serde_json::json!({
-                "type": "refused", "t": now, "reason": reason,
-            }))];
-            this.log.observe(&mut records);
-            this.raise_protective_stop(format!("command refused: {reason}"));
-            Err(reason)
+        let arm = plan(&self.world.arm, motion, now);
+        let Ok(Plan::Idle { wait, message }) = arm else {
+            self.stats.commands += 1;
+            let blocked = match (&self.stop_reason, self.robot_mode) {
+                (Some(reason), _) => Some(format!("protective stop until 'unlock protective stop' ({reason})")),
+                (None, RobotMode::Running) => None,
+                (None, mode) => Some(format!("robot mode {}: power on and release the brakes first", mode.name())),
+            };
+            if let Some(reason) = blocked {
+                self.refused(now, &reason);
+                self.end_program();
+                return Err(reason);
+            }
+            let refusal = match arm {
+                Err(reason) => Some(reason),
+                Ok(Plan::Arm { command, wait }) => match self.world.apply(&WorldCommand::Arm { t: now, command }) {
+                    None => return Ok(wait),
+                    Some(record) => Some(record.0["reason"].as_str().unwrap_or("refused").to_owned()),
+                },
+                Ok(Plan::Idle { .. }) => None,
+            };
+            let reason = refusal.unwrap_or_default();
+            self.refused(now, &reason);
+            self.raise_protective_stop(format!("command refused: {reason}"));
+            return Err(reason);
         };
-        match plan(&self.world.arm, motion, now) {
-            Err(reason) => refuse(self, reason),
-            Ok(Plan::Idle { wait, message }) => {
-                if let Some(m) = message {
-                    log(&format!("textmsg: {m}"));
-                }
-                Ok(wait)
-            }
-            Ok(Plan::Arm { command, wait }) => {
-                let stamped = WorldCommand::Arm { t: now, command };
-                match self.world.apply(&stamped) {
-                    None => Ok(wait),
-                    Some(record) => {
-                        let reason = record.0["reason"].as_str().unwrap_or("refused").to_owned();
-                        refuse(self, reason)
-                    }
-                }
-            }
+        if let Some(m) = message {
+            log(&format!("textmsg: {m}"));
         }
+        Ok(wait)
+    }
+
+    fn refused(&mut self, now: u64, reason: &str) {
+        self.stats.refused += 1;
+        let mut records = vec![Record::new(serde_json::json!({
+            "type": "refused", "t": now, "reason": reason,
+        }))];
+        self.log.observe(&mut records);
     }
 
     /// A protective stop the controller raises itself (counted like the arm's own).
@@ -465,6 +461,10 @@ impl Controller {
                     return "Failed to execute: pause".into();
                 }
                 self.paused = true;
+                if let Program::Script(run) = &mut self.program {
+                    // `play` runs the interrupted statement again.
+                    run.interrupt();
+                }
                 self.stop_arm();
                 "Pausing program".into()
             }

@@ -71,6 +71,8 @@ pub struct ServeOutcome {
 const TICK: Duration = Duration::from_micros(crate::arm::TICK_US);
 /// A tick this late is counted, and the schedule starts again from now (no catch-up burst).
 const LATE: Duration = Duration::from_millis(10);
+/// After `shutdown`, time for the connection threads to deliver their last answers.
+const LINGER: Duration = Duration::from_millis(100);
 
 /// Serves until `duration_s` has passed or a dashboard client sends `shutdown`.
 pub fn serve(args: &ServeArgs) -> Result<ServeOutcome, String> {
@@ -156,6 +158,7 @@ fn run(
     mut trace: Option<&mut AtomicFile>,
 ) -> Result<(), String> {
     let mut next = Instant::now();
+    let mut stopping: Option<Instant> = None;
     loop {
         while let Ok(m) = messages.try_recv() {
             c.handle(m);
@@ -170,7 +173,13 @@ fn run(
             t.write_all(format!("{},{}\n", c.world.now_us(), values.join(",")).as_bytes())?;
         }
         let now = Instant::now();
-        if c.shutdown || end.is_some_and(|e| now >= e) {
+        if c.shutdown {
+            let since = *stopping.get_or_insert(now);
+            if now - since >= LINGER {
+                return Ok(());
+            }
+        }
+        if end.is_some_and(|e| now >= e) {
             return Ok(());
         }
         next += TICK;

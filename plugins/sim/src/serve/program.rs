@@ -78,6 +78,14 @@ impl ScriptRun {
         }
     }
 
+    /// Paused: the statement under way starts again on resume.
+    pub fn interrupt(&mut self) {
+        if self.waiting != Wait::None && self.next > 0 {
+            self.next -= 1;
+        }
+        self.waiting = Wait::None;
+    }
+
     /// The statement just started waits for `wait`.
     pub fn started(&mut self, wait: Wait) {
         self.waiting = wait;

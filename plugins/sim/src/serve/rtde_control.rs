@@ -34,7 +34,8 @@ mod code {
 #[derive(Debug, PartialEq)]
 pub enum Action {
     None,
-    /// A motion; `blocking` ones report DONE when the arm is at rest.
+    /// A motion; the client waits for DONE after a `blocking` one (at rest, or at once
+    /// when it asked for an asynchronous move).
     Motion {
         motion: Motion,
         blocking: bool,
@@ -77,15 +78,10 @@ impl RtdeControl {
             return Action::None;
         }
         let d = &registers.input_double;
+        // An asynchronous move is done for the client at once; the arm goes on.
         let asynchronous = registers.input_int[1] == 1;
-        let blocking = |motion: Motion| Action::Motion {
-            motion,
-            blocking: !asynchronous,
-        };
-        let continuous = |motion: Motion| Action::Motion {
-            motion,
-            blocking: false,
-        };
+        let blocking = |motion: Motion| Action::Motion { motion, blocking: true };
+        let continuous = |motion: Motion| Action::Motion { motion, blocking: false };
         let action = match cmd {
             code::MOVEJ | code::MOVEJ_IK | code::MOVEL | code::MOVEL_FK => {
                 let (v, a) = (d[6], d[7]);
@@ -94,33 +90,13 @@ impl RtdeControl {
                     _ => Target::Pose(six(d, 0)),
                 };
                 blocking(if matches!(cmd, code::MOVEJ | code::MOVEJ_IK) {
-                    Motion::MoveJ {
-                        target,
-                        a,
-                        v,
-                        t: 0.0,
-                        r: 0.0,
-                    }
+                    Motion::MoveJ { target, a, v, t: 0.0, r: 0.0 }
                 } else {
-                    Motion::MoveL {
-                        target,
-                        a,
-                        v,
-                        t: 0.0,
-                        r: 0.0,
-                    }
+                    Motion::MoveL { target, a, v, t: 0.0, r: 0.0 }
                 })
             }
-            code::SPEEDL => continuous(Motion::SpeedL {
-                xd: six(d, 0),
-                a: d[6],
-                t: d[7],
-            }),
-            code::SPEEDJ => continuous(Motion::SpeedJ {
-                qd: six(d, 0),
-                a: d[6],
-                t: d[7],
-            }),
+            code::SPEEDL => continuous(Motion::SpeedL { xd: six(d, 0), a: d[6], t: d[7] }),
+            code::SPEEDJ => continuous(Motion::SpeedJ { qd: six(d, 0), a: d[6], t: d[7] }),
             code::SERVOJ => continuous(Motion::ServoJ {
                 q: six(d, 0),
                 v: d[6],
@@ -136,18 +112,13 @@ impl RtdeControl {
             other => Action::Unsupported(other),
         };
         registers.output_int[0] = match &action {
-            Action::Motion { blocking: true, .. } => {
+            Action::Motion { blocking: true, .. } if !asynchronous => {
                 self.awaiting_rest = true;
                 EXECUTING
             }
-            Action::Unsupported(_) => DONE,
+            Action::Motion { blocking: true, .. } | Action::Unsupported(_) => DONE,
             _ => READY,
         };
-        // An asynchronous blocking move is done for the client at once.
-        if asynchronous && matches!(action, Action::Motion { .. }) && self.awaiting_rest {
-            self.awaiting_rest = false;
-            registers.output_int[0] = DONE;
-        }
         action
     }
 
@@ -193,6 +164,18 @@ mod tests {
         r.input_int[0] = 0;
         assert_eq!(c.command(&mut r), Action::None);
         assert_eq!(r.output_int[0], READY);
+    }
+
+    #[test]
+    fn an_asynchronous_move_is_done_at_once() {
+        let mut r = Registers::default();
+        let mut c = RtdeControl::start(&mut r);
+        r.input_int[..2].copy_from_slice(&[3, 1]);
+        r.input_double[6..8].copy_from_slice(&[0.25, 1.2]);
+        assert!(matches!(c.command(&mut r), Action::Motion { blocking: true, .. }));
+        assert_eq!(r.output_int[0], DONE);
+        c.tick(&mut r, true);
+        assert_eq!(r.output_int[0], DONE);
     }
 
     #[test]

@@ -75,6 +75,9 @@ const OUTPUTS: &[(&str, WireType)] = &[
     ("tool_digital_output1_mode", WireType::Uint8),
     ("payload", WireType::Double),
     ("payload_cog", WireType::Vector3d),
+    ("payload_inertia", WireType::Vector6d),
+    ("ft_raw_wrench", WireType::Vector6d),
+    ("actual_current_as_torque", WireType::Vector6d),
     ("script_control_line", WireType::Uint32),
 ];
 
