@@ -4,7 +4,7 @@
 pub mod cell;
 mod latency;
 mod params;
-mod results;
+pub(crate) mod results;
 
 pub use cell::{CellDevice, cell_spec};
 pub use params::CellParams;
