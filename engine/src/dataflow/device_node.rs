@@ -142,8 +142,10 @@ impl Driver {
             Err(NotYet::After(wait)) => return activator.activate_after(wait),
             Err(NotYet::Soon) => return activator.activate(),
             Err(NotYet::Inputs(time)) => {
+                // Look again at once, as the old lock-step with the sinks did: waiting for
+                // the frontier-change wake-up alone cost up to the recheck per slice.
                 match self.stall.check(time, frontier, &self.monitor) {
-                    Ok(recheck) => activator.activate_after(recheck),
+                    Ok(_) => activator.activate(),
                     Err(message) => self.fail(message),
                 }
                 return;
