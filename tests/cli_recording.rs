@@ -3,7 +3,7 @@
 
 mod common;
 use common::*;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// The sample through a crop, recorded, and logged directly for comparison.
 fn record_graph(fgr: &str, direct: &str) -> String {
@@ -320,4 +320,112 @@ fn info_of_the_shared_ros1_bag_with_reader_options() {
     let out = flowgrasp(&["info", bag, "--opt", "topic"]);
     assert_eq!(out.status.code(), Some(2));
     assert_eq!(stderr(&out), "error: --opt topic: expected KEY=VALUE\n");
+}
+
+/// A recording with one valid event before a block whose CRC is valid but whose events do
+/// not come in time order (`base + dts`, at block time `time`); returns the file and the
+/// byte offsets of both blocks.
+fn crafted_recording(
+    dir: &std::path::Path,
+    time: u64,
+    base: u64,
+    dts: &[u32],
+) -> (PathBuf, usize, usize) {
+    use flowgrasp::engine::recording::{Header, RecordingWriter};
+    let header = Header::new("events", None, 0);
+    let mut writer = RecordingWriter::new(Vec::new(), "mem", &header).unwrap();
+    writer
+        .write_events(&[flowgrasp::engine::Event::new(1_000, 1, 1, true)])
+        .unwrap();
+    let mut bytes = writer.into_inner();
+    let first = 18 + u32::from_le_bytes(bytes[10..14].try_into().unwrap()) as usize;
+    let offset = bytes.len();
+    let n = dts.len();
+    let mut body = vec![1u8];
+    body.extend_from_slice(&time.to_le_bytes());
+    body.extend_from_slice(&(n as u32).to_le_bytes());
+    body.extend_from_slice(&base.to_le_bytes());
+    for dt in dts {
+        body.extend_from_slice(&dt.to_le_bytes());
+    }
+    body.extend(std::iter::repeat_n(0u8, 4 * n)); // x and y
+    body.extend(std::iter::repeat_n(0u8, n.div_ceil(8)));
+    bytes.extend_from_slice(&(body.len() as u32).to_le_bytes());
+    bytes.extend_from_slice(&crc32fast::hash(&body).to_le_bytes());
+    bytes.extend_from_slice(&body);
+    let path = dir.join("crafted.fgr");
+    std::fs::write(&path, &bytes).unwrap();
+    (path, first, offset)
+}
+
+#[test]
+fn a_block_whose_timestamps_wrap_is_refused_by_info_convert_and_replay_naming_its_offset() {
+    let dir = tempfile::tempdir().unwrap();
+    let (fgr, _, offset) = crafted_recording(dir.path(), u64::MAX, u64::MAX, &[0, 5, 10]);
+    let expected = format!(
+        "{}: byte offset {offset}: block 1: base {} µs + 10 µs wraps past the largest timestamp",
+        fgr.display(),
+        u64::MAX
+    );
+    let out = flowgrasp(&["info", arg(&fgr)]);
+    assert_eq!(out.status.code(), Some(1), "{}", stdout(&out));
+    assert_eq!(stderr(&out), format!("error: {expected}\n"));
+
+    let csv = dir.path().join("out.csv");
+    let out = flowgrasp(&["convert", arg(&fgr), arg(&csv)]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        stderr(&out).starts_with(&format!("error: {expected}\nwrote the 1 events")),
+        "{}",
+        stderr(&out)
+    );
+
+    let out = run(
+        dir.path(),
+        "rep.yaml",
+        &replay_graph_native("crafted.fgr", "replayed.jsonl"),
+    );
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        stderr(&out).contains(&format!("error: node 'src': {expected}\n")),
+        "{}",
+        stderr(&out)
+    );
+}
+
+#[test]
+fn a_block_whose_events_go_back_or_start_before_the_last_block_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let (fgr, _, offset) = crafted_recording(dir.path(), 5_000, 5_000, &[0, 7, 3]);
+    let out = flowgrasp(&["info", arg(&fgr)]);
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(
+        stderr(&out),
+        format!(
+            "error: {}: byte offset {offset}: block 1: event 2: time goes back (3 µs after the base, event 1 was 7 µs after)\n",
+            fgr.display()
+        )
+    );
+    // A block time before the first block's, 1 000 µs.
+    let (fgr, _, offset) = crafted_recording(dir.path(), 500, 500, &[0, 1]);
+    let out = flowgrasp(&["info", arg(&fgr)]);
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(
+        stderr(&out),
+        format!(
+            "error: {}: byte offset {offset}: block 1: time 500 µs goes back from 1000 µs\n",
+            fgr.display()
+        )
+    );
+    // A later block time, but events before the first block's event at 1 000 µs.
+    let (fgr, first, offset) = crafted_recording(dir.path(), 2_000, 500, &[0, 1]);
+    let out = flowgrasp(&["info", arg(&fgr)]);
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(
+        stderr(&out),
+        format!(
+            "error: {}: byte offset {offset}: block 1: event time 500 µs goes back from 1000 µs (block at byte offset {first})\n",
+            fgr.display()
+        )
+    );
 }

@@ -46,8 +46,10 @@ proptest! {
     fn events_round_trip_block_for_block(batches in arb_batches()) {
         let header = Header::new("events", Some(Resolution::DAVIS346), 42);
         let mut writer = RecordingWriter::new(Vec::new(), "mem", &header).unwrap();
+        // Block times never go back: an empty batch keeps the time of the one before.
+        let mut time = 0;
         for b in &batches {
-            let time = b.first().map_or(0, |e| e.t);
+            time = b.first().map_or(time, |e| e.t);
             writer.write_payload(time, &Payload::Events(b.clone())).unwrap();
         }
         let bytes = writer.into_inner();

@@ -62,6 +62,28 @@ pub(crate) fn encode_json(time: u64, payload: &Payload, body: &mut Vec<u8>) -> R
     serde_json::to_writer(&mut *body, payload).map_err(|e| e.to_string())
 }
 
+/// Refuses event offsets that go back, or a base so late that `base + offset` wraps past
+/// u64::MAX: either would hand events out of time order to operators that need it.
+fn check_offsets(base: u64, dts: &[u8]) -> Result<(), String> {
+    let mut previous = 0u32;
+    for (i, dt) in dts.chunks_exact(4).enumerate() {
+        let dt = u32::from_le_bytes([dt[0], dt[1], dt[2], dt[3]]);
+        if dt < previous {
+            return Err(format!(
+                "event {i}: time goes back ({dt} µs after the base, event {} was {previous} µs after)",
+                i - 1
+            ));
+        }
+        previous = dt;
+    }
+    match base.checked_add(previous as u64) {
+        Some(_) => Ok(()),
+        None => Err(format!(
+            "base {base} µs + {previous} µs wraps past the largest timestamp"
+        )),
+    }
+}
+
 /// The time of an encoded body (0 for a body too short to hold one).
 pub(crate) fn time(body: &[u8]) -> u64 {
     body.get(1..9)
@@ -100,6 +122,7 @@ pub(crate) fn decode(body: &[u8], events: &mut Vec<Event>) -> Result<Decoded, St
             let (dts, rest) = rest.split_at(count * 4);
             let (xs, rest) = rest.split_at(count * 2);
             let (ys, bits) = rest.split_at(count * 2);
+            check_offsets(base, dts)?;
             let old = events.len();
             events.resize(old + count, Event::default());
             let out = &mut events[old..];

@@ -33,6 +33,10 @@ pub struct RecordingReader<R: Read> {
     recent_blocks: Vec<(u64, u64)>,
     end: Option<RecordingEnd>,
     body: Vec<u8>,
+    /// The last block's time: block times never go back.
+    last_time: Option<u64>,
+    /// The last event read, and the offset of its block.
+    last_event: Option<(u64, u64)>,
 }
 
 impl RecordingReader<BufReader<File>> {
@@ -59,6 +63,8 @@ impl<R: Read> RecordingReader<R> {
             recent_blocks: Vec::new(),
             end: None,
             body: Vec::new(),
+            last_time: None,
+            last_event: None,
         })
     }
 
@@ -133,6 +139,21 @@ impl<R: Read> RecordingReader<R> {
                 self.name, self.blocks
             ))
         })?;
+        let time = match &decoded {
+            Decoded::Events { time } | Decoded::Json { time, .. } => *time,
+        };
+        if let Some(last) = self.last_time.filter(|&last| time < last) {
+            events.truncate(before);
+            return Err(OpError::new(format!(
+                "{}: byte offset {start}: block {}: time {time} µs goes back from {last} µs",
+                self.name, self.blocks
+            )));
+        }
+        if let Err(e) = self.check_event_order(start, &events[before..]) {
+            events.truncate(before);
+            return Err(e);
+        }
+        self.last_time = Some(time);
         self.offset += 8 + len as u64;
         self.blocks += 1;
         match decoded {
@@ -160,6 +181,24 @@ impl<R: Read> RecordingReader<R> {
             self.blocks
         );
         None
+    }
+}
+
+impl<R: Read> RecordingReader<R> {
+    /// An events block must not start before the previous events block's last event (within
+    /// a block, `block::decode` checks): one stream of events is in time order.
+    fn check_event_order(&mut self, start: u64, block: &[Event]) -> Result<(), OpError> {
+        let (Some(first), Some(last)) = (block.first(), block.last()) else {
+            return Ok(());
+        };
+        if let Some((previous, at)) = self.last_event.filter(|(t, _)| first.t < *t) {
+            return Err(OpError::new(format!(
+                "{}: byte offset {start}: block {}: event time {} µs goes back from {previous} µs (block at byte offset {at})",
+                self.name, self.blocks, first.t
+            )));
+        }
+        self.last_event = Some((last.t, start));
+        Ok(())
     }
 }
 

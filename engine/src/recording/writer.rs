@@ -39,6 +39,8 @@ pub struct RecordingWriter<W: Write> {
     /// before the first block, which is flushed at once).
     unflushed: u64,
     flushed_at: Option<u64>,
+    /// The last event written: events never go back (readers refuse them).
+    last_event_t: Option<u64>,
 }
 
 /// How many leading events (at least one, at most `MAX_BLOCK_EVENTS`) go in one block with
@@ -85,6 +87,7 @@ impl<W: Write> RecordingWriter<W> {
             flush: FlushPolicy::default(),
             unflushed: 0,
             flushed_at: None,
+            last_event_t: None,
         })
     }
 
@@ -101,6 +104,21 @@ impl<W: Write> RecordingWriter<W> {
     /// Writes events, split into blocks that keep every `t - base` within u32. Each block is
     /// stamped with `time`, or with its first event's time when `time` is `None`.
     fn write_events_at(&mut self, time: Option<u64>, events: &[Event]) -> Result<(), OpError> {
+        // Readers refuse events that go back: do not write any.
+        let mut previous = self.last_event_t;
+        for e in events {
+            if previous.is_some_and(|p| e.t < p) {
+                return Err(OpError::new(format!(
+                    "{}: byte offset {}: event time {} µs goes back from {} µs",
+                    self.name,
+                    self.offset,
+                    e.t,
+                    previous.unwrap_or(0)
+                )));
+            }
+            previous = Some(e.t);
+        }
+        self.last_event_t = previous;
         if let (true, Some(time)) = (events.is_empty(), time) {
             // An empty batch is still a record (an empty window): keep it.
             self.body.clear();
