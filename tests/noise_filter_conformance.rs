@@ -1,15 +1,16 @@
 //! Conformance of `noise.background_activity` with dv-processing 2.0.4's
-//! `BackgroundActivityNoiseFilter` on a real recording: the shared ROS 1 bag (EVT 3.0,
-//! 640x480, Apache-2.0, from ros-event-camera/event_camera_py) filtered with duration
-//! 2000 us keeps 96 224 events, whose lines `t,x,y,p\n` hash to the sha256 stated in
-//! shared/data/events/README.md.
+//! `BackgroundActivityNoiseFilter` on a real recording: the ROS 1 bag of the repository's
+//! fixtures (EVT 3.0, 640x480, Apache-2.0, from ros-event-camera/event_camera_py, see
+//! plugins/formats/tests/data/NOTICE) filtered with duration 2000 us keeps 96 224 events,
+//! whose lines `t,x,y,p\n` hash to the sha256 stated in shared/data/events/README.md.
 
 use flowgrasp::engine::{Event, Resolution};
 use flowgrasp::operators::noise_background_activity::BackgroundActivityFilter;
 use sha2::{Digest, Sha256};
 use std::path::Path;
 
-const BAG: &str = "../shared/data/events/evt3_640x480_ros1.bag";
+/// The repository's copy, so the check runs on a plain clone.
+const BAG: &str = "plugins/formats/tests/data/evt3_640x480_ros1.bag";
 const KEPT: usize = 96_224;
 const KEPT_SHA256: &str = "cf76989f53edea73dbe00f971a3158f3d694e1fe054d85cdb6490218df1c1bf3";
 const DECODED: usize = 343_474;
@@ -29,10 +30,6 @@ fn lines_sha256(events: &[Event]) -> String {
 #[test]
 fn background_activity_filter_matches_dv_processing_on_the_real_bag() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(BAG);
-    if !path.exists() {
-        eprintln!("skipped: {} is not here", path.display());
-        return;
-    }
     let mut reader = flowgrasp::formats::open(&path).expect("the bag opens");
     let mut events = Vec::new();
     while reader.read(&mut events, 1 << 16).expect("the bag decodes") {}
