@@ -56,11 +56,19 @@ impl Server {
         let dir = tempfile::tempdir().expect("temp dir");
         let base_arg = base.to_string();
         let mut args = vec![
-            "sim", "serve", "--ports-base", &base_arg, "--duration-s", SERVE_LIMIT_S,
+            "sim",
+            "serve",
+            "--ports-base",
+            &base_arg,
+            "--duration-s",
+            SERVE_LIMIT_S,
         ];
         let report = dir.path().join("report.json");
         let trace = dir.path().join("trace.csv");
-        let (report_s, trace_s) = (report.to_string_lossy().into_owned(), trace.to_string_lossy().into_owned());
+        let (report_s, trace_s) = (
+            report.to_string_lossy().into_owned(),
+            trace.to_string_lossy().into_owned(),
+        );
         args.extend(["--report", &report_s, "--trace", &trace_s]);
         args.extend(extra);
         let mut child = Command::new(env!("CARGO_BIN_EXE_flowgrasp"))
@@ -88,7 +96,13 @@ impl Server {
                     let ready = line.starts_with("serve: listening");
                     log.push(line);
                     if ready {
-                        return Ok(Server { child, base, dir, stderr: rx, log });
+                        return Ok(Server {
+                            child,
+                            base,
+                            dir,
+                            stderr: rx,
+                            log,
+                        });
                     }
                 }
                 Err(_) => {
@@ -126,7 +140,10 @@ impl Server {
             if let Some(status) = self.child.try_wait().expect("wait") {
                 break status;
             }
-            assert!(Instant::now() < deadline, "the server did not stop after shutdown");
+            assert!(
+                Instant::now() < deadline,
+                "the server did not stop after shutdown"
+            );
             std::thread::sleep(Duration::from_millis(20));
         };
         // The rest of the log (the reader thread ends with the process).
@@ -138,7 +155,12 @@ impl Server {
         )
         .expect("report JSON");
         let trace = Trace::read(&self.dir.path().join("trace.csv"));
-        Finished { code: status.code(), report, trace, log: std::mem::take(&mut self.log) }
+        Finished {
+            code: status.code(),
+            report,
+            trace,
+            log: std::mem::take(&mut self.log),
+        }
     }
 }
 
@@ -176,7 +198,11 @@ impl Trace {
             .map(|l| {
                 let v: Vec<f64> = l.split(',').map(|x| x.parse().expect("number")).collect();
                 assert_eq!(v.len(), 13, "{l}");
-                (v[0] as u64, std::array::from_fn(|i| v[1 + i]), std::array::from_fn(|i| v[7 + i]))
+                (
+                    v[0] as u64,
+                    std::array::from_fn(|i| v[1 + i]),
+                    std::array::from_fn(|i| v[7 + i]),
+                )
             })
             .collect();
         Trace { rows }
@@ -184,7 +210,10 @@ impl Trace {
 
     /// The row of time `t_us`.
     pub fn at(&self, t_us: u64) -> Option<&(u64, [f64; 6], [f64; 6])> {
-        self.rows.binary_search_by_key(&t_us, |r| r.0).ok().map(|i| &self.rows[i])
+        self.rows
+            .binary_search_by_key(&t_us, |r| r.0)
+            .ok()
+            .map(|i| &self.rows[i])
     }
 }
 
@@ -197,8 +226,13 @@ pub struct LineClient {
 impl LineClient {
     pub fn connect(port: u16) -> LineClient {
         let stream = TcpStream::connect(("127.0.0.1", port)).expect("connect");
-        stream.set_read_timeout(Some(Duration::from_secs(5))).expect("timeout");
-        LineClient { writer: stream.try_clone().expect("clone"), reader: BufReader::new(stream) }
+        stream
+            .set_read_timeout(Some(Duration::from_secs(5)))
+            .expect("timeout");
+        LineClient {
+            writer: stream.try_clone().expect("clone"),
+            reader: BufReader::new(stream),
+        }
     }
 
     /// Connects to the dashboard and checks the greeting.
@@ -234,8 +268,14 @@ pub struct RtdeClient {
 impl RtdeClient {
     pub fn connect(port: u16) -> RtdeClient {
         let stream = TcpStream::connect(("127.0.0.1", port)).expect("connect rtde");
-        stream.set_read_timeout(Some(Duration::from_secs(5))).expect("timeout");
-        RtdeClient { stream, decoder: FrameDecoder::default(), version: 1 }
+        stream
+            .set_read_timeout(Some(Duration::from_secs(5)))
+            .expect("timeout");
+        RtdeClient {
+            stream,
+            decoder: FrameDecoder::default(),
+            version: 1,
+        }
     }
 
     pub fn raw(&mut self, bytes: &[u8]) {
@@ -272,7 +312,10 @@ impl RtdeClient {
 
     pub fn negotiate(&mut self) {
         self.request(&ClientRequest::RequestProtocolVersion(2));
-        assert_eq!(self.reply(), ControllerReply::ProtocolVersion { accepted: true });
+        assert_eq!(
+            self.reply(),
+            ControllerReply::ProtocolVersion { accepted: true }
+        );
         self.version = 2;
     }
 

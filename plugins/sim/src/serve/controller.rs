@@ -261,9 +261,14 @@ impl Controller {
         let Ok(Plan::Idle { wait, message }) = arm else {
             self.stats.commands += 1;
             let blocked = match (&self.stop_reason, self.robot_mode) {
-                (Some(reason), _) => Some(format!("protective stop until 'unlock protective stop' ({reason})")),
+                (Some(reason), _) => Some(format!(
+                    "protective stop until 'unlock protective stop' ({reason})"
+                )),
                 (None, RobotMode::Running) => None,
-                (None, mode) => Some(format!("robot mode {}: power on and release the brakes first", mode.name())),
+                (None, mode) => Some(format!(
+                    "robot mode {}: power on and release the brakes first",
+                    mode.name()
+                )),
             };
             if let Some(reason) = blocked {
                 self.refused(now, &reason);
@@ -272,10 +277,14 @@ impl Controller {
             }
             let refusal = match arm {
                 Err(reason) => Some(reason),
-                Ok(Plan::Arm { command, wait }) => match self.world.apply(&WorldCommand::Arm { t: now, command }) {
-                    None => return Ok(wait),
-                    Some(record) => Some(record.0["reason"].as_str().unwrap_or("refused").to_owned()),
-                },
+                Ok(Plan::Arm { command, wait }) => {
+                    match self.world.apply(&WorldCommand::Arm { t: now, command }) {
+                        None => return Ok(wait),
+                        Some(record) => {
+                            Some(record.0["reason"].as_str().unwrap_or("refused").to_owned())
+                        }
+                    }
+                }
                 Ok(Plan::Idle { .. }) => None,
             };
             let reason = refusal.unwrap_or_default();

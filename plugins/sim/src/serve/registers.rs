@@ -141,10 +141,17 @@ mod tests {
         );
         assert_eq!(r.read("input_bit_register_64"), Some(Value::Bool(true)));
         assert_eq!(r.read("input_bit_registers0_to_31"), Some(Value::Uint32(5)));
+        // Bit 64 is past the 32..63 word.
         assert_eq!(
             r.read("input_bit_registers32_to_63"),
-            Some(Value::Uint32(1))
+            Some(Value::Uint32(0))
         );
+        assert!(r.write("input_bit_registers32_to_63", &Value::Uint32(1 << 31)));
+        assert_eq!(
+            r.read("input_bit_registers32_to_63"),
+            Some(Value::Uint32(1 << 31))
+        );
+        assert_eq!(r.read("input_bit_register_64"), Some(Value::Bool(true)));
         r.output_int[1] = 2;
         assert_eq!(r.read("output_int_register_1"), Some(Value::Int32(2)));
         assert_eq!(r.read("output_double_register_0"), Some(Value::Double(0.0)));

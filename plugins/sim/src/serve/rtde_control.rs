@@ -80,8 +80,14 @@ impl RtdeControl {
         let d = &registers.input_double;
         // An asynchronous move is done for the client at once; the arm goes on.
         let asynchronous = registers.input_int[1] == 1;
-        let blocking = |motion: Motion| Action::Motion { motion, blocking: true };
-        let continuous = |motion: Motion| Action::Motion { motion, blocking: false };
+        let blocking = |motion: Motion| Action::Motion {
+            motion,
+            blocking: true,
+        };
+        let continuous = |motion: Motion| Action::Motion {
+            motion,
+            blocking: false,
+        };
         let action = match cmd {
             code::MOVEJ | code::MOVEJ_IK | code::MOVEL | code::MOVEL_FK => {
                 let (v, a) = (d[6], d[7]);
@@ -90,13 +96,33 @@ impl RtdeControl {
                     _ => Target::Pose(six(d, 0)),
                 };
                 blocking(if matches!(cmd, code::MOVEJ | code::MOVEJ_IK) {
-                    Motion::MoveJ { target, a, v, t: 0.0, r: 0.0 }
+                    Motion::MoveJ {
+                        target,
+                        a,
+                        v,
+                        t: 0.0,
+                        r: 0.0,
+                    }
                 } else {
-                    Motion::MoveL { target, a, v, t: 0.0, r: 0.0 }
+                    Motion::MoveL {
+                        target,
+                        a,
+                        v,
+                        t: 0.0,
+                        r: 0.0,
+                    }
                 })
             }
-            code::SPEEDL => continuous(Motion::SpeedL { xd: six(d, 0), a: d[6], t: d[7] }),
-            code::SPEEDJ => continuous(Motion::SpeedJ { qd: six(d, 0), a: d[6], t: d[7] }),
+            code::SPEEDL => continuous(Motion::SpeedL {
+                xd: six(d, 0),
+                a: d[6],
+                t: d[7],
+            }),
+            code::SPEEDJ => continuous(Motion::SpeedJ {
+                qd: six(d, 0),
+                a: d[6],
+                t: d[7],
+            }),
             code::SERVOJ => continuous(Motion::ServoJ {
                 q: six(d, 0),
                 v: d[6],
@@ -172,7 +198,10 @@ mod tests {
         let mut c = RtdeControl::start(&mut r);
         r.input_int[..2].copy_from_slice(&[3, 1]);
         r.input_double[6..8].copy_from_slice(&[0.25, 1.2]);
-        assert!(matches!(c.command(&mut r), Action::Motion { blocking: true, .. }));
+        assert!(matches!(
+            c.command(&mut r),
+            Action::Motion { blocking: true, .. }
+        ));
         assert_eq!(r.output_int[0], DONE);
         c.tick(&mut r, true);
         assert_eq!(r.output_int[0], DONE);
