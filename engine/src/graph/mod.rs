@@ -4,9 +4,11 @@
 mod check;
 mod diag;
 mod hash;
+pub mod limits;
 mod model;
 mod overrides;
 mod parse;
+mod yaml;
 
 pub use diag::{Diagnostic, Diagnostics, Location, Pos};
 pub use hash::fnv1a;
@@ -48,10 +50,12 @@ impl ValidatedGraph {
     }
 }
 
-/// Parses YAML text into JSON the way graph parameters are read (for the CLI's other YAML
-/// files, such as experiment sets).
+pub use yaml::{YamlProblem, read_file as read_yaml_file};
+
+/// Parses YAML text into JSON the way graph files are read, within the same limits (for the
+/// other YAML files: scene files, experiment sets). Errors are `LINE:COL: MESSAGE`.
 pub fn yaml_to_json(text: &str) -> Result<serde_json::Value, String> {
-    parse::parse_override_value(text)
+    parse::text_to_json(text).map_err(|p| p.to_string())
 }
 
 /// Parses and checks graph text. `file` names it in diagnostics; relative paths in
@@ -81,7 +85,7 @@ pub fn load(
     overrides: &[String],
 ) -> Result<ValidatedGraph, Diagnostics> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| {
+    let text = yaml::read_file(path).map_err(|e| {
         let mut diags = Diagnostics::new(&file);
         diags.list.push(Diagnostic {
             location: Location::File {

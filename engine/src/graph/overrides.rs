@@ -2,7 +2,7 @@
 
 use super::diag::Diagnostics;
 use super::model::{GraphFile, ParamDecl};
-use super::parse::parse_override_value;
+use super::parse::text_to_json;
 use crate::registry::nearest_name;
 
 /// Applies each override; problems (malformed argument, unknown node, bad value) are
@@ -17,19 +17,20 @@ pub fn apply(file: &mut GraphFile, overrides: &[String], diags: &mut Diagnostics
             diags.on_override(arg, "expected NODE.PARAM=VALUE");
             continue;
         };
-        let value = match parse_override_value(text) {
-            Ok(value) => value,
-            Err(e) => {
-                diags.on_override(arg, format!("value: {e}"));
-                continue;
-            }
-        };
         let Some(node) = file.nodes.iter_mut().find(|n| n.id == node_id) else {
             let near = nearest_name(node_id, file.nodes.iter().map(|n| n.id.as_str()))
                 .map(|n| format!(" (did you mean '{n}'?)"))
                 .unwrap_or_default();
             diags.on_override(arg, format!("unknown node '{node_id}'{near}"));
             continue;
+        };
+        let value = match text_to_json(text) {
+            Ok(value) => value,
+            Err(problem) => {
+                let message = format!("node '{node_id}': parameter '{key}': {}", problem.message);
+                diags.on_override(arg, message);
+                continue;
+            }
         };
         let decl = ParamDecl {
             key: key.to_owned(),

@@ -4,8 +4,10 @@
 //! can point at the exact key or value.
 
 use super::diag::{Diagnostics, Pos};
+use super::limits::MAX_GRAPH_NODES;
+use super::yaml::YamlProblem;
 use super::model::{GraphFile, InputDecl, NodeDecl, ParamDecl};
-use saphyr::{LoadableYamlNode, MarkedYaml, Scalar, YamlData};
+use saphyr::{MarkedYaml, Scalar, YamlData};
 
 const TOP_KEYS: &[&str] = &["version", "name", "nodes"];
 const NODE_KEYS: &[&str] = &["id", "op", "params", "inputs"];
@@ -20,17 +22,10 @@ fn pos(node: &MarkedYaml) -> Pos {
 /// Parses a graph file. Structural problems are added to `diags`; what could be read is
 /// returned so that later checks can report their problems too.
 pub fn parse(text: &str, diags: &mut Diagnostics) -> GraphFile {
-    let docs = match MarkedYaml::load_from_str(text) {
-        Ok(docs) => docs,
-        Err(e) => {
-            let m = e.marker();
-            diags.at(
-                Pos {
-                    line: m.line(),
-                    col: m.col() + 1,
-                },
-                format!("YAML syntax: {}", e.info()),
-            );
+    let (docs, duplicates) = match super::yaml::load(text) {
+        Ok(loaded) => (loaded.docs, loaded.duplicates),
+        Err(problem) => {
+            diags.at(problem.pos, problem.message);
             return GraphFile::default();
         }
     };
@@ -41,6 +36,9 @@ pub fn parse(text: &str, diags: &mut Diagnostics) -> GraphFile {
         );
         return GraphFile::default();
     };
+    for problem in duplicates {
+        diags.at(problem.pos, in_node(root, problem.pos, &problem.message));
+    }
     let mut graph = GraphFile::default();
     let YamlData::Mapping(top) = &root.data else {
         diags.at(
@@ -73,6 +71,12 @@ pub fn parse(text: &str, diags: &mut Diagnostics) -> GraphFile {
             Some("nodes") => {
                 saw_nodes = true;
                 match &value.data {
+                    YamlData::Sequence(items) if items.len() > MAX_GRAPH_NODES => diags.at(
+                        pos(&items[MAX_GRAPH_NODES]),
+                        format!(
+                            "more than {MAX_GRAPH_NODES} nodes: refused (see the limits in docs/graph-files.md)"
+                        ),
+                    ),
                     YamlData::Sequence(items) => {
                         graph.nodes = items
                             .iter()
@@ -94,6 +98,33 @@ pub fn parse(text: &str, diags: &mut Diagnostics) -> GraphFile {
         diags.at(pos(root), "missing 'nodes'");
     }
     graph
+}
+
+/// `message`, prefixed with the node whose text holds `at` (for problems the YAML reader
+/// finds before the nodes are read).
+fn in_node(root: &MarkedYaml, at: Pos, message: &str) -> String {
+    let inside = |node: &MarkedYaml| {
+        let (start, end) = (pos(node), (node.span.end.line(), node.span.end.col() + 1));
+        (start.line, start.col) <= (at.line, at.col) && (at.line, at.col) < end
+    };
+    let node = match &root.data {
+        YamlData::Mapping(top) => top.iter().find_map(|(k, v)| match (key_str(k), &v.data) {
+            (Some("nodes"), YamlData::Sequence(items)) => items.iter().find(|n| inside(n)),
+            _ => None,
+        }),
+        _ => None,
+    };
+    let id = node.and_then(|n| match &n.data {
+        YamlData::Mapping(map) => map
+            .iter()
+            .find(|(k, _)| key_str(k) == Some("id"))
+            .and_then(|(_, v)| scalar_string(v)),
+        _ => None,
+    });
+    match id {
+        Some(id) => format!("node '{id}': {message}"),
+        None => message.to_owned(),
+    }
 }
 
 fn unknown_key(key: &str, known: &[&str], what: &str) -> String {
@@ -189,7 +220,10 @@ fn parse_params(id: &str, value: &MarkedYaml, diags: &mut Diagnostics) -> Vec<Pa
                 value_pos: pos(v),
                 from_override: None,
             }),
-            Err(what) => diags.at(pos(v), format!("node '{id}': parameter '{name}': {what}")),
+            Err(problem) => diags.at(
+                problem.pos,
+                format!("node '{id}': parameter '{name}': {}", problem.message),
+            ),
         }
     }
     out
@@ -260,16 +294,21 @@ fn show(value: &MarkedYaml) -> String {
         .unwrap_or_else(|_| "(complex value)".into())
 }
 
-/// Converts a YAML value to JSON; parameters are JSON values for the operators.
-pub(crate) fn to_json(value: &MarkedYaml) -> Result<serde_json::Value, String> {
+/// Converts a YAML value to JSON; parameters are JSON values for the operators. An error
+/// says where (the offending value) and what.
+pub(crate) fn to_json(value: &MarkedYaml) -> Result<serde_json::Value, YamlProblem> {
     use serde_json::Value;
+    let problem = |at: &MarkedYaml, message: &str| YamlProblem {
+        pos: pos(at),
+        message: message.to_owned(),
+    };
     Ok(match &value.data {
         YamlData::Value(Scalar::Null) => Value::Null,
         YamlData::Value(Scalar::Boolean(b)) => Value::Bool(*b),
         YamlData::Value(Scalar::Integer(i)) => Value::from(*i),
         YamlData::Value(Scalar::FloatingPoint(f)) => serde_json::Number::from_f64(f.into_inner())
             .map(Value::Number)
-            .ok_or("numbers must be finite")?,
+            .ok_or_else(|| problem(value, "numbers must be finite"))?,
         YamlData::Value(Scalar::String(s)) => Value::String(s.to_string()),
         YamlData::Sequence(items) => {
             Value::Array(items.iter().map(to_json).collect::<Result<_, _>>()?)
@@ -277,22 +316,22 @@ pub(crate) fn to_json(value: &MarkedYaml) -> Result<serde_json::Value, String> {
         YamlData::Mapping(map) => {
             let mut out = serde_json::Map::new();
             for (k, v) in map.iter() {
-                let key = key_str(k).ok_or("mapping keys must be strings")?;
+                let key = key_str(k).ok_or_else(|| problem(k, "mapping keys must be strings"))?;
                 out.insert(key.to_owned(), to_json(v)?);
             }
             Value::Object(out)
         }
         YamlData::Tagged(_, inner) => to_json(inner)?,
         YamlData::Representation(text, ..) => Value::String(text.to_string()),
-        YamlData::Alias(_) => return Err("aliases are not supported".into()),
-        YamlData::BadValue => return Err("unreadable value".into()),
+        YamlData::Alias(_) => return Err(problem(value, "aliases are not supported")),
+        YamlData::BadValue => return Err(problem(value, "unreadable value (an unknown alias?)")),
     })
 }
 
-/// Parses the value of a `--set` override as a YAML scalar or flow value (`2000`, `true`,
-/// `[1, 2]`, `text`); also any YAML document (`yaml_to_json`).
-pub(crate) fn parse_override_value(text: &str) -> Result<serde_json::Value, String> {
-    let docs = MarkedYaml::load_from_str(text).map_err(|e| format!("YAML syntax: {}", e.info()))?;
+/// Parses a YAML text (the first document) into JSON, refusing every problem; an empty text
+/// is null.
+pub(crate) fn text_to_json(text: &str) -> Result<serde_json::Value, YamlProblem> {
+    let docs = super::yaml::load_strict(text)?;
     match docs.first() {
         Some(doc) => to_json(doc),
         None => Ok(serde_json::Value::Null),

@@ -1,0 +1,51 @@
+//! Graph, scene and experiment files go through one guarded YAML reader: alias bombs,
+//! duplicate keys, oversized files and NUL bytes are refused with FILE:LINE:COL and exit 2.
+
+mod common;
+use common::*;
+use std::time::Instant;
+
+/// "Billion laughs": each level lists ten aliases of the one before (10^levels leaves).
+fn laughs(levels: usize) -> String {
+    let mut text = "l0: &l0 [x, x, x, x, x, x, x, x, x, x]\n".to_owned();
+    for i in 1..levels {
+        let refs = vec![format!("*l{}", i - 1); 10].join(", ");
+        text += &format!("l{i}: &l{i} [{refs}]\n");
+    }
+    text
+}
+
+const BOMB: &str =
+    "aliases expand to more than 100000 nodes: refused (see the limits in docs/graph-files.md)";
+
+#[test]
+fn an_alias_bomb_graph_is_refused_by_check_and_run_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = format!("version: 1\nname: bomb\n{}nodes: []\n", laughs(9));
+    let g = write(dir.path(), "bomb.yaml", &text);
+    for command in ["check", "run"] {
+        let started = Instant::now();
+        let out = flowgrasp(&[command, arg(&g)]);
+        let took = started.elapsed();
+        assert_eq!(out.status.code(), Some(2), "{command}: {}", stderr(&out));
+        // Line 7 is level 4; its eighth alias (column 45) passes the limit.
+        assert_eq!(stderr(&out), format!("{}:7:45: error: {BOMB}\n", arg(&g)));
+        assert!(took.as_secs_f64() < 1.0, "{command} took {took:?}");
+    }
+}
+
+#[test]
+fn an_alias_bomb_scene_is_refused_by_sim_record() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = write(dir.path(), "bomb.yaml", &format!("name: bomb\n{}", laughs(9)));
+    let rec = dir.path().join("out.fgr");
+    let started = Instant::now();
+    let out = flowgrasp(&["sim", "record", "--scene", arg(&scene), "--out", arg(&rec)]);
+    assert!(started.elapsed().as_secs_f64() < 1.0, "{:?}", started.elapsed());
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert_eq!(
+        stderr(&out),
+        format!("error: scene file {}: 6:45: {BOMB}\n", arg(&scene))
+    );
+    assert!(!rec.exists());
+}
