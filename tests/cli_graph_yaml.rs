@@ -49,3 +49,44 @@ fn an_alias_bomb_scene_is_refused_by_sim_record() {
     );
     assert!(!rec.exists());
 }
+
+#[test]
+fn a_parameter_given_twice_is_refused_naming_both() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "a.txt", "0.000001 1 2 1\n");
+    let g = write(
+        dir.path(),
+        "g.yaml",
+        "version: 1\nname: dup\nnodes:\n  - id: replay\n    op: replay.text\n    params: { path: a.txt, speed: 0,\n              path: b.txt }\n  - id: n\n    op: sink.count\n    inputs: { in: replay.events }\n",
+    );
+    for command in ["check", "run"] {
+        let out = flowgrasp(&[command, arg(&g)]);
+        assert_eq!(out.status.code(), Some(2), "{command}");
+        assert_eq!(
+            stderr(&out),
+            format!(
+                "{}:7:15: error: node 'replay': duplicate key 'path' (first at line 6)\n",
+                arg(&g)
+            )
+        );
+    }
+}
+
+#[test]
+fn a_second_nodes_list_is_refused_naming_the_first() {
+    let dir = tempfile::tempdir().unwrap();
+    let g = write(
+        dir.path(),
+        "g.yaml",
+        "version: 1\nname: dup\nnodes:\n  - id: a\n    op: sink.count\n    inputs: { in: b.events }\nname: again\nnodes: []\n",
+    );
+    let out = flowgrasp(&["check", arg(&g)]);
+    assert_eq!(out.status.code(), Some(2));
+    let f = arg(&g);
+    assert_eq!(
+        stderr(&out),
+        format!(
+            "{f}:7:1: error: duplicate key 'name' (first at line 2)\n{f}:8:1: error: duplicate key 'nodes' (first at line 3)\n"
+        )
+    );
+}

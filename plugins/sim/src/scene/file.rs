@@ -60,4 +60,22 @@ mod tests {
             parse_scene("objects:\n  - { shape: sphere, size: [0.1, 0.1, 0.1] }\n").unwrap_err();
         assert!(err.contains("sphere"), "{err}");
     }
+
+    #[test]
+    fn scene_files_are_read_within_the_yaml_limits() {
+        assert_eq!(
+            parse_scene("name: a\nobjects: []\nname: b\n").unwrap_err(),
+            "3:1: duplicate key 'name' (first at line 1)"
+        );
+        assert_eq!(
+            parse_scene("name: a\nobjects: [\0]\n").unwrap_err(),
+            "2:11: character U+0000 (NUL) at byte offset 18 is not allowed in YAML"
+        );
+        let dir = tempfile::tempdir().expect("temp dir");
+        let err = load_scene_file(dir.path()).unwrap_err();
+        assert_eq!(
+            err,
+            format!("scene file {}: cannot read: it is a folder", dir.path().display())
+        );
+    }
 }
