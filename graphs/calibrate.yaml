@@ -1,7 +1,8 @@
 # Hand-eye calibration scan (run by `flowgrasp calibrate`, which sets the start pose and the
-# sinks' paths for each scan): the model-based perception of graphs/model_based.yaml on the
-# `fixture` scene, one box standing at a known place. The cell's mounting errors are those of
-# the grasping graphs: the calibration is what recovers them.
+# sinks' paths for each scan; run directly, the sinks write beside this file): the
+# model-based perception of graphs/model_based.yaml on the `fixture` scene, one box standing
+# at a known place. The cell's mounting errors are those of the grasping graphs: the
+# calibration is what recovers them.
 version: 1
 name: calibrate
 nodes:
@@ -52,12 +53,12 @@ nodes:
   - id: estimates
     op: sink.jsonl
     inputs: { in: register.objects }
-    params: { path: out/calibration/estimates.jsonl }
+    params: { path: calibration_estimates.jsonl }
   - id: states
     op: sink.jsonl
     inputs: { in: cell.robot_state }
-    params: { path: out/calibration/states.jsonl }
+    params: { path: calibration_states.jsonl }
   - id: camera
     op: sink.jsonl
     inputs: { in: cell.camera }
-    params: { path: out/calibration/camera.jsonl }
+    params: { path: calibration_camera.jsonl }

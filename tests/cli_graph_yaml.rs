@@ -37,15 +37,26 @@ fn an_alias_bomb_graph_is_refused_by_check_and_run_at_once() {
 #[test]
 fn an_alias_bomb_scene_is_refused_by_sim_record() {
     let dir = tempfile::tempdir().unwrap();
-    let scene = write(dir.path(), "bomb.yaml", &format!("name: bomb\n{}", laughs(9)));
+    let scene = write(
+        dir.path(),
+        "bomb.yaml",
+        &format!("name: bomb\n{}", laughs(9)),
+    );
     let rec = dir.path().join("out.fgr");
     let started = Instant::now();
     let out = flowgrasp(&["sim", "record", "--scene", arg(&scene), "--out", arg(&rec)]);
-    assert!(started.elapsed().as_secs_f64() < 1.0, "{:?}", started.elapsed());
+    assert!(
+        started.elapsed().as_secs_f64() < 1.0,
+        "{:?}",
+        started.elapsed()
+    );
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     assert_eq!(
         stderr(&out),
-        format!("error: scene file {}: 6:45: {BOMB}\n", arg(&scene))
+        format!(
+            "error: --scene is not usable: scene file {}: 6:45: {BOMB}\n",
+            arg(&scene)
+        )
     );
     assert!(!rec.exists());
 }
@@ -54,6 +65,7 @@ fn an_alias_bomb_scene_is_refused_by_sim_record() {
 fn a_parameter_given_twice_is_refused_naming_both() {
     let dir = tempfile::tempdir().unwrap();
     write(dir.path(), "a.txt", "0.000001 1 2 1\n");
+    write(dir.path(), "b.txt", "0.000001 1 2 1\n");
     let g = write(
         dir.path(),
         "g.yaml",

@@ -7,6 +7,7 @@ mod error;
 pub mod event;
 pub mod graph;
 pub mod operator;
+pub mod param_rules;
 pub mod payload;
 pub mod plugin;
 pub mod recording;

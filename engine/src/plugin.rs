@@ -65,7 +65,7 @@ impl BuildContext {
     /// Deserialises the parameters into the operator's typed params struct.
     pub fn params<P: DeserializeOwned>(&self) -> Result<P, OpError> {
         serde_json::from_value(serde_json::Value::Object(self.params.clone()))
-            .map_err(|e| OpError::new(format!("node '{}': parameters: {e}", self.node)))
+            .map_err(|e| OpError::new(format!("parameters: {e}")))
     }
 
     pub fn resolve(&self, path: impl AsRef<Path>) -> PathBuf {

@@ -3,6 +3,7 @@
 
 use crate::OpError;
 use crate::operator::{Operator, Source};
+pub use crate::param_rules::{ParamProblem, PathRole, Validator};
 use crate::payload::PortKind;
 use crate::plugin::BuildContext;
 use std::sync::Arc;
@@ -100,6 +101,8 @@ pub struct ParamSpec {
     pub doc: &'static str,
     pub min: Option<f64>,
     pub max: Option<f64>,
+    /// What a `Path` parameter names, tested by the checker.
+    pub role: Option<PathRole>,
 }
 
 impl ParamSpec {
@@ -116,6 +119,7 @@ impl ParamSpec {
             doc,
             min: None,
             max: None,
+            role: None,
         }
     }
     pub const fn bool(name: &'static str, default: bool, doc: &'static str) -> Self {
@@ -143,8 +147,13 @@ impl ParamSpec {
             doc,
         )
     }
-    pub const fn path(name: &'static str, doc: &'static str) -> Self {
-        Self::new(name, ParamType::Path, ParamDefault::Required, doc)
+    /// A required path; the checker tests that it fits `role`.
+    pub const fn path(name: &'static str, role: PathRole, doc: &'static str) -> Self {
+        Self::new(name, ParamType::Path, ParamDefault::Required, doc).role(role)
+    }
+    pub const fn role(mut self, role: PathRole) -> Self {
+        self.role = Some(role);
+        self
     }
     /// Inclusive range of allowed values (numbers; for lists, every element).
     pub const fn range(mut self, min: f64, max: f64) -> Self {
@@ -221,6 +230,8 @@ pub struct OperatorSpec {
     pub delivery: Delivery,
     pub constructor: Constructor,
     pub output_kinds: Option<OutputKinds>,
+    /// Rules over the parameters that the checker applies before any run.
+    pub validator: Option<Validator>,
 }
 
 impl OperatorSpec {
@@ -240,6 +251,7 @@ impl OperatorSpec {
             delivery: Delivery::Arrival,
             constructor: Constructor::Operator(Arc::new(build)),
             output_kinds: None,
+            validator: None,
         }
     }
 
@@ -289,6 +301,16 @@ impl OperatorSpec {
         + 'static,
     ) -> Self {
         self.output_kinds = Some(Arc::new(f));
+        self
+    }
+
+    /// Rules over the typed params struct `P`, checked before any run (see
+    /// [`crate::param_rules`]); the constructor may call the same function.
+    pub fn validate<P: serde::de::DeserializeOwned>(
+        mut self,
+        rules: impl Fn(&P, &std::path::Path) -> Vec<ParamProblem> + Send + Sync + 'static,
+    ) -> Self {
+        self.validator = Some(crate::param_rules::typed(rules));
         self
     }
 

@@ -5,7 +5,7 @@
 //! each pixel shown while its latest event is younger than `decay_us`.
 
 use flowgrasp_engine::payload::{Cluster, Record};
-use flowgrasp_engine::spec::{Exchange, OperatorSpec, ParamSpec, PortSpec};
+use flowgrasp_engine::spec::{Exchange, OperatorSpec, ParamSpec, PathRole, PortSpec};
 use flowgrasp_engine::{BuildContext, Event, OpError, Operator, Output, Payload, PortKind};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -237,7 +237,14 @@ pub fn spec() -> OperatorSpec {
         )
         .range(1.0, 1e12),
     )
-    .param(ParamSpec::path("dir", "directory for the PNG files (unset: no files)").unset())
+    .param(
+        ParamSpec::path(
+            "dir",
+            PathRole::OutputFolder,
+            "directory for the PNG files (unset: no files)",
+        )
+        .unset(),
+    )
     .exchange(Exchange::Single)
     .ordered()
 }

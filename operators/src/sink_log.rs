@@ -8,7 +8,7 @@
 
 use flowgrasp_engine::operator::{Operator, Output};
 use flowgrasp_engine::spec::{
-    Exchange, OperatorSpec, ParamDefault, ParamSpec, ParamType, PortSpec,
+    Exchange, OperatorSpec, ParamDefault, ParamSpec, ParamType, PathRole, PortSpec,
 };
 use flowgrasp_engine::{OpError, Payload, PortKind};
 use serde_json::Value;
@@ -129,12 +129,10 @@ pub fn spec() -> OperatorSpec {
             let out: Box<dyn Write> = if p.path == "-" {
                 Box::new(std::io::stderr())
             } else {
-                Box::new(File::create(&p.path).map_err(|e| {
-                    OpError::new(format!(
-                        "node '{}': {}: cannot create: {e}",
-                        ctx.node, p.path
-                    ))
-                })?)
+                Box::new(
+                    File::create(&p.path)
+                        .map_err(|e| OpError::new(format!("{}: cannot create: {e}", p.path)))?,
+                )
             };
             Ok(Box::new(LogSink {
                 out: LineWriter::new(out),
@@ -149,12 +147,15 @@ pub fn spec() -> OperatorSpec {
         PortKind::Any,
         "the stream to print (records: one line each)",
     ))
-    .param(ParamSpec::new(
-        "path",
-        ParamType::Path,
-        ParamDefault::Str("-"),
-        "output file, or - for standard error",
-    ))
+    .param(
+        ParamSpec::new(
+            "path",
+            ParamType::Path,
+            ParamDefault::Str("-"),
+            "output file, or - for standard error",
+        )
+        .role(PathRole::OutputFile),
+    )
     .param(ParamSpec::string(
         "only",
         "",

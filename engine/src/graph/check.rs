@@ -18,7 +18,7 @@ fn hint(name: Option<&str>) -> String {
 }
 
 /// Reports at a parameter's value, or at the `--set` that gave it.
-fn at_param(diags: &mut Diagnostics, decl: &ParamDecl, pos: Pos, message: String) {
+pub(super) fn at_param(diags: &mut Diagnostics, decl: &ParamDecl, pos: Pos, message: String) {
     match &decl.from_override {
         Some(arg) => diags.on_override(arg, message),
         None => diags.at(pos, message),
@@ -61,7 +61,7 @@ pub fn check(
         .iter()
         .zip(&specs)
         .map(|(node, spec)| {
-            spec.map(|s| check_params(node, s, base_dir, diags))
+            spec.map(|s| super::rules::checked_params(node, s, base_dir, diags))
                 .unwrap_or_default()
         })
         .collect();
@@ -144,7 +144,7 @@ fn lookup_op<'r>(
 }
 
 /// Checks each given parameter and fills in defaults. Paths are resolved against `base_dir`.
-fn check_params(
+pub(super) fn check_params(
     node: &NodeDecl,
     spec: &OperatorSpec,
     base_dir: &Path,

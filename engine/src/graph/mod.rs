@@ -8,6 +8,7 @@ pub mod limits;
 mod model;
 mod overrides;
 mod parse;
+mod rules;
 mod yaml;
 
 pub use diag::{Diagnostic, Diagnostics, Location, Pos};

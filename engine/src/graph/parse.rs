@@ -5,8 +5,8 @@
 
 use super::diag::{Diagnostics, Pos};
 use super::limits::MAX_GRAPH_NODES;
-use super::yaml::YamlProblem;
 use super::model::{GraphFile, InputDecl, NodeDecl, ParamDecl};
+use super::yaml::YamlProblem;
 use saphyr::{MarkedYaml, Scalar, YamlData};
 
 const TOP_KEYS: &[&str] = &["version", "name", "nodes"];

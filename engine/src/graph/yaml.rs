@@ -107,7 +107,9 @@ fn check_size(bytes: u64) -> Result<(), YamlProblem> {
     if bytes > MAX_YAML_BYTES {
         return Err(YamlProblem {
             pos: Pos { line: 1, col: 1 },
-            message: format!("the YAML text is {bytes} bytes, over the limit of {MAX_YAML_BYTES} bytes"),
+            message: format!(
+                "the YAML text is {bytes} bytes, over the limit of {MAX_YAML_BYTES} bytes"
+            ),
         });
     }
     Ok(())
@@ -125,7 +127,10 @@ fn check_characters(text: &str) -> Result<(), YamlProblem> {
     };
     let before = &text[..offset];
     let line = before.matches('\n').count() + 1;
-    let col = before[before.rfind('\n').map_or(0, |i| i + 1)..].chars().count() + 1;
+    let col = before[before.rfind('\n').map_or(0, |i| i + 1)..]
+        .chars()
+        .count()
+        + 1;
     let name = if c == '\0' { " (NUL)" } else { "" };
     Err(YamlProblem {
         pos: Pos { line, col },
@@ -183,8 +188,9 @@ impl<'input> Guard<'input> {
             Event::Scalar(value, style, anchor, tag) => {
                 // The key's identity is its resolved value (`1` and `"1"` differ, `a` and
                 // `"a"` do not), shown as written.
-                let resolved = Scalar::parse_from_cow_and_metadata(value.clone(), *style, tag.as_ref())
-                    .map_or_else(|| value.to_string(), |s| format!("{s:?}"));
+                let resolved =
+                    Scalar::parse_from_cow_and_metadata(value.clone(), *style, tag.as_ref())
+                        .map_or_else(|| value.to_string(), |s| format!("{s:?}"));
                 let key = Some((resolved, value.to_string()));
                 let weight = Weight {
                     nodes: 1,
@@ -315,7 +321,11 @@ mod tests {
             refused(&laughs(9)),
             "5:45: aliases expand to more than 100000 nodes: refused (see the limits in docs/graph-files.md)"
         );
-        assert!(started.elapsed().as_secs_f64() < 0.5, "{:?}", started.elapsed());
+        assert!(
+            started.elapsed().as_secs_f64() < 0.5,
+            "{:?}",
+            started.elapsed()
+        );
         // Four levels stay within the limit and expand as written.
         let four = laughs(4);
         let loaded = load(&four).expect("12 330 nodes from aliases are allowed");
@@ -351,7 +361,9 @@ mod tests {
             refused(&"[".repeat(1 << 19)),
             "1:256: YAML syntax: recursion limit exceeded"
         );
-        let block: String = (0..1_000).map(|i| format!("{}k:\n", " ".repeat(i))).collect();
+        let block: String = (0..1_000)
+            .map(|i| format!("{}k:\n", " ".repeat(i)))
+            .collect();
         assert_eq!(
             refused(&block),
             "65:65: lists and mappings nest deeper than 64 levels: refused (see the limits in docs/graph-files.md)"

@@ -19,8 +19,9 @@ pub mod poses;
 use crate::event_windows::TumblingWindows;
 use depth::{DepthConfig, depth_and_cloud, semi_dense};
 use dsi::{Dsi, bearing_table, merge_maxima};
+use flowgrasp_engine::param_rules::refuse;
 use flowgrasp_engine::payload::{DepthMap, PointCloud, Pose, Record};
-use flowgrasp_engine::spec::{Exchange, OperatorSpec, ParamSpec, PortSpec};
+use flowgrasp_engine::spec::{Exchange, OperatorSpec, ParamProblem, ParamSpec, PortSpec};
 use flowgrasp_engine::{
     BuildContext, CameraGeometry, Event, OpError, Operator, Output, Payload, PortKind,
 };
@@ -318,14 +319,23 @@ impl Operator for EmvsOperator {
     }
 }
 
+/// The rules the declarations cannot state: the depth range must not be empty.
+fn problems(p: &Params) -> Vec<ParamProblem> {
+    if p.max_depth > p.min_depth {
+        return Vec::new();
+    }
+    vec![ParamProblem::new(
+        "max_depth",
+        format!(
+            "= {} must be above min_depth = {}",
+            p.max_depth, p.min_depth
+        ),
+    )]
+}
+
 fn build(ctx: &mut BuildContext) -> Result<Box<dyn Operator>, OpError> {
     let p: Params = ctx.params()?;
-    if !(p.min_depth > 0.0 && p.max_depth > p.min_depth) {
-        return Err(OpError::new(format!(
-            "emvs: need 0 < min_depth < max_depth, got {} and {}",
-            p.min_depth, p.max_depth
-        )));
-    }
+    refuse(problems(&p))?;
     let config = EmvsConfig {
         planes: p.planes,
         min_depth: p.min_depth,
@@ -361,6 +371,7 @@ pub fn spec() -> OperatorSpec {
     .param(ParamSpec::int("planes", 100, "depth planes (at most 65535; rpg_emvs default 100)").range(1.0, 65535.0))
     .param(ParamSpec::float("min_depth", 0.3, "nearest plane, metres").range(1e-3, 1e4))
     .param(ParamSpec::float("max_depth", 5.0, "farthest plane, metres").range(1e-3, 1e4))
+    .validate(|p: &Params, _| problems(p))
     .param(ParamSpec::int("packet_size", 1024, "events sharing one interpolated pose").range(1.0, 1e7))
     .param(ParamSpec::int("max_pose_gap_us", 100_000, "bracketing poses further apart than this are a gap, µs").range(1.0, 1e12))
     .param(ParamSpec::choice("missing_poses", &["error", "skip"], "error", "events without a pose: stop with an error naming the gap, or skip them"))

@@ -10,7 +10,7 @@ use flowgrasp_engine::camera::CameraGeometry;
 use flowgrasp_engine::operator::{Source, SourceOutput, SourceStatus};
 use flowgrasp_engine::payload::StampedPose;
 use flowgrasp_engine::replay::Pacer;
-use flowgrasp_engine::spec::{OperatorSpec, ParamSpec, PortSpec};
+use flowgrasp_engine::spec::{OperatorSpec, ParamSpec, PathRole, PortSpec};
 use flowgrasp_engine::{OpError, Payload, PortKind};
 use std::path::Path;
 
@@ -227,8 +227,14 @@ pub fn replay_poses_spec() -> OperatorSpec {
     ))
     .param(ParamSpec::path(
         "path",
+        PathRole::InputFileOrFolder,
         "bag: ROS 1 .bag, ROS 2 directory, .db3 or .mcap",
     ))
+    .validate(|p: &crate::PathParam, _| {
+        crate::bag_folder_problem(std::path::Path::new(&p.path))
+            .into_iter()
+            .collect()
+    })
     .param(ParamSpec::string(
         "topic",
         "",
@@ -274,8 +280,14 @@ pub fn replay_camera_spec() -> OperatorSpec {
     ))
     .param(ParamSpec::path(
         "path",
+        PathRole::InputFileOrFolder,
         "bag: ROS 1 .bag, ROS 2 directory, .db3 or .mcap",
     ))
+    .validate(|p: &crate::PathParam, _| {
+        crate::bag_folder_problem(std::path::Path::new(&p.path))
+            .into_iter()
+            .collect()
+    })
     .param(ParamSpec::string(
         "topic",
         "",

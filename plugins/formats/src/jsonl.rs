@@ -4,7 +4,7 @@
 //! record; every other payload (an event batch, a depth map) is one line.
 
 use flowgrasp_engine::operator::{Operator, Output};
-use flowgrasp_engine::spec::{Exchange, OperatorSpec, ParamSpec, PortSpec};
+use flowgrasp_engine::spec::{Exchange, OperatorSpec, ParamSpec, PathRole, PortSpec};
 use flowgrasp_engine::{OpError, Payload, PortKind};
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -36,6 +36,7 @@ pub fn spec() -> OperatorSpec {
     .input(PortSpec::new("in", PortKind::Any, "the stream to write"))
     .param(ParamSpec::path(
         "path",
+        PathRole::OutputFile,
         "output file, or - for standard output",
     ))
     .exchange(Exchange::Single)

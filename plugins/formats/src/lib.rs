@@ -24,9 +24,9 @@ pub mod tools;
 pub mod word_stream;
 
 use flowgrasp_engine::replay::{ReplayOptions, ReplaySource};
-use flowgrasp_engine::spec::{OperatorSpec, ParamSpec, PortSpec};
+use flowgrasp_engine::spec::{OperatorSpec, ParamProblem, ParamSpec, PathRole, PortSpec};
 use flowgrasp_engine::{OpError, PortKind, Registry, Source};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Registers a replay source per format, `replay.file` (any format, detected), `record` and
 /// `sink.jsonl`.
@@ -64,6 +64,11 @@ fn replay_spec(
     format: Option<&'static str>,
     extra: Vec<ParamSpec>,
 ) -> OperatorSpec {
+    // A ROS 2 bag is a folder; every other format is one file.
+    let role = match format {
+        None | Some("rosbag2") => PathRole::InputFileOrFolder,
+        Some(_) => PathRole::InputFile,
+    };
     let mut spec = OperatorSpec::source(name, doc, move |ctx| {
         let path = ctx
             .params
@@ -89,7 +94,12 @@ fn replay_spec(
         PortKind::Events,
         "the recorded events, with their recorded timestamps",
     ))
-    .param(ParamSpec::path("path", "event file"));
+    .param(ParamSpec::path("path", role, "event file"));
+    if role == PathRole::InputFileOrFolder {
+        spec = spec.validate(|p: &PathParam, _| {
+            bag_folder_problem(Path::new(&p.path)).into_iter().collect()
+        });
+    }
     if format.is_none() {
         spec = spec.param(ParamSpec::choice(
             "format",
@@ -99,6 +109,21 @@ fn replay_spec(
         ));
     }
     spec.params(extra).params(ReplayOptions::params())
+}
+
+#[derive(serde::Deserialize)]
+pub(crate) struct PathParam {
+    pub path: String,
+}
+
+/// A folder given as an input must be a ROS 2 bag (metadata.yaml and its storage files).
+pub(crate) fn bag_folder_problem(path: &Path) -> Option<ParamProblem> {
+    (path.is_dir() && !rosbag2::is_bag_dir(path)).then(|| {
+        ParamProblem::new(
+            "path",
+            format!("names a folder that is not a ROS 2 bag: {}", path.display()),
+        )
+    })
 }
 
 /// `auto` and the name of every format, for the `format` parameter.

@@ -5,7 +5,7 @@ use crate::format::{Format, Options, no_params};
 use flowgrasp_engine::operator::{Operator, Output, Source, SourceOutput, SourceStatus};
 use flowgrasp_engine::recording::{Header, MAGIC, RecordingReader, RecordingWriter};
 use flowgrasp_engine::replay::{EventWriter, Pacer, ReplayOptions};
-use flowgrasp_engine::spec::{Exchange, OperatorSpec, ParamSpec, PortSpec};
+use flowgrasp_engine::spec::{Exchange, OperatorSpec, ParamSpec, PathRole, PortSpec};
 use flowgrasp_engine::{BuildContext, Event, OpError, Payload, PortKind, Resolution};
 use std::fs::File;
 use std::io::{BufReader, BufWriter};
@@ -74,7 +74,11 @@ pub fn replay_spec() -> OperatorSpec {
         PortKind::Any,
         "the recorded stream (its kind is in the file header)",
     ))
-    .param(ParamSpec::path("path", "recording file (.fgr)"))
+    .param(ParamSpec::path(
+        "path",
+        PathRole::InputFile,
+        "recording file (.fgr)",
+    ))
     .param(ReplayOptions::speed_param())
     .output_kinds(|params| {
         let path = params
@@ -138,6 +142,7 @@ pub fn record_spec() -> OperatorSpec {
     .input(PortSpec::new("in", PortKind::Any, "the stream to record"))
     .param(ParamSpec::path(
         "path",
+        PathRole::OutputFile,
         "output file (.fgr); replaced if it exists",
     ))
     .param(

@@ -6,7 +6,7 @@
 //! no hand-eye transform; both are parameters of the source.
 
 use flowgrasp_engine::operator::{Source, SourceOutput, SourceStatus};
-use flowgrasp_engine::spec::{OperatorSpec, ParamSpec, PortSpec};
+use flowgrasp_engine::spec::{OperatorSpec, ParamProblem, ParamSpec, PathRole, PortSpec};
 use flowgrasp_engine::{
     CameraGeometry, Distortion, Intrinsics, OpError, Payload, PortKind, Resolution,
 };
@@ -76,23 +76,24 @@ pub fn read(path: &Path, resolution: Resolution) -> Result<CameraGeometry, OpErr
 }
 
 /// The hand-eye transform from `[px, py, pz, qx, qy, qz, qw]` (camera in the gripper frame).
-fn hand_eye(values: &[f64]) -> Result<Option<Isometry3<f64>>, OpError> {
+/// The `hand_eye` parameter as a pose; errors are the rest of "parameter 'hand_eye' ...".
+fn hand_eye(values: &[f64]) -> Result<Option<Isometry3<f64>>, String> {
     match values {
         [] => Ok(None),
         [px, py, pz, qx, qy, qz, qw] => {
             let q = Quaternion::new(*qw, *qx, *qy, *qz);
             if !(q.norm() > 1e-9) {
-                return Err(OpError::new("hand_eye: the quaternion is zero"));
+                return Err("has a zero quaternion (qx, qy, qz, qw)".into());
             }
             Ok(Some(Isometry3::from_parts(
                 Translation3::new(*px, *py, *pz),
                 UnitQuaternion::from_quaternion(q),
             )))
         }
-        _ => Err(OpError::new(format!(
-            "hand_eye: expected 7 numbers [px, py, pz, qx, qy, qz, qw], got {}",
+        _ => Err(format!(
+            "must be 7 numbers [px, py, pz, qx, qy, qz, qw] or empty, got {}",
             values.len()
-        ))),
+        )),
     }
 }
 
@@ -112,7 +113,8 @@ pub fn replay_camera_spec() -> OperatorSpec {
                 .map(|a| a.iter().filter_map(|x| x.as_f64()).collect())
                 .unwrap_or_default();
             let mut camera = read(&path, Resolution { width, height })?;
-            camera.hand_eye = hand_eye(&extrinsic)?;
+            camera.hand_eye = hand_eye(&extrinsic)
+                .map_err(|e| OpError::new(format!("parameter 'hand_eye' {e}")))?;
             Ok(Box::new(CameraOnce {
                 camera: Some(camera),
                 t,
@@ -124,7 +126,7 @@ pub fn replay_camera_spec() -> OperatorSpec {
         PortKind::Camera,
         "the camera geometry",
     ))
-    .param(ParamSpec::path("path", "calib.txt"))
+    .param(ParamSpec::path("path", PathRole::InputFile, "calib.txt"))
     .param(
         ParamSpec::int("width", 240, "sensor width in pixels (calib.txt has none)")
             .range(1.0, 65535.0),
@@ -144,6 +146,15 @@ pub fn replay_camera_spec() -> OperatorSpec {
         flowgrasp_engine::spec::ParamDefault::FloatList(&[]),
         "camera pose in the gripper frame [px, py, pz, qx, qy, qz, qw]; empty = none",
     ))
+    .validate(|p: &HandEyeParam, _| match hand_eye(&p.hand_eye) {
+        Ok(_) => Vec::new(),
+        Err(e) => vec![ParamProblem::new("hand_eye", e)],
+    })
+}
+
+#[derive(serde::Deserialize)]
+struct HandEyeParam {
+    hand_eye: Vec<f64>,
 }
 
 /// Emits one camera geometry, then is done.

@@ -10,7 +10,7 @@
 
 use flowgrasp_engine::operator::{Source, SourceOutput, SourceStatus};
 use flowgrasp_engine::payload::StampedPose;
-use flowgrasp_engine::spec::{OperatorSpec, ParamSpec, PortSpec};
+use flowgrasp_engine::spec::{OperatorSpec, ParamSpec, PathRole, PortSpec};
 use flowgrasp_engine::{OpError, Payload, PortKind};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use std::fs::File;
@@ -155,7 +155,7 @@ pub fn replay_poses_spec() -> OperatorSpec {
         },
     )
     .output(PortSpec::new("poses", PortKind::Poses, "camera-to-world poses, each batch at its first pose's time"))
-    .param(ParamSpec::path("path", "groundtruth.txt"))
+    .param(ParamSpec::path("path", PathRole::InputFile, "groundtruth.txt"))
     .param(ParamSpec::float("speed", 0.0, "0 = as fast as possible; S > 0 paces poses at S x real time").range(0.0, 1e6))
     .param(ParamSpec::int("batch_poses", 1, "poses per batch (equal times are never split)").range(1.0, 1e6))
 }

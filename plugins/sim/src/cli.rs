@@ -60,7 +60,14 @@ fn world_for(
     params.lighting = lighting.to_owned();
     params.trajectory = trajectory.to_owned();
     params.speed = speed;
-    let config = params.world_config(Path::new("."))?;
+    // The options set here are the cell's parameters of the same names.
+    let config = params.world_config(Path::new(".")).map_err(|problems| {
+        let lines: Vec<String> = problems
+            .iter()
+            .map(|p| format!("--{} {}", p.param, p.message))
+            .collect();
+        lines.join("; ")
+    })?;
     Ok((World::new(config)?, params))
 }
 

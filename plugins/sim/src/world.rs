@@ -131,6 +131,19 @@ pub fn tcp_down(x: f64, y: f64, z: f64, yaw: f64) -> Isometry3<f64> {
     )
 }
 
+/// Why the start pose cannot be used: its TCP position must lie in the workspace box, which
+/// the arm never leaves.
+pub fn start_pose_problem(start_pose: &[f64; 4], workspace: &Workspace) -> Option<String> {
+    let [x, y, z, _] = *start_pose;
+    let (lo, hi) = (workspace.min, workspace.max);
+    (!workspace.contains(&Vector3::new(x, y, z))).then(|| {
+        format!(
+            "({x}, {y}, {z}) is outside the workspace x [{}, {}], y [{}, {}], z [{}, {}]",
+            lo.x, hi.x, lo.y, hi.y, lo.z, hi.z
+        )
+    })
+}
+
 /// Elbow-up, wrist-down joints near which the start pose's IK solution is picked.
 const HOME: Joints = [0.0, -1.57, 1.57, -1.57, -1.57, 0.0];
 
@@ -148,13 +161,11 @@ impl World {
             ));
         }
         let kin = Ur10::with_tool_length(config.tcp_length);
+        if let Some(problem) = start_pose_problem(&config.start_pose, &config.workspace) {
+            return Err(format!("start pose {problem}"));
+        }
         let [x, y, z, yaw] = config.start_pose;
         let start = tcp_down(x, y, z, yaw.to_radians());
-        if !config.workspace.contains(&start.translation.vector) {
-            return Err(format!(
-                "start pose ({x}, {y}, {z}) outside the workspace box"
-            ));
-        }
         let mut arm = ArmSim::new(kin, HOME);
         arm.workspace = config.workspace;
         arm.q = arm

@@ -20,6 +20,7 @@ pub use params::Params;
 pub use rectangle::smallest_rectangle;
 pub use target::{Candidates, OrientationHistogram, Track, extent};
 
+use flowgrasp_engine::param_rules::refuse;
 use flowgrasp_engine::spec::{Exchange, OperatorSpec, PortSpec};
 use flowgrasp_engine::{BuildContext, OpError, Operator, Output, Payload, PortKind};
 
@@ -86,12 +87,7 @@ impl Operator for SequencerOperator {
 
 fn build(ctx: &mut BuildContext) -> Result<Box<dyn Operator>, OpError> {
     let p: Params = ctx.params()?;
-    if p.drop_xy.len() != 2 || p.drop_xy.iter().any(|v| !v.is_finite()) {
-        return Err(OpError::new(format!(
-            "node '{}': drop_xy must be two numbers, got {:?}",
-            ctx.node, p.drop_xy
-        )));
-    }
+    refuse(params::problems(&p))?;
     Ok(Box::new(SequencerOperator {
         core: Sequencer::new(p),
         account: account::Account::new(ctx.results.clone()),
@@ -110,6 +106,7 @@ pub fn spec() -> OperatorSpec {
         .output(PortSpec::new("progress", PortKind::Records, "phase changes, targets, alignments, attempts, skips, timeouts"))
         .output(PortSpec::new("grasps", PortKind::Grasp, "the grasp plans executed"))
         .params(params::params())
+        .validate(|p: &Params, _| params::problems(p))
         .exchange(Exchange::Single)
         .ordered()
 }

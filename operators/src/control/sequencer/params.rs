@@ -3,7 +3,7 @@
 use crate::control::barrett::HandConfig;
 use crate::control::evs::EvsConfig;
 use crate::control::pbvs::PbvsParams;
-use flowgrasp_engine::spec::{ParamDefault, ParamSpec, ParamType};
+use flowgrasp_engine::spec::{ParamDefault, ParamProblem, ParamSpec, ParamType};
 use serde::Deserialize;
 
 #[derive(Clone, Debug, Deserialize)]
@@ -50,6 +50,17 @@ pub struct Params {
     /// PBVS (control.pbvs's parameters).
     #[serde(flatten)]
     pub pbvs: PbvsParams,
+}
+
+/// The rules the declarations cannot state (a list's length).
+pub fn problems(p: &Params) -> Vec<ParamProblem> {
+    if p.drop_xy.len() == 2 {
+        return Vec::new();
+    }
+    vec![ParamProblem::new(
+        "drop_xy",
+        format!("must be 2 numbers (x, y), got {}", p.drop_xy.len()),
+    )]
 }
 
 pub fn params() -> Vec<ParamSpec> {

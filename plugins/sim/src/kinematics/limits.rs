@@ -103,7 +103,7 @@ impl Workspace {
     pub fn from_list(v: &[f64]) -> Result<Self, String> {
         if v.len() != 6 {
             return Err(format!(
-                "workspace: expected [xmin, xmax, ymin, ymax, zmin, zmax], got {} numbers",
+                "must be 6 numbers [xmin, xmax, ymin, ymax, zmin, zmax], got {}",
                 v.len()
             ));
         }
@@ -112,9 +112,7 @@ impl Workspace {
             max: Vector3::new(v[1], v[3], v[5]),
         };
         if (0..3).any(|i| ws.min[i] >= ws.max[i]) {
-            return Err(format!(
-                "workspace: every min must be below its max, got {v:?}"
-            ));
+            return Err(format!("must have every min below its max, got {v:?}"));
         }
         Ok(ws)
     }

@@ -5,9 +5,10 @@
 //! When it finishes it publishes the run's grasps, summary and timing (`results`).
 
 use super::link::{LINK_KEY, SimLink};
-use super::params::{CellParams, cell_params};
+use super::params::{CellParams, cell_params, cell_problems};
 use super::results::RunLog;
 use crate::world::World;
+use flowgrasp_engine::param_rules::refusal;
 use flowgrasp_engine::payload::Record;
 use flowgrasp_engine::spec::{OperatorSpec, PortSpec};
 use flowgrasp_engine::{
@@ -108,9 +109,8 @@ fn build(ctx: &mut BuildContext) -> Result<Box<dyn Source>, OpError> {
     let params: CellParams = ctx.params()?;
     let config = params
         .world_config(&ctx.base_dir)
-        .map_err(|e| OpError::new(format!("node '{}': {e}", ctx.node)))?;
-    let world =
-        World::new(config).map_err(|e| OpError::new(format!("node '{}': {e}", ctx.node)))?;
+        .map_err(|problems| refusal(&problems))?;
+    let world = World::new(config)?;
     let link = ctx.shared.get_or_init(LINK_KEY, SimLink::default)?;
     Ok(Box::new(CellSource::new(
         world,
@@ -130,6 +130,7 @@ pub fn cell_spec() -> OperatorSpec {
         .output(PortSpec::new("objects", PortKind::Objects, "ground-truth object poses, once per slice"))
         .output(PortSpec::new("metrics", PortKind::Records, "grasp metrics, refused commands, protective stops, final summary"))
         .params(cell_params())
+        .validate(cell_problems)
 }
 
 #[cfg(test)]
@@ -248,14 +249,18 @@ mod tests {
             .err()
             .expect("unknown scene")
             .to_string();
-        assert!(
-            err.contains("node 'cell'") && err.contains("three_boxes"),
-            "{err}"
+        // The engine names the node (once); the constructor names the parameter.
+        assert_eq!(
+            err,
+            "parameter 'scene' unknown scene 'three_box' (presets: three_boxes, sizes, shapes, single, cluttered, fixture); did you mean 'three_boxes'?"
         );
         ctx.params.insert("scene".into(), "single".into());
         ctx.params.insert("slice_us".into(), 3000.into());
         let err = make_cell(&mut ctx).err().expect("bad slice").to_string();
-        assert!(err.contains("multiple of 2000"), "{err}");
+        assert_eq!(
+            err,
+            "parameter 'slice_us' = 3000 must be a multiple of 2000 (the 500 Hz state period)"
+        );
     }
 
     /// Same seed and params: the same payloads, byte for byte (as JSON); another seed differs.

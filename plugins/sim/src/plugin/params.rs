@@ -7,7 +7,7 @@ use crate::render::MountingErrors;
 use crate::scene::{Lighting, PRESETS, SceneSpec, load_scene_file};
 use crate::trajectory::Trajectory;
 use crate::world::WorldConfig;
-use flowgrasp_engine::spec::{ParamDefault, ParamSpec, ParamType};
+use flowgrasp_engine::spec::{ParamDefault, ParamProblem, ParamSpec, ParamType};
 use serde::Deserialize;
 use std::path::Path;
 
@@ -98,6 +98,7 @@ pub fn cell_params() -> Vec<ParamSpec> {
             0.0,
             "per-pixel threshold sigma; unset: 0.03 (normal) or 0.05 (low)",
         )
+        .min(0.0)
         .unset(),
         ParamSpec::int("refractory_us", 500, "refractory period, microseconds")
             .range(0.0, 100_000.0),
@@ -106,18 +107,21 @@ pub fn cell_params() -> Vec<ParamSpec> {
             0.0,
             "leak event rate per pixel; unset: 0.01 (normal) or 0.1 (low)",
         )
+        .min(0.0)
         .unset(),
         ParamSpec::float(
             "shot_noise_hz",
             0.0,
             "shot noise rate per pixel; unset: 0.001 (normal) or 5 (low)",
         )
+        .min(0.0)
         .unset(),
         ParamSpec::float(
             "cutoff_hz",
             0.0,
             "photoreceptor low-pass cutoff (0 off); unset: 0 (normal) or 30 (low)",
         )
+        .min(0.0)
         .unset(),
         ParamSpec::float(
             "lambda_flow_px",
@@ -209,26 +213,79 @@ impl CellParams {
             .expect("defaults match the params struct")
     }
 
-    fn fixed<const N: usize>(name: &str, v: &[f64]) -> Result<[f64; N], String> {
-        <[f64; N]>::try_from(v)
-            .map_err(|_| format!("{name}: expected {N} numbers, got {}", v.len()))
-    }
-
-    /// The world this cell simulates; `base` resolves relative scene file paths.
-    pub fn world_config(&self, base: &Path) -> Result<WorldConfig, String> {
-        let scene = if PRESETS.contains(&self.scene.as_str())
-            || !(self.scene.ends_with(".yaml") || self.scene.ends_with(".yml"))
-        {
-            SceneSpec::preset(&self.scene)?
-        } else {
-            load_scene_file(&base.join(&self.scene))?
+    /// The world this cell simulates; `base` resolves relative scene file paths. Every
+    /// parameter rule the declarations cannot state is here, each problem naming its
+    /// parameter: the graph checker calls this before a run, the constructor again.
+    pub fn world_config(&self, base: &Path) -> Result<WorldConfig, Vec<ParamProblem>> {
+        let mut problems = Vec::new();
+        let p = &mut problems;
+        let scene = take(p, "scene", self.scene(base));
+        let lighting = take(p, "lighting", Lighting::parse(&self.lighting));
+        let slice = take(
+            p,
+            "slice_us",
+            if self.slice_us.is_multiple_of(crate::arm::TICK_US) {
+                Ok(())
+            } else {
+                Err(format!(
+                    "= {} must be a multiple of 2000 (the 500 Hz state period)",
+                    self.slice_us
+                ))
+            },
+        );
+        let tilt_deg = take(p, "tilt_deg", fixed(&self.tilt_deg, "(about x, about y)"));
+        let offset_m = take(p, "offset_m", fixed(&self.offset_m, "(x, y, z)"));
+        let start_pose = take(p, "start_pose", fixed(&self.start_pose, "(x, y, z, yaw)"));
+        let hand_eye = take(p, "hand_eye_m", fixed(&self.hand_eye_m, "(x, y, z)"));
+        let calibration = take(
+            p,
+            "hand_eye_calibration",
+            match self.hand_eye_calibration.as_slice() {
+                [] => Ok(None),
+                v => fixed(v, "(x, y, z, rx, ry, rz) or empty").map(Some),
+            },
+        );
+        let workspace = take(p, "workspace", Workspace::from_list(&self.workspace));
+        if let (Some(pose), Some(ws)) = (&start_pose, &workspace) {
+            take(
+                p,
+                "start_pose",
+                crate::world::start_pose_problem(pose, ws).map_or(Ok(()), Err),
+            );
+        }
+        let trajectory = take(
+            p,
+            "trajectory",
+            Trajectory::parse(&self.trajectory, self.speed),
+        );
+        let (
+            Some(scene),
+            Some(lighting),
+            Some(()),
+            Some(tilt_deg),
+            Some(offset_m),
+            Some(start_pose),
+            Some(hand_eye),
+            Some(calibration),
+            Some(workspace),
+            Some(trajectory),
+        ) = (
+            scene,
+            lighting,
+            slice,
+            tilt_deg,
+            offset_m,
+            start_pose,
+            hand_eye,
+            calibration,
+            workspace,
+            trajectory,
+        )
+        else {
+            return Err(problems);
         };
-        let lighting = Lighting::parse(&self.lighting)?;
-        if self.slice_us == 0 || !self.slice_us.is_multiple_of(crate::arm::TICK_US) {
-            return Err(format!(
-                "slice_us = {} must be a positive multiple of 2000 (the 500 Hz state period)",
-                self.slice_us
-            ));
+        if !problems.is_empty() {
+            return Err(problems); // a rule over several values (the start pose)
         }
         let mut config = WorldConfig::new(scene, self.seed, lighting);
         let defaults = EventConfig::for_lighting(lighting);
@@ -241,19 +298,16 @@ impl CellParams {
             shot_noise_hz: self.shot_noise_hz.unwrap_or(defaults.shot_noise_hz),
             cutoff_hz: self.cutoff_hz.unwrap_or(defaults.cutoff_hz),
         };
-        config.events.validate()?;
-        config.mounting = MountingErrors {
-            tilt_deg: Self::fixed("tilt_deg", &self.tilt_deg)?,
-            offset_m: Self::fixed("offset_m", &self.offset_m)?,
-        };
-        config.start_pose = Self::fixed("start_pose", &self.start_pose)?;
-        config.hand_eye = Self::fixed("hand_eye_m", &self.hand_eye_m)?;
-        config.calibration = match self.hand_eye_calibration.as_slice() {
-            [] => None,
-            v => Some(Self::fixed("hand_eye_calibration", v)?),
-        };
-        config.workspace = Workspace::from_list(&self.workspace)?;
-        config.trajectory = Trajectory::parse(&self.trajectory, self.speed)?;
+        // The declared ranges keep these valid; a failure here is a defect of the ranges.
+        if let Err(message) = config.events.validate() {
+            return Err(vec![ParamProblem::new("threshold", message)]);
+        }
+        config.mounting = MountingErrors { tilt_deg, offset_m };
+        config.start_pose = start_pose;
+        config.hand_eye = hand_eye;
+        config.calibration = calibration;
+        config.workspace = workspace;
+        config.trajectory = trajectory;
         config.lambda_flow_px = self.lambda_flow_px;
         config.lambda_intensity = self.lambda_intensity;
         config.max_render_dt_us = self.max_render_dt_us;
@@ -263,6 +317,35 @@ impl CellParams {
         config.binning = self.binning;
         Ok(config)
     }
+
+    /// A preset by name, or a scene file: a name ending in .yaml/.yml or naming something
+    /// that exists, resolved against `base`.
+    fn scene(&self, base: &Path) -> Result<SceneSpec, String> {
+        let name = self.scene.as_str();
+        let path = base.join(name);
+        let is_file = name.ends_with(".yaml") || name.ends_with(".yml") || path.exists();
+        if PRESETS.contains(&name) || !is_file {
+            return SceneSpec::preset(name);
+        }
+        load_scene_file(&path).map_err(|e| format!("is not usable: {e}"))
+    }
+}
+
+/// The value, or `None` with the problem noted against `param`.
+fn take<T>(problems: &mut Vec<ParamProblem>, param: &str, result: Result<T, String>) -> Option<T> {
+    result
+        .map_err(|message| problems.push(ParamProblem::new(param, message)))
+        .ok()
+}
+
+/// A list parameter of exactly N numbers, `what` naming them for the message.
+fn fixed<const N: usize>(v: &[f64], what: &str) -> Result<[f64; N], String> {
+    <[f64; N]>::try_from(v).map_err(|_| format!("must be {N} numbers {what}, got {}", v.len()))
+}
+
+/// Every problem of a graph's `sim.cell` parameters, before the run.
+pub fn cell_problems(params: &CellParams, base: &Path) -> Vec<ParamProblem> {
+    params.world_config(base).err().unwrap_or_default()
 }
 
 #[cfg(test)]
@@ -280,23 +363,38 @@ mod tests {
         assert_eq!(config.scene.name, "mine");
         assert_eq!(config.scene.objects.len(), 1);
         params.scene = "missing.yaml".into();
-        let err = params.world_config(dir.path()).unwrap_err();
-        assert!(err.contains("missing.yaml"), "{err}");
+        let problems = params.world_config(dir.path()).unwrap_err();
+        let missing = dir.path().join("missing.yaml");
+        assert_eq!(
+            problems,
+            [ParamProblem::new(
+                "scene",
+                format!(
+                    "is not usable: scene file {}: cannot read: No such file or directory (os error 2)",
+                    missing.display()
+                )
+            )]
+        );
     }
 
     #[test]
-    fn list_params_of_the_wrong_length_are_errors() {
+    fn every_problem_is_found_and_named_by_its_parameter() {
         let mut params = CellParams::defaults();
         params.tilt_deg = vec![1.0];
-        let err = params.world_config(Path::new(".")).unwrap_err();
-        assert!(err.contains("tilt_deg: expected 2 numbers, got 1"), "{err}");
-        let mut params = CellParams::defaults();
         params.lighting = "dim".into();
-        assert!(
-            params
-                .world_config(Path::new("."))
-                .unwrap_err()
-                .contains("unknown lighting")
+        params.slice_us = 3000;
+        params.scene = "nowhere".into();
+        let problems = params.world_config(Path::new(".")).unwrap_err();
+        let found: Vec<String> = problems.iter().map(|p| p.to_string()).collect();
+        assert_eq!(
+            found,
+            [
+                "parameter 'scene' unknown scene 'nowhere' (presets: three_boxes, sizes, shapes, single, cluttered, fixture)",
+                "parameter 'lighting' unknown lighting 'dim' (known: normal, low)",
+                "parameter 'slice_us' = 3000 must be a multiple of 2000 (the 500 Hz state period)",
+                "parameter 'tilt_deg' must be 2 numbers (about x, about y), got 1",
+            ]
         );
+        assert!(cell_problems(&CellParams::defaults(), Path::new(".")).is_empty());
     }
 }

@@ -75,7 +75,10 @@ mod tests {
         let err = load_scene_file(dir.path()).unwrap_err();
         assert_eq!(
             err,
-            format!("scene file {}: cannot read: it is a folder", dir.path().display())
+            format!(
+                "scene file {}: cannot read: it is a folder",
+                dir.path().display()
+            )
         );
     }
 }
