@@ -8,6 +8,7 @@ pub mod event;
 pub mod graph;
 pub mod operator;
 pub mod output;
+pub mod param_rules;
 pub mod payload;
 pub mod plugin;
 pub mod recording;

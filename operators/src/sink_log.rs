@@ -9,7 +9,7 @@
 use flowgrasp_engine::operator::{Operator, Output};
 use flowgrasp_engine::output::{Commit, Destination, StdStream};
 use flowgrasp_engine::spec::{
-    Exchange, OperatorSpec, ParamDefault, ParamSpec, ParamType, PortSpec,
+    Exchange, OperatorSpec, ParamDefault, ParamSpec, ParamType, PathRole, PortSpec,
 };
 use flowgrasp_engine::{OpError, Payload, PortKind};
 use serde_json::Value;
@@ -148,12 +148,15 @@ pub fn spec() -> OperatorSpec {
         PortKind::Any,
         "the stream to print (records: one line each)",
     ))
-    .param(ParamSpec::new(
-        "path",
-        ParamType::Path,
-        ParamDefault::Str("-"),
-        "output file, or - for standard error",
-    ))
+    .param(
+        ParamSpec::new(
+            "path",
+            ParamType::Path,
+            ParamDefault::Str("-"),
+            "output file, or - for standard error",
+        )
+        .role(PathRole::OutputFile),
+    )
     .param(ParamSpec::string(
         "only",
         "",

@@ -5,7 +5,7 @@
 
 use flowgrasp_engine::operator::{Operator, Output};
 use flowgrasp_engine::output::{Commit, Destination, StdStream};
-use flowgrasp_engine::spec::{Exchange, OperatorSpec, ParamSpec, PortSpec};
+use flowgrasp_engine::spec::{Exchange, OperatorSpec, ParamSpec, PathRole, PortSpec};
 use flowgrasp_engine::{OpError, Payload, PortKind};
 use std::io::{BufWriter, Write};
 
@@ -29,6 +29,7 @@ pub fn spec() -> OperatorSpec {
     .input(PortSpec::new("in", PortKind::Any, "the stream to write"))
     .param(ParamSpec::path(
         "path",
+        PathRole::OutputFile,
         "output file, or - for standard output",
     ))
     .exchange(Exchange::Single)

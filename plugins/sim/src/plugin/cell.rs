@@ -6,9 +6,10 @@
 //! When it finishes it publishes the run's grasps, summary and timing (`results`).
 
 use super::latency::Latency;
-use super::params::{CellParams, cell_params};
+use super::params::{CellParams, cell_params, cell_problems};
 use super::results::RunLog;
 use crate::world::World;
+use flowgrasp_engine::param_rules::refusal;
 use flowgrasp_engine::payload::{Command, Record};
 use flowgrasp_engine::spec::{OperatorSpec, PortSpec};
 use flowgrasp_engine::{
@@ -147,9 +148,8 @@ fn build(ctx: &mut BuildContext) -> Result<Box<dyn Device>, OpError> {
     let params: CellParams = ctx.params()?;
     let config = params
         .world_config(&ctx.base_dir)
-        .map_err(|e| OpError::new(format!("node '{}': {e}", ctx.node)))?;
-    let world =
-        World::new(config).map_err(|e| OpError::new(format!("node '{}': {e}", ctx.node)))?;
+        .map_err(|problems| refusal(&problems))?;
+    let world = World::new(config)?;
     Ok(Box::new(CellDevice::new(world, &params, ctx.results.clone())))
 }
 
@@ -164,6 +164,7 @@ pub fn cell_spec() -> OperatorSpec {
         .output(PortSpec::new("objects", PortKind::Objects, "ground-truth object poses, once per slice"))
         .output(PortSpec::new("metrics", PortKind::Records, "grasp metrics, refused commands, protective stops, final summary"))
         .params(cell_params())
+        .validate(cell_problems)
 }
 
 #[cfg(test)]
@@ -269,14 +270,18 @@ mod tests {
             .err()
             .expect("unknown scene")
             .to_string();
-        assert!(
-            err.contains("node 'cell'") && err.contains("three_boxes"),
-            "{err}"
+        // The engine names the node (once); the constructor names the parameter.
+        assert_eq!(
+            err,
+            "parameter 'scene' unknown scene 'three_box' (presets: three_boxes, sizes, shapes, single, cluttered, fixture); did you mean 'three_boxes'?"
         );
         ctx.params.insert("scene".into(), "single".into());
         ctx.params.insert("slice_us".into(), 3000.into());
         let err = make_cell(&mut ctx).err().expect("bad slice").to_string();
-        assert!(err.contains("multiple of 2000"), "{err}");
+        assert_eq!(
+            err,
+            "parameter 'slice_us' = 3000 must be a multiple of 2000 (the 500 Hz state period)"
+        );
     }
 
     /// Same seed and params: the same payloads, byte for byte (as JSON); another seed differs.
