@@ -78,21 +78,18 @@ fn an_unknown_scene_is_a_clear_error() {
     );
 }
 
-/// The time of the last complete block of a recording (also a `.partial` one), and whether
-/// it read to its end without error.
-fn last_block_time(path: &std::path::Path) -> Option<u64> {
+/// The time of the last complete block of a recording (also a `.partial` one being
+/// written), or the first error reading it.
+fn last_block_time(path: &std::path::Path) -> Result<Option<u64>, String> {
     use flowgrasp::engine::recording::RecordingReader;
-    let mut reader = RecordingReader::open(path).unwrap_or_else(|e| panic!("{e}"));
+    let mut reader = RecordingReader::open(path).map_err(|e| e.to_string())?;
     let mut last = None;
     let mut events = Vec::new();
-    while let Some((time, _)) = reader
-        .next_block(&mut events)
-        .unwrap_or_else(|e| panic!("{e}"))
-    {
+    while let Some((time, _)) = reader.next_block(&mut events).map_err(|e| e.to_string())? {
         last = Some(time);
         events.clear();
     }
-    last
+    Ok(last)
 }
 
 #[test]
@@ -110,7 +107,8 @@ fn a_recording_killed_with_sigkill_replays_every_stream_to_within_100_ms_of_the_
     let events = flowgrasp::engine::output::partial_path(&rec);
     // Let it record a while (at least 300 ms of event time on disk), then kill -9.
     let started = Instant::now();
-    while last_time_on_disk(&events) < 300_000 && started.elapsed() < Duration::from_secs(60) {
+    let on_disk = || last_block_time(&events).ok().flatten().unwrap_or(0);
+    while on_disk() < 300_000 && started.elapsed() < Duration::from_secs(60) {
         std::thread::sleep(Duration::from_millis(50));
     }
     std::thread::sleep(Duration::from_millis(300));
@@ -120,12 +118,14 @@ fn a_recording_killed_with_sigkill_replays_every_stream_to_within_100_ms_of_the_
         !rec.exists(),
         "the target exists before the recording finished"
     );
-    let cut = last_block_time(&events).expect("events recorded");
+    let cut = last_block_time(&events).unwrap().expect("events recorded");
     assert!(cut >= 300_000, "only {cut} µs recorded");
     for kind in ["labels", "poses", "objects", "robot_state", "camera"] {
         let partial =
             flowgrasp::engine::output::partial_path(&flowgrasp::sim::cli::sibling(&rec, kind));
-        let last = last_block_time(&partial).unwrap_or_else(|| panic!("{kind}: no block"));
+        let last = last_block_time(&partial)
+            .unwrap_or_else(|e| panic!("{kind}: {e}"))
+            .unwrap_or_else(|| panic!("{kind}: no block"));
         if kind == "camera" {
             assert_eq!(last, 0, "the camera is recorded once, at 0");
         } else {
@@ -147,19 +147,4 @@ fn a_recording_killed_with_sigkill_replays_every_stream_to_within_100_ms_of_the_
     let out = flowgrasp(&["run", arg(&g)]);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     assert!(stdout(&out).starts_with("n: "), "{}", stdout(&out));
-}
-
-/// The last block time of a recording being written, 0 while it has none (or no header).
-fn last_time_on_disk(path: &std::path::Path) -> u64 {
-    use flowgrasp::engine::recording::RecordingReader;
-    let Ok(mut reader) = RecordingReader::open(path) else {
-        return 0;
-    };
-    let mut last = 0;
-    let mut events = Vec::new();
-    while let Ok(Some((time, _))) = reader.next_block(&mut events) {
-        last = time;
-        events.clear();
-    }
-    last
 }
