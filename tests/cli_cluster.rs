@@ -37,23 +37,41 @@ fn graph_hash(graph: &Path, sets: &[&str]) -> String {
     json["graph_hash"].as_str().expect("graph_hash").to_owned()
 }
 
-#[test]
-fn different_worker_counts_are_refused_by_both_processes_naming_both() {
-    let dir = tempfile::tempdir().unwrap();
-    let g = graph(dir.path(), 0.0);
-    let ports = free_ports(2);
-    let hosts = hosts_file(dir.path(), &ports);
-    let one = spawn_cluster_process(&g, &hosts, 2, 1, &["-w", "1"]);
-    let zero = spawn_cluster_process(&g, &hosts, 2, 0, &["-w", "2"]);
+/// Starts process 1 with `hosts1` and `args1`, then process 0 with `hosts0` and `args0`
+/// (clusters of as many processes as their hosts files have lines), and checks that both
+/// refuse to run with exit 2 and the line `cluster mismatch between process 0 and process 1:
+/// DIFFERENCE`. Nothing may have run.
+fn both_refuse(
+    dir: &Path,
+    (hosts0, args0): (&[u16], &[&str]),
+    (hosts1, args1): (&[u16], &[&str]),
+    difference: &str,
+) {
+    let g = graph(dir, 0.0);
+    let file1 = hosts_file(dir, "hosts1.txt", hosts1);
+    let one = spawn_cluster_process(&g, &file1, hosts1.len(), 1, args1);
+    let file0 = hosts_file(dir, "hosts0.txt", hosts0);
+    let zero = spawn_cluster_process(&g, &file0, hosts0.len(), 0, args0);
     let line = format!(
-        "error: cluster mismatch between process 0 (127.0.0.1:{}) and process 1 (127.0.0.1:{}): -w 2 and 1\n",
-        ports[0], ports[1]
+        "error: cluster mismatch between process 0 (127.0.0.1:{}) and process 1 (127.0.0.1:{}): {difference}\n",
+        hosts0[0], hosts0[1]
     );
     for child in [zero, one] {
         let out = wait_at_most(child, BOUND);
         assert_eq!((out.status.code(), stderr(&out)), (Some(2), line.clone()));
     }
-    assert!(!dir.path().join("events.jsonl").exists(), "nothing may run");
+    assert!(!dir.join("events.jsonl").exists(), "nothing may run");
+}
+
+#[test]
+fn different_worker_counts_are_refused_by_both_processes_naming_both() {
+    let dir = tempfile::tempdir().unwrap();
+    let ports = free_ports(2);
+    let (zero, one) = (
+        (&ports[..], &["-w", "2"][..]),
+        (&ports[..], &["-w", "1"][..]),
+    );
+    both_refuse(dir.path(), zero, one, "-w 2 and 1");
 }
 
 #[test]
@@ -64,42 +82,22 @@ fn different_overrides_are_refused_by_both_processes_with_both_graph_hashes() {
     let (changed, plain) = (graph_hash(&g, &set), graph_hash(&g, &[]));
     assert_ne!(changed, plain);
     let ports = free_ports(2);
-    let hosts = hosts_file(dir.path(), &ports);
-    let one = spawn_cluster_process(&g, &hosts, 2, 1, &[]);
-    let zero = spawn_cluster_process(&g, &hosts, 2, 0, &set);
-    let line = format!(
-        "error: cluster mismatch between process 0 (127.0.0.1:{}) and process 1 (127.0.0.1:{}): graph hash {changed} and {plain}\n",
-        ports[0], ports[1]
+    let (zero, one) = ((&ports[..], &set[..]), (&ports[..], &[][..]));
+    both_refuse(
+        dir.path(),
+        zero,
+        one,
+        &format!("graph hash {changed} and {plain}"),
     );
-    for child in [zero, one] {
-        let out = wait_at_most(child, BOUND);
-        assert_eq!((out.status.code(), stderr(&out)), (Some(2), line.clone()));
-    }
-    assert!(!dir.path().join("events.jsonl").exists(), "nothing may run");
 }
 
 #[test]
 fn different_process_counts_are_refused() {
     let dir = tempfile::tempdir().unwrap();
-    let g = graph(dir.path(), 0.0);
-    let ports = free_ports(3);
     // Process 1 believes in a cluster of three, process 0 in one of two: same first lines.
-    let three = hosts_file(dir.path(), &ports);
-    let two = write(
-        dir.path(),
-        "hosts2.txt",
-        &format!("127.0.0.1:{}\n127.0.0.1:{}\n", ports[0], ports[1]),
-    );
-    let one = spawn_cluster_process(&g, &three, 3, 1, &["--connect-timeout", "20"]);
-    let zero = spawn_cluster_process(&g, &two, 2, 0, &[]);
-    let line = format!(
-        "error: cluster mismatch between process 0 (127.0.0.1:{}) and process 1 (127.0.0.1:{}): --processes 2 and 3\n",
-        ports[0], ports[1]
-    );
-    for child in [zero, one] {
-        let out = wait_at_most(child, BOUND);
-        assert_eq!((out.status.code(), stderr(&out)), (Some(2), line.clone()));
-    }
+    let ports = free_ports(3);
+    let (zero, one) = ((&ports[..2], &[][..]), (&ports[..], &[][..]));
+    both_refuse(dir.path(), zero, one, "--processes 2 and 3");
 }
 
 #[test]
@@ -107,7 +105,7 @@ fn a_process_alone_gives_up_after_the_connect_timeout() {
     let dir = tempfile::tempdir().unwrap();
     let g = graph(dir.path(), 0.0);
     let ports = free_ports(2);
-    let hosts = hosts_file(dir.path(), &ports);
+    let hosts = hosts_file(dir.path(), "hosts.txt", &ports);
 
     // Process 0 listens and nobody comes.
     let started = Instant::now();
@@ -149,7 +147,7 @@ fn a_peer_that_listens_but_never_answers_is_a_timeout() {
     // A listener that accepts (the kernel's backlog) but never says hello.
     let silent = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     let port = silent.local_addr().unwrap().port();
-    let hosts = hosts_file(dir.path(), &[port, free_ports(1)[0]]);
+    let hosts = hosts_file(dir.path(), "hosts.txt", &[port, free_ports(1)[0]]);
     let one = spawn_cluster_process(&g, &hosts, 2, 1, &["--connect-timeout", "0.5"]);
     let out = wait_at_most(one, BOUND);
     assert_eq!(
@@ -166,7 +164,7 @@ fn a_stray_connection_is_ignored_and_the_run_goes_on() {
     let dir = tempfile::tempdir().unwrap();
     let g = graph(dir.path(), 0.0);
     let ports = free_ports(2);
-    let hosts = hosts_file(dir.path(), &ports);
+    let hosts = hosts_file(dir.path(), "hosts.txt", &ports);
     let zero = spawn_cluster_process(&g, &hosts, 2, 0, &[]);
     // Something else knocks on process 0's port first and says nonsense.
     let address = format!("127.0.0.1:{}", ports[0]);
@@ -178,7 +176,9 @@ fn a_stray_connection_is_ignored_and_the_run_goes_on() {
             Err(e) => panic!("process 0 never listened: {e}"),
         }
     };
-    stray.write_all(b"GET / HTTP/1.0\r\n\r\n0123456789012345678901234").unwrap();
+    stray
+        .write_all(b"GET / HTTP/1.0\r\n\r\n0123456789012345678901234")
+        .unwrap();
     let one = spawn_cluster_process(&g, &hosts, 2, 1, &[]);
     for child in [zero, one] {
         let out = wait_at_most(child, BOUND);
@@ -194,7 +194,7 @@ fn kill_during_the_run(victim: usize) {
     let dir = tempfile::tempdir().unwrap();
     let g = graph(dir.path(), 0.25);
     let ports = free_ports(2);
-    let hosts = hosts_file(dir.path(), &ports);
+    let hosts = hosts_file(dir.path(), "hosts.txt", &ports);
     let survivor = 1 - victim;
     let mut children: Vec<_> = (0..2)
         .map(|process| {
@@ -228,7 +228,10 @@ fn kill_during_the_run(victim: usize) {
     // One line; what timely saw last ("socket closed", "Connection reset by peer") depends
     // on whether the victim had unread data when it died.
     let text = stderr(&out);
-    let prefix = format!("error: lost process {victim} (127.0.0.1:{}): ", ports[victim]);
+    let prefix = format!(
+        "error: lost process {victim} (127.0.0.1:{}): ",
+        ports[victim]
+    );
     let cause = text
         .strip_prefix(&prefix)
         .and_then(|rest| rest.strip_suffix('\n'))

@@ -70,7 +70,7 @@ fn two_processes_on_loopback_give_the_same_bytes_as_one_worker() {
     let single = outputs(dir.path());
     clear(dir.path());
 
-    let hosts = hosts_file(dir.path(), &free_ports(2));
+    let hosts = hosts_file(dir.path(), "hosts.txt", &free_ports(2));
     let children: Vec<_> = [1, 0]
         .into_iter()
         .map(|process| spawn_cluster_process(&g, &hosts, 2, process, &["-w", "2"]))

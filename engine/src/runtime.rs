@@ -31,13 +31,9 @@ pub struct RunOptions {
 pub struct Cluster {
     pub process: usize,
     pub hosts: Vec<String>,
-    /// How long to wait for every other process to connect.
+    /// How long the start-up may take: every other process connected and checked
+    /// (`flowgrasp run --connect-timeout`, 30 s by default).
     pub connect_timeout: Duration,
-}
-
-impl Cluster {
-    /// The default `connect_timeout`.
-    pub const CONNECT_TIMEOUT: Duration = Duration::from_secs(30);
 }
 
 /// Why a run did not start, or was cut short by its cluster; a node's failure is not one

@@ -19,7 +19,10 @@ pub fn exit_quietly_on_broken_pipe() {
         }
         // SAFETY: the handler above only calls an async-signal-safe function.
         unsafe {
-            libc::signal(libc::SIGPIPE, on_broken_pipe as *const () as libc::sighandler_t);
+            libc::signal(
+                libc::SIGPIPE,
+                on_broken_pipe as *const () as libc::sighandler_t,
+            );
         }
     }
 }

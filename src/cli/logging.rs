@@ -16,12 +16,7 @@ pub fn init() {
                 .location()
                 .map(|l| format!(" at {}:{}", l.file(), l.line()))
                 .unwrap_or_default();
-            let message = info
-                .payload()
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| info.payload().downcast_ref::<String>().cloned())
-                .unwrap_or_default();
+            let message = info.payload_as_str().unwrap_or_default();
             eprintln!("flowgrasp: internal error{location}: {message}");
         }));
     }

@@ -68,10 +68,10 @@ pub fn free_ports(n: usize) -> Vec<u16> {
         .collect()
 }
 
-/// A cluster hosts file in `dir`: one `127.0.0.1:PORT` line per port.
-pub fn hosts_file(dir: &Path, ports: &[u16]) -> PathBuf {
+/// A cluster hosts file `dir/name`: one `127.0.0.1:PORT` line per port.
+pub fn hosts_file(dir: &Path, name: &str, ports: &[u16]) -> PathBuf {
     let lines: String = ports.iter().map(|p| format!("127.0.0.1:{p}\n")).collect();
-    write(dir, "hosts.txt", &lines)
+    write(dir, name, &lines)
 }
 
 /// Starts process `process` of a cluster run of `graph`, with more arguments; its stdout and

@@ -72,8 +72,19 @@ impl Hello {
 /// same graph on as many workers. Returns one socket per process, in process order, `None`
 /// for this one (the form timely takes).
 pub fn connect(cluster: &Cluster, me: Hello) -> Result<Vec<Option<TcpStream>>, RunError> {
+    if me.process >= cluster.hosts.len() {
+        return Err(RunError::Mismatch(format!(
+            "process {} is not below the {} hosts",
+            me.process,
+            cluster.hosts.len()
+        )));
+    }
     let deadline = Instant::now() + cluster.connect_timeout;
-    let peers = Peers { cluster, me, deadline };
+    let peers = Peers {
+        cluster,
+        me,
+        deadline,
+    };
     // Listen before dialling, so that the processes above find this one while it dials.
     let listener = TcpListener::bind(&cluster.hosts[me.process]).map_err(|e| {
         RunError::Failed(format!(
@@ -180,7 +191,9 @@ impl Peers<'_> {
             };
             let unset = stream.set_nonblocking(false);
             unset.map_err(|e| RunError::Failed(format!("cluster socket: {e}")))?;
-            let wait = self.remaining().map_or(Duration::from_millis(1), |r| r.min(HELLO_WAIT));
+            let wait = self
+                .remaining()
+                .map_or(Duration::from_millis(1), |r| r.min(HELLO_WAIT));
             let limit = format!("{} s", wait.as_secs_f64());
             let theirs = match self.read_hello(&mut stream, usize::MAX, wait, &limit) {
                 Ok(hello) => hello,
@@ -245,12 +258,11 @@ impl Peers<'_> {
             _ => self.peer_name(peer),
         };
         match read {
-            Ok(()) => Hello::decode(&bytes).ok_or_else(|| {
-                RunError::Failed(format!("{}: not a flowgrasp process", who()))
-            }),
-            Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {
-                Err(RunError::Failed(format!("{}: no answer within {limit}", who())))
-            }
+            Ok(()) => Hello::decode(&bytes)
+                .ok_or_else(|| RunError::Failed(format!("{}: not a flowgrasp process", who()))),
+            Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => Err(
+                RunError::Failed(format!("{}: no answer within {limit}", who())),
+            ),
             Err(e) => Err(RunError::Failed(format!("{}: start-up: {e}", who()))),
         }
     }
@@ -273,10 +285,15 @@ impl Peers<'_> {
             None => theirs.process <= me.process || theirs.process >= me.processes,
         };
         if unexpected && theirs.processes == me.processes {
+            let met = match expected {
+                Some(p) => format!("{} answered as process {}", self.name(p), theirs.process),
+                None => format!(
+                    "a process that says it is process {} dialled process {}",
+                    theirs.process, me.process
+                ),
+            };
             return Err(RunError::Mismatch(format!(
-                "{} answered as process {} (are the hosts files the same?)",
-                self.name(expected.unwrap_or(theirs.process)),
-                theirs.process
+                "{met} (are the hosts files the same?)"
             )));
         }
         let (low, high) = if theirs.process < me.process {
@@ -341,5 +358,51 @@ mod tests {
         let mut stray = bytes;
         stray[0] = b'G';
         assert_eq!(Hello::decode(&stray), None);
+    }
+
+    fn peers(cluster: &Cluster, me: Hello) -> Peers<'_> {
+        Peers {
+            cluster,
+            me,
+            deadline: Instant::now(),
+        }
+    }
+
+    #[test]
+    fn both_ends_of_a_mismatch_name_it_alike_and_a_wrong_index_is_refused() {
+        let cluster = |process| Cluster {
+            process,
+            hosts: vec!["h0:1".into(), "h1:2".into(), "h2:3".into()],
+            connect_timeout: Duration::from_secs(1),
+        };
+        let hello = |process, workers, graph_hash| Hello {
+            process,
+            processes: 3,
+            workers,
+            graph_hash,
+        };
+        let (zero, two) = (hello(0, 2, 0xa), hello(2, 1, 0xb));
+        let (c0, c2) = (cluster(0), cluster(2));
+        let line = "cluster mismatch between process 0 (h0:1) and process 2 (h2:3): \
+                    graph hash 000000000000000a and 000000000000000b, -w 2 and 1";
+        let at_zero = peers(&c0, zero).compare(two, None);
+        let at_two = peers(&c2, two).compare(zero, Some(0));
+        assert_eq!(at_zero, Err(RunError::Mismatch(line.into())));
+        assert_eq!(at_two, Err(RunError::Mismatch(line.into())));
+        let same = hello(2, 2, 0xa);
+        assert_eq!(peers(&c0, zero).compare(same, None), Ok(()));
+        assert_eq!(
+            peers(&c2, same).compare(hello(1, 2, 0xa), Some(0)),
+            Err(RunError::Mismatch(
+                "process 0 (h0:1) answered as process 1 (are the hosts files the same?)".into()
+            ))
+        );
+        assert_eq!(
+            peers(&c2, same).compare(hello(0, 2, 0xa), None),
+            Err(RunError::Mismatch(
+                "a process that says it is process 0 dialled process 2 (are the hosts files the same?)"
+                    .into()
+            ))
+        );
     }
 }

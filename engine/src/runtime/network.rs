@@ -5,11 +5,11 @@ use super::peer_loss::Watch;
 use super::{Cluster, RunError};
 use std::net::TcpStream;
 use std::panic::{AssertUnwindSafe, catch_unwind};
+use timely::communication::Hooks;
 use timely::communication::allocator::zero_copy::initialize::{
     CommsGuard, initialize_networking_from_sockets,
 };
 use timely::communication::allocator::{AllocatorBuilder, ProcessBuilder};
-use timely::communication::Hooks;
 
 /// The running network threads of this process.
 pub struct Network {
@@ -28,7 +28,8 @@ pub fn hand_over(
     // Watching before the threads start: a peer can go at once.
     let watch = Watch::start();
     let hooks = Hooks::default();
-    let local = ProcessBuilder::new_typed_vector(workers, hooks.refill.clone(), hooks.spill.clone());
+    let local =
+        ProcessBuilder::new_typed_vector(workers, hooks.refill.clone(), hooks.spill.clone());
     let (builders, threads) =
         initialize_networking_from_sockets(local, sockets, cluster.process, workers, hooks)
             .map_err(|e| RunError::Failed(format!("cannot start the network threads: {e}")))?;
@@ -37,7 +38,10 @@ pub fn hand_over(
         watch,
         hosts: cluster.hosts.clone(),
     };
-    Ok((builders.into_iter().map(AllocatorBuilder::Tcp).collect(), network))
+    Ok((
+        builders.into_iter().map(AllocatorBuilder::Tcp).collect(),
+        network,
+    ))
 }
 
 impl Network {

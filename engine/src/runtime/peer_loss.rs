@@ -58,7 +58,9 @@ impl Drop for Watch {
 
 /// A poisoned lock still holds a usable value here: a plain flag and a plain record.
 fn lock<T>(mutex: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
-    mutex.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+    mutex
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
 /// Records a network panic and keeps quiet about it and about every panic after it: in the
@@ -74,12 +76,7 @@ fn absorbed(info: &PanicHookInfo<'_>) -> bool {
     if !watching {
         return false;
     }
-    let message = info
-        .payload()
-        .downcast_ref::<&str>()
-        .map(|s| s.to_string())
-        .or_else(|| info.payload().downcast_ref::<String>().cloned())
-        .unwrap_or_default();
+    let message = info.payload_as_str().unwrap_or_default();
     let Some(cause) = message.strip_prefix(TIMELY_NETWORK_PANIC) else {
         return false;
     };
