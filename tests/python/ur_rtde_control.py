@@ -16,6 +16,7 @@ import time
 import dashboard_client
 import rtde_control
 import rtde_receive
+from ur_sampling import sample_while
 
 host, scenario = sys.argv[1], sys.argv[2]
 out = {"scenario": scenario}
@@ -29,18 +30,6 @@ def settle(seconds):
     return r.getActualTCPPose()
 
 
-def sample_while(seconds):
-    samples, last = [], None
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        t = r.getTimestamp()
-        if t != last:
-            samples.append({"t": t, "q": r.getActualQ(), "tcp": r.getActualTCPPose()})
-            last = t
-        time.sleep(0.001)
-    return samples
-
-
 if scenario == "movel":
     start = r.getActualTCPPose()
     target = list(start)
@@ -51,7 +40,7 @@ if scenario == "movel":
     out["target"] = target
     # Asynchronous: returns at once, the path is sampled while the arm moves.
     out["ok_async"] = c.moveL(target, 0.25, 1.2, True)
-    out["samples"] = sample_while(1.2)
+    out["samples"] = sample_while(r, 1.2)
     out["reached"] = r.getActualTCPPose()
     # Blocking: returns when the controller reports the move done.
     t0 = time.monotonic()

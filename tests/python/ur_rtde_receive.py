@@ -5,21 +5,13 @@ timestamp, and the client's own figures. Usage: ur_rtde_receive.py HOST SECONDS
 """
 import json
 import sys
-import time
 
 import rtde_receive
+from ur_sampling import sample_while
 
 host, seconds = sys.argv[1], float(sys.argv[2])
 r = rtde_receive.RTDEReceiveInterface(host)
-samples = []
-last = None
-end = time.monotonic() + seconds
-while time.monotonic() < end:
-    t = r.getTimestamp()
-    if t != last:
-        samples.append({"t": t, "q": r.getActualQ(), "tcp": r.getActualTCPPose()})
-        last = t
-    time.sleep(0.0005)
+samples = sample_while(r, seconds)
 print(json.dumps({
     "samples": samples,
     "safety_mode": r.getSafetyMode(),
