@@ -51,7 +51,11 @@ elif scenario == "speedl":
     start = r.getActualTCPPose()
     xd = [0.0, 0.1, 0.0, 0.0, 0.0, 0.0]
     out["ok"] = c.speedL(xd, 0.5, 1.0)
-    time.sleep(1.0 + 0.6)
+    time.sleep(1.0)
+    # At rest once the ramp down is over (later on a loaded machine).
+    deadline = time.monotonic() + 5.0
+    while any(abs(v) > 1e-9 for v in r.getActualTCPSpeed()) and time.monotonic() < deadline:
+        time.sleep(0.01)
     out["start"] = start
     out["end"] = r.getActualTCPPose()
     out["speed_at_end"] = r.getActualTCPSpeed()
