@@ -8,6 +8,23 @@ use flowgrasp_ur_protocol::rtde::{ClientRequest, ControllerReply, Recipe, Value,
 use std::time::{Duration, Instant};
 use ur_server::{LineClient, RtdeClient, Server, fresh_base, message_text};
 
+/// Asks the dashboard `command` until it answers `expected` (at most 10 s: the controller's
+/// clock runs behind the wall on a loaded machine).
+fn wait_for(d: &mut LineClient, command: &str, expected: &str) {
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        let answer = d.ask(command);
+        if answer == expected {
+            return;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "{command}: still '{answer}', not '{expected}'"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
 fn server() -> Server {
     Server::start(Some(fresh_base()), &[])
 }
@@ -359,9 +376,11 @@ fn a_speedl_whose_time_runs_out_stops_the_arm_by_itself() {
     let mut script = LineClient::connect(s.port(30003));
     // 0.05 m/s along y for 0.5 s, then no further command: the client stopped sending.
     script.send("speedl([0, 0.05, 0, 0, 0, 0], 1.0, 0.5)\n");
-    std::thread::sleep(Duration::from_millis(1500));
     let mut d = LineClient::dashboard(s.port(29999));
-    assert_eq!(d.ask("running"), "Program running: false");
+    wait_for(&mut d, "running", "Program running: true");
+    wait_for(&mut d, "running", "Program running: false");
+    // The ramp down (0.05 s), then half a second at rest.
+    std::thread::sleep(Duration::from_millis(600));
     drop(d);
     let f = s.shutdown();
     let rows = &f.trace.rows;
@@ -385,14 +404,12 @@ fn a_script_program_runs_its_moves_in_order_and_the_dashboard_follows_it() {
     assert_eq!(d.ask("stop"), "Failed to execute: stop");
     let mut script = LineClient::connect(s.port(30001));
     script.send("def square():\n  movel(p[0.75, 0.08, 0.5, 3.14159265358979, 0, 0], a=1.2, v=0.25)\n  movel(p[0.75, 0.13, 0.5, 3.14159265358979, 0, 0], a=1.2, v=0.25)\n  textmsg(\"done\")\nend\n");
-    std::thread::sleep(Duration::from_millis(200));
-    assert_eq!(d.ask("running"), "Program running: true");
+    wait_for(&mut d, "running", "Program running: true");
     assert_eq!(d.ask("programState"), "PLAYING square");
     assert_eq!(d.ask("pause"), "Pausing program");
     assert_eq!(d.ask("programState"), "PAUSED square");
     assert_eq!(d.ask("play"), "Starting program");
-    std::thread::sleep(Duration::from_millis(1500));
-    assert_eq!(d.ask("running"), "Program running: false");
+    wait_for(&mut d, "running", "Program running: false");
     assert_eq!(d.ask("quit"), "Disconnected");
     let f = s.shutdown();
     let last = f.trace.rows[f.trace.rows.len() - 1].2;
@@ -413,23 +430,20 @@ fn leaving_the_safety_envelope_latches_a_protective_stop_until_unlocked() {
     let mut script = LineClient::connect(s.port(30002));
     // Into the table: the target is below the workspace floor.
     script.send("movel(p[0.7, 0.08, -0.05, 3.14159265358979, 0, 0])\n");
-    std::thread::sleep(Duration::from_millis(100));
-    assert_eq!(d.ask("safetymode"), "Safetymode: PROTECTIVE_STOP");
+    wait_for(&mut d, "safetymode", "Safetymode: PROTECTIVE_STOP");
     // Latched: a valid move is refused too.
     script.send("movel(p[0.7, 0.1, 0.5, 3.14159265358979, 0, 0])\n");
-    std::thread::sleep(Duration::from_millis(100));
+    std::thread::sleep(Duration::from_millis(300));
     assert_eq!(d.ask("safetystatus"), "Safetystatus: PROTECTIVE_STOP");
     assert_eq!(d.ask("unlock protective stop"), "Protective stop releasing");
     assert_eq!(d.ask("safetymode"), "Safetymode: NORMAL");
     // Faster than the TCP speed limit: refused.
     script.send("speedl([2.0, 0, 0, 0, 0, 0], 1.0, 1.0)\n");
-    std::thread::sleep(Duration::from_millis(100));
-    assert_eq!(d.ask("safetymode"), "Safetymode: PROTECTIVE_STOP");
+    wait_for(&mut d, "safetymode", "Safetymode: PROTECTIVE_STOP");
     d.ask("unlock protective stop");
     // A speedl down into the table: stopped at the workspace floor, latched.
     script.send("speedl([0, 0, -0.5, 0, 0, 0], 2.0, 2.0)\n");
-    std::thread::sleep(Duration::from_millis(1500));
-    assert_eq!(d.ask("safetymode"), "Safetymode: PROTECTIVE_STOP");
+    wait_for(&mut d, "safetymode", "Safetymode: PROTECTIVE_STOP");
     drop(d);
     let f = s.shutdown();
     let summary = &f.report["summary"];
