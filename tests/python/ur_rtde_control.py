@@ -16,6 +16,7 @@ import time
 import dashboard_client
 import rtde_control
 import rtde_receive
+from ur_sampling import sample_while
 
 host, scenario = sys.argv[1], sys.argv[2]
 out = {"scenario": scenario}
@@ -29,18 +30,6 @@ def settle(seconds):
     return r.getActualTCPPose()
 
 
-def sample_while(seconds):
-    samples, last = [], None
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        t = r.getTimestamp()
-        if t != last:
-            samples.append({"t": t, "q": r.getActualQ(), "tcp": r.getActualTCPPose()})
-            last = t
-        time.sleep(0.001)
-    return samples
-
-
 if scenario == "movel":
     start = r.getActualTCPPose()
     target = list(start)
@@ -51,7 +40,7 @@ if scenario == "movel":
     out["target"] = target
     # Asynchronous: returns at once, the path is sampled while the arm moves.
     out["ok_async"] = c.moveL(target, 0.25, 1.2, True)
-    out["samples"] = sample_while(1.2)
+    out["samples"] = sample_while(r, 1.2)
     out["reached"] = r.getActualTCPPose()
     # Blocking: returns when the controller reports the move done.
     t0 = time.monotonic()
@@ -62,7 +51,11 @@ elif scenario == "speedl":
     start = r.getActualTCPPose()
     xd = [0.0, 0.1, 0.0, 0.0, 0.0, 0.0]
     out["ok"] = c.speedL(xd, 0.5, 1.0)
-    time.sleep(1.0 + 0.6)
+    time.sleep(1.0)
+    # At rest once the ramp down is over (later on a loaded machine).
+    deadline = time.monotonic() + 5.0
+    while any(abs(v) > 1e-9 for v in r.getActualTCPSpeed()) and time.monotonic() < deadline:
+        time.sleep(0.01)
     out["start"] = start
     out["end"] = r.getActualTCPPose()
     out["speed_at_end"] = r.getActualTCPSpeed()
