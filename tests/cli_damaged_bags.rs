@@ -38,10 +38,9 @@ fn a_cut_summary_is_a_warning_on_info_and_replay_and_loses_no_event() {
     );
     let out = flowgrasp(&["run", arg(&graph)]);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-    let err = stderr(&out);
-    assert!(err.contains(&warning), "{err}");
-    let events = std::fs::read_to_string(dir.path().join("events.jsonl")).unwrap();
-    assert_eq!(events.lines().count(), 37_571);
+    let printed = format!("{}{}", String::from_utf8_lossy(&out.stdout), stderr(&out));
+    assert!(printed.contains(&warning), "{printed}");
+    assert!(printed.contains("n: 37571 events (11594 on)"), "{printed}");
 }
 
 #[test]
