@@ -190,12 +190,15 @@ mod tests {
         assert!(one.ok(), "{:?}", one.errors);
         let plant = one.section("plant").unwrap().clone();
         assert_eq!(plant["steps"], 3000);
-        // After 3 s (ten time constants of the damped loop) the mass rests on the set point.
+        // The same semi-implicit Euler stepped outside the engine, each force applied one
+        // step after the state it answers (as the feedback edge delivers it), ends here after
+        // 3 s (nine decay time constants of the damped loop: within 0.1 mm of the set point).
         let (x, v) = (plant["x"].as_f64().unwrap(), plant["v"].as_f64().unwrap());
-        assert!((x - 1.0).abs() < 1e-6 && v.abs() < 1e-5, "x = {x}, v = {v}");
+        assert!((x - 0.9999461856862842).abs() < 1e-12, "x = {x}");
+        assert!((v + 0.00040248149930612807).abs() < 1e-12, "v = {v}");
         // It entered the 1 mm band for good at this step (lock-step: the same every run).
         let control = one.section("control").unwrap().clone();
-        assert_eq!(control["settled_at_us"], 0);
+        assert_eq!(control["settled_at_us"], 2_031_000);
         // Two workers: the same trajectory, so the same figures.
         let two = run(2).unwrap();
         assert_eq!(two.section("plant"), Some(&plant));

@@ -202,22 +202,24 @@ fn empty_file_gives_zero_events_and_success() {
 }
 
 #[test]
-fn missing_event_file_is_a_runtime_failure() {
+fn missing_event_file_is_refused_before_the_run() {
     let dir = tempfile::tempdir().unwrap();
     let out = run_graph(
         dir.path(),
         &replay_graph("replay.text", "absent.txt", "", "out.jsonl"),
     );
-    assert_eq!(out.status.code(), Some(1));
+    // The checker finds it (exit 2), so nothing runs and no output is created.
+    assert_eq!(out.status.code(), Some(2));
     let path = dir.path().join("absent.txt");
     assert!(
-        stderr(&out).ends_with(&format!(
-            "error: node 'src': {}: cannot open: No such file or directory (os error 2)\n",
+        stderr(&out).contains(&format!(
+            ": error: node 'src': parameter 'path' names no file: {}\n",
             path.display()
         )),
         "{}",
         stderr(&out)
     );
+    assert!(!dir.path().join("out.jsonl").exists());
 }
 
 #[test]

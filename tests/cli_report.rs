@@ -113,7 +113,7 @@ fn report_grasps_agree_with_the_metrics_records() {
         .iter()
         .filter_map(|s| s["id"].as_str())
         .collect();
-    assert_eq!(stages, ["cell", "sequencer", "arm", "progress", "metrics"]);
+    assert_eq!(stages, ["cell", "sequencer", "progress", "metrics"]);
 
     // Progress lines during the run, the table and the timing after the summary line.
     assert!(err.contains("] object 1: phase grasp\n"), "{err}");

@@ -64,7 +64,11 @@ pub(super) fn topological_order(
         if pending[start] == 0 || reported[start] {
             continue;
         }
-        if let Some(cycle) = find_cycle(start, &forward, &pending) {
+        reported[start] = true;
+        // A node behind a cycle (downstream of it) walks up into a cycle already reported.
+        if let Some(cycle) = find_cycle(start, &forward, &pending)
+            && !cycle.iter().any(|&i| reported[i] && i != start)
+        {
             for &i in &cycle {
                 reported[i] = true;
             }
