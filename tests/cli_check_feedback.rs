@@ -53,6 +53,7 @@ fn a_cycle_through_a_feedback_edge_checks_ok() {
 #[test]
 fn bad_feedback_inputs_are_reported_at_their_keys_and_values() {
     let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "e.txt", "0.000001 1 1 1\n"); // the source's input exists
     let text = "version: 1\nname: bad\nnodes:\n  - id: src\n    op: replay.text\n    params: { path: e.txt }\n  - id: a\n    op: filter.roi\n    inputs: { events: { from: src.events, feedbak: true } }\n  - id: b\n    op: filter.roi\n    inputs: { events: { from: a.events, feedback: yes } }\n  - id: c\n    op: filter.roi\n    inputs: { events: { from: b.events, feedback: true, delay_us: 0 } }\n  - id: d\n    op: filter.roi\n    inputs: { events: { from: c.events, delay_us: 5 } }\n  - id: e\n    op: filter.roi\n    inputs: { events: { feedback: true } }\n  - id: f\n    op: filter.roi\n    inputs: { events: [a.events] }\n";
     let g = write(dir.path(), "g.yaml", text);
     let out = flowgrasp(&["check", arg(&g)]);
