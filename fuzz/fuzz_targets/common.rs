@@ -3,6 +3,7 @@ use flowgrasp_engine::replay::{Anomalies, EventChecks, EventReader};
 use flowgrasp_formats::format::Options;
 
 /// Options from the first input byte: bit 0 chooses `on_error: skip`.
+#[allow(dead_code)] // the text reader has no options
 pub fn options(flags: u8) -> Options {
     let mut options = Options::new();
     let mode = if flags & 1 == 1 { "skip" } else { "fail" };

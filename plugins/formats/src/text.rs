@@ -280,15 +280,19 @@ impl Cursor<'_> {
         (self.at > start).then_some(())
     }
 
-    /// Up to 19 decimal digits (at least one).
+    /// Up to 19 decimal digits (at least one). Longer numbers are malformed; they are not
+    /// accumulated, since 20 digits can overflow a u64.
     fn uint(&mut self) -> Option<u64> {
         let start = self.at;
         let mut value = 0u64;
         while let Some(d) = self.peek().filter(u8::is_ascii_digit) {
+            if self.at - start == 19 {
+                return None;
+            }
             value = value * 10 + (d - b'0') as u64;
             self.at += 1;
         }
-        (self.at > start && self.at - start <= 19).then_some(value)
+        (self.at > start).then_some(value)
     }
 
     /// `SSS.ffffff[f...]` to microseconds, rounding the seventh fractional digit half up.
@@ -449,6 +453,36 @@ mod tests {
         assert_eq!(out.len(), 2);
         assert_eq!(reader.locate(0), "f.txt:2");
         assert_eq!(reader.locate(1), "f.txt:4");
+    }
+
+    /// Found by the `text` fuzz target: 20 digits overflowed the accumulator (a panic where
+    /// overflow is checked: debug and fuzz builds).
+    #[test]
+    fn numbers_of_twenty_digits_or_more_are_malformed() {
+        for line in [
+            "0.1 99999999999999999999 1 1",
+            "99999999999999999999.5 1 1 1",
+            "0.1 1 1234567890123456789012345678901234567890 1",
+        ] {
+            let (_, err) = read_all(&format!("{line}\n")).unwrap_err();
+            assert_eq!(
+                err.message(),
+                format!(
+                    "mem.txt:1: malformed event line \"{line}\": expected 't x y p' with t in seconds, x and y pixel numbers, p 0 or 1"
+                )
+            );
+        }
+        let (_, err) = read_all("t,x,y,p\n12345678901234567890,1,1,1\n").unwrap_err();
+        assert!(
+            err.message().starts_with("mem.txt:2: malformed event line"),
+            "{err}"
+        );
+        // 19 digits still fit.
+        let events = read_all("t,x,y,p\n9999999999999999999,1,1,1\n").unwrap();
+        assert_eq!(
+            events,
+            vec![Event::new(9_999_999_999_999_999_999, 1, 1, true)]
+        );
     }
 
     #[test]
