@@ -144,3 +144,36 @@ fn a_failure_at_run_time_names_its_node_once() {
         "{err}"
     );
 }
+
+#[test]
+fn an_output_that_is_an_input_of_the_graph_is_refused_naming_both() {
+    let before = std::fs::read("data/sample.txt").unwrap();
+    for command in ["check", "run"] {
+        let out = flowgrasp(&[
+            command,
+            "graphs/demo_replay.yaml",
+            "--set",
+            "rates.path=../data/sample.txt",
+        ]);
+        assert_eq!(out.status.code(), Some(2), "{command}");
+        assert_eq!(
+            stderr(&out),
+            "--set rates.path=../data/sample.txt: error: node 'rates': parameter 'path' would overwrite graphs/../data/sample.txt, the input of node 'replay' (parameter 'path')\n"
+        );
+    }
+    assert_eq!(std::fs::read("data/sample.txt").unwrap(), before);
+    // Through another spelling of the same file, written in the graph.
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "in.txt", "0.000001 1 2 1\n");
+    std::fs::create_dir(dir.path().join("sub")).unwrap();
+    let text = format!(
+        "{HEAD}  - id: src\n    op: replay.text\n    params: {{ path: in.txt }}\n  - id: log\n    op: sink.jsonl\n    inputs: {{ in: src.events }}\n    params: {{ path: sub/../in.txt }}\n"
+    );
+    refused(
+        dir.path(),
+        &text,
+        &[
+            "10:21: error: node 'log': parameter 'path' would overwrite {dir}/sub/../in.txt, the input of node 'src' (parameter 'path')",
+        ],
+    );
+}

@@ -65,6 +65,7 @@ pub fn check(
                 .unwrap_or_default()
         })
         .collect();
+    super::paths::check_outputs_against_inputs(file, &specs, &params, diags);
     let output_kinds: Vec<Option<Vec<PortKind>>> = file
         .nodes
         .iter()

@@ -8,6 +8,7 @@ pub mod limits;
 mod model;
 mod overrides;
 mod parse;
+mod paths;
 mod rules;
 mod yaml;
 
