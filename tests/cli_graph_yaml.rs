@@ -102,3 +102,79 @@ fn a_second_nodes_list_is_refused_naming_the_first() {
         )
     );
 }
+
+#[test]
+fn a_graph_over_the_size_or_node_limit_is_refused_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let big = write(dir.path(), "big.yaml", &"#".repeat((1 << 20) + 1));
+    let out = flowgrasp(&["check", arg(&big)]);
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(
+        stderr(&out),
+        format!(
+            "{}:1:1: error: cannot read the graph file: it is 1048577 bytes, over the limit of 1048576 bytes\n",
+            arg(&big)
+        )
+    );
+    let nodes: String = (0..10_001)
+        .map(|i| format!("  - {{ id: n{i}, op: sink.count }}\n"))
+        .collect();
+    let many = write(
+        dir.path(),
+        "many.yaml",
+        &format!("version: 1\nname: many\nnodes:\n{nodes}"),
+    );
+    let started = Instant::now();
+    let out = flowgrasp(&["check", arg(&many)]);
+    let took = started.elapsed();
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(
+        stderr(&out),
+        format!(
+            "{}:10004:5: error: more than 10000 nodes: refused (see the limits in docs/graph-files.md)\n",
+            arg(&many)
+        )
+    );
+    assert!(took.as_secs_f64() < 1.0, "{took:?}");
+}
+
+#[test]
+fn a_nul_byte_is_refused_where_it_is() {
+    let dir = tempfile::tempdir().unwrap();
+    let g = write(dir.path(), "g.yaml", "version: 1\nna\0me: x\nnodes: []\n");
+    let out = flowgrasp(&["check", arg(&g)]);
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(
+        stderr(&out),
+        format!(
+            "{}:2:3: error: character U+0000 (NUL) at byte offset 13 is not allowed in YAML\n",
+            arg(&g)
+        )
+    );
+}
+
+#[test]
+fn a_set_value_that_is_not_a_number_names_node_and_parameter() {
+    let out = flowgrasp(&[
+        "check",
+        "graphs/demo_replay.yaml",
+        "--set",
+        "replay.speed=.nan",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(
+        stderr(&out),
+        "--set replay.speed=.nan: error: node 'replay': parameter 'speed': numbers must be finite\n"
+    );
+}
+
+#[test]
+fn an_endless_file_is_refused_after_the_limit() {
+    // /dev/zero reports no length: reading stops one byte past the limit.
+    let out = flowgrasp(&["check", "/dev/zero"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(
+        stderr(&out),
+        "/dev/zero:1:1: error: cannot read the graph file: it is over the limit of 1048576 bytes\n"
+    );
+}

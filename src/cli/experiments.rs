@@ -61,7 +61,8 @@ pub struct Experiment {
 
 fn read_set(path: &Path) -> Result<SetFile, Failure> {
     let bad = |e: String| Failure::usage(format!("error: {}: {e}", path.display()));
-    let text = std::fs::read_to_string(path).map_err(|e| bad(format!("cannot read: {e}")))?;
+    let text = flowgrasp_engine::graph::read_yaml_file(path)
+        .map_err(|e| bad(format!("cannot read: {e}")))?;
     let json = flowgrasp_engine::graph::yaml_to_json(&text).map_err(bad)?;
     let mut set: SetFile = serde_json::from_value(json).map_err(|e| bad(e.to_string()))?;
     if set.version != 1 {
@@ -89,7 +90,7 @@ fn read_set(path: &Path) -> Result<SetFile, Failure> {
 
 /// Whether `path` holds an experiment set (a mapping with `experiments`) rather than a graph.
 pub fn is_set_file(path: &Path) -> bool {
-    std::fs::read_to_string(path)
+    flowgrasp_engine::graph::read_yaml_file(path)
         .ok()
         .and_then(|t| flowgrasp_engine::graph::yaml_to_json(&t).ok())
         .is_some_and(|v| v.get("experiments").is_some() && v.get("nodes").is_none())

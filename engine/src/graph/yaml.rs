@@ -81,11 +81,11 @@ pub fn read_file(path: &std::path::Path) -> Result<String, String> {
     if meta.is_dir() {
         return Err("it is a folder".into());
     }
-    let too_big = |bytes: u64| {
-        format!("it is {bytes} bytes or more, over the limit of {MAX_YAML_BYTES} bytes")
-    };
     if meta.len() > MAX_YAML_BYTES {
-        return Err(too_big(meta.len()));
+        return Err(format!(
+            "it is {} bytes, over the limit of {MAX_YAML_BYTES} bytes",
+            meta.len()
+        ));
     }
     // The length may grow while reading (or a device reports 0): read one byte past the limit.
     let mut bytes = Vec::new();
@@ -93,7 +93,7 @@ pub fn read_file(path: &std::path::Path) -> Result<String, String> {
         .read_to_end(&mut bytes)
         .map_err(|e| e.to_string())?;
     if bytes.len() as u64 > MAX_YAML_BYTES {
-        return Err(too_big(bytes.len() as u64));
+        return Err(format!("it is over the limit of {MAX_YAML_BYTES} bytes"));
     }
     String::from_utf8(bytes).map_err(|e| {
         format!(
