@@ -188,22 +188,22 @@ fn empty_file_gives_zero_events_and_success() {
 }
 
 #[test]
-fn missing_event_file_is_a_runtime_failure() {
+fn missing_event_file_is_refused_before_the_run() {
     let dir = tempfile::tempdir().unwrap();
     let out = run_graph(
         dir.path(),
         &replay_graph("replay.text", "absent.txt", "", "out.jsonl"),
     );
-    assert_eq!(out.status.code(), Some(1));
-    let path = dir.path().join("absent.txt");
-    assert!(
-        stderr(&out).ends_with(&format!(
-            "error: node 'src': {}: cannot open: No such file or directory (os error 2)\n",
-            path.display()
-        )),
-        "{}",
-        stderr(&out)
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(
+        stderr(&out),
+        format!(
+            "{}:6:21: error: node 'src': parameter 'path' names no file: {}\n",
+            dir.path().join("g.yaml").display(),
+            dir.path().join("absent.txt").display()
+        )
     );
+    assert!(!dir.path().join("out.jsonl").exists());
 }
 
 #[test]
