@@ -192,7 +192,7 @@ mod tests {
         let mut registry = flowgrasp::registry();
         registry.register(hot_pixel_spec());
         let yaml = GRAPH
-            .replace("EVENTS", "x.txt")
+            .replace("EVENTS", "data/sample.txt") // input files must exist
             .replace("max_events: 20", "max_events: 0");
         let err = flowgrasp::engine::graph::load_str(
             &yaml,
