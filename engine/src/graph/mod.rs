@@ -10,6 +10,7 @@ pub mod limits;
 mod model;
 mod overrides;
 mod parse;
+mod paths;
 mod rules;
 mod yaml;
 
