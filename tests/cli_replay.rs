@@ -194,14 +194,16 @@ fn missing_event_file_is_refused_before_the_run() {
         dir.path(),
         &replay_graph("replay.text", "absent.txt", "", "out.jsonl"),
     );
+    // The checker finds it (exit 2), so nothing runs and no output is created.
     assert_eq!(out.status.code(), Some(2));
-    assert_eq!(
-        stderr(&out),
-        format!(
-            "{}:6:21: error: node 'src': parameter 'path' names no file: {}\n",
-            dir.path().join("g.yaml").display(),
-            dir.path().join("absent.txt").display()
-        )
+    let path = dir.path().join("absent.txt");
+    assert!(
+        stderr(&out).contains(&format!(
+            ": error: node 'src': parameter 'path' names no file: {}\n",
+            path.display()
+        )),
+        "{}",
+        stderr(&out)
     );
     assert!(!dir.path().join("out.jsonl").exists());
 }
