@@ -198,7 +198,11 @@ pub fn run(args: CalibrateArgs) -> Result<(), Failure> {
         .iter()
         .map(|p| parse_pose(p))
         .collect::<Result<Vec<_>, _>>()?;
-    let scans_dir = args.out.join("scans");
+    // Absolute: the scans' sink paths are --set values, which resolve against the graph's
+    // folder, not the current one.
+    let out = std::path::absolute(&args.out)
+        .map_err(|e| Failure::usage(format!("error: {}: {e}", args.out.display())))?;
+    let scans_dir = out.join("scans");
     let mut sightings = Vec::new();
     let mut believed = None;
     for (i, pose) in poses.iter().enumerate() {
@@ -255,7 +259,7 @@ pub fn run(args: CalibrateArgs) -> Result<(), Failure> {
     };
     let fit = calibrate(&believed, &fixture, &sightings)
         .map_err(|e| Failure::runtime(format!("error: {e}")))?;
-    let path = write_result(&args.out, &fit, sightings.len())
+    let path = write_result(&out, &fit, sightings.len())
         .map_err(|e| Failure::runtime(format!("error: {e}")))?;
     let p = as_parameter(&fit.hand_eye);
     let b = as_parameter(&believed);
