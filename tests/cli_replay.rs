@@ -89,9 +89,20 @@ fn csv_with_header_in_microseconds() {
     );
 }
 
+/// The last error line of a failed run: its JSON-lines output `out.jsonl` in `dir` was left
+/// as it was, what was written being in `out.jsonl.partial`.
+fn kept_output_line(dir: &std::path::Path) -> String {
+    let out = dir.join("out.jsonl");
+    format!(
+        "error: {}: left as it was (the run failed); what was written is in {}.partial\n",
+        out.display(),
+        out.display()
+    )
+}
+
 #[test]
 fn backwards_timestamp_is_an_error_naming_the_line_after_delivering_what_came_before() {
-    let (_dir, e, out) = replay_text(
+    let (dir, e, out) = replay_text(
         "0.000010 1 1 1\n0.000020 2 2 1\n0.000015 3 3 1\n0.000030 4 4 1\n",
         "",
     );
@@ -103,8 +114,9 @@ fn backwards_timestamp_is_an_error_naming_the_line_after_delivering_what_came_be
     let err = stderr(&out);
     assert!(
         err.ends_with(&format!(
-            "error: node 'src': {}:3: timestamp 15 µs goes back from 20 µs (set reorder_us to allow reordering)\n",
-            arg(&e)
+            "error: node 'src': {}:3: timestamp 15 µs goes back from 20 µs (set reorder_us to allow reordering)\n{}",
+            arg(&e),
+            kept_output_line(dir.path())
         )),
         "{err}"
     );
@@ -144,8 +156,9 @@ fn reorder_buffer_sorts_within_its_bound_and_refuses_beyond() {
     assert_eq!(out.status.code(), Some(1));
     assert!(
         stderr(&out).ends_with(&format!(
-            "error: node 'src': {}:4: timestamp 50 µs goes back by 70 µs, more than reorder_us = 10\n",
-            arg(&e)
+            "error: node 'src': {}:4: timestamp 50 µs goes back by 70 µs, more than reorder_us = 10\n{}",
+            arg(&e),
+            kept_output_line(dir.path())
         )),
         "{}",
         stderr(&out)
@@ -159,15 +172,16 @@ fn reorder_buffer_sorts_within_its_bound_and_refuses_beyond() {
 
 #[test]
 fn malformed_line_reports_line_and_content_and_keeps_earlier_events() {
-    let (_dir, e, out) = replay_text("0.000010 1 1 1\n0.000020 2 2 0\n0.000030 three 3 1\n", "");
+    let (dir, e, out) = replay_text("0.000010 1 1 1\n0.000020 2 2 0\n0.000030 three 3 1\n", "");
     assert_eq!(out.status.code(), Some(1));
     assert_eq!(
         stdout(&out),
         "n: 2 events (1 on) in 1 records, times 10..10 µs\n"
     );
     assert!(stderr(&out).ends_with(&format!(
-        "error: node 'src': {}:3: malformed event line \"0.000030 three 3 1\": expected 't x y p' with t in seconds, x and y pixel numbers, p 0 or 1\n",
-        arg(&e)
+        "error: node 'src': {}:3: malformed event line \"0.000030 three 3 1\": expected 't x y p' with t in seconds, x and y pixel numbers, p 0 or 1\n{}",
+        arg(&e),
+        kept_output_line(dir.path())
     )), "{}", stderr(&out));
 }
 
@@ -265,4 +279,57 @@ fn the_demo_graph_counts_the_sample() {
         "{}",
         stderr(&out)
     );
+}
+
+/// Runs `flowgrasp ARGS`, killing it after `limit` (a hang fails the test instead of
+/// stalling the suite).
+fn flowgrasp_within(args: &[&str], limit: std::time::Duration) -> std::process::Output {
+    use std::process::{Command, Stdio};
+    let mut child = Command::new(env!("CARGO_BIN_EXE_flowgrasp"))
+        .args(args)
+        .env_remove("RUST_LOG")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run flowgrasp");
+    let start = Instant::now();
+    while child.try_wait().expect("wait").is_none() {
+        if start.elapsed() > limit {
+            child.kill().expect("kill");
+            let out = child.wait_with_output().expect("wait");
+            panic!("flowgrasp {args:?} hung; stderr: {}", stderr(&out));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.wait_with_output().expect("wait")
+}
+
+#[test]
+fn the_evt3_fixture_with_equal_timestamps_across_the_default_batch_boundary_replays_whole() {
+    // Events 16 383 and 16 384 of this file share a timestamp: replay used to wait forever
+    // for the rest of that run.
+    let raw = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/plugins/formats/tests/data/faery_evt3_640x480.raw"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let g = write(
+        dir.path(),
+        "g.yaml",
+        &format!(
+            "version: 1\nname: t\nnodes:\n  - id: src\n    op: replay.file\n    params: {{ path: {raw} }}\n  - id: n\n    op: sink.count\n    inputs: {{ in: src.events }}\n"
+        ),
+    );
+    for workers in ["1", "2"] {
+        let out = flowgrasp_within(
+            &["run", arg(&g), "-w", workers],
+            std::time::Duration::from_secs(60),
+        );
+        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+        // The counts `flowgrasp info` decodes; 7 batches of about 16 384 events.
+        assert_eq!(
+            stdout(&out),
+            "n: 112639 events (56686 on) in 7 records, times 16000000..17312416 µs\n"
+        );
+    }
 }
