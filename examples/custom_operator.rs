@@ -192,7 +192,10 @@ mod tests {
         let mut registry = flowgrasp::registry();
         registry.register(hot_pixel_spec());
         let yaml = GRAPH
-            .replace("EVENTS", concat!(env!("CARGO_MANIFEST_DIR"), "/data/sample.txt"))
+            .replace(
+                "EVENTS",
+                concat!(env!("CARGO_MANIFEST_DIR"), "/data/sample.txt"),
+            )
             .replace("max_events: 20", "max_events: 0");
         let err = flowgrasp::engine::graph::load_str(
             &yaml,

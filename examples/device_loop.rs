@@ -52,7 +52,11 @@ impl Device for PointMass {
         Ok(())
     }
 
-    fn poll(&mut self, _inputs: Option<u64>, out: &mut SourceOutput) -> Result<SourceStatus, OpError> {
+    fn poll(
+        &mut self,
+        _inputs: Option<u64>,
+        out: &mut SourceOutput,
+    ) -> Result<SourceStatus, OpError> {
         let now = out.frontier();
         // The latest force computed before this step wins (inputs come in time order).
         if let Some(&(_, f)) = self.delivered.last() {
@@ -60,8 +64,10 @@ impl Device for PointMass {
         }
         self.delivered.clear();
         if self.steps >= self.params.steps {
-            self.results
-                .section("plant", json!({ "steps": self.steps, "x": self.x, "v": self.v }));
+            self.results.section(
+                "plant",
+                json!({ "steps": self.steps, "x": self.x, "v": self.v }),
+            );
             return Ok(SourceStatus::Done);
         }
         // Semi-implicit Euler over one step: m dv/dt = force - damping v, m = 1 kg.
@@ -69,7 +75,11 @@ impl Device for PointMass {
         self.v += (self.force - self.params.damping * self.v) * dt;
         self.x += self.v * dt;
         self.steps += 1;
-        out.emit(0, now, Payload::Records(vec![Record(json!({ "x": self.x, "v": self.v }))]));
+        out.emit(
+            0,
+            now,
+            Payload::Records(vec![Record(json!({ "x": self.x, "v": self.v }))]),
+        );
         out.advance_to(now + self.params.step_us);
         Ok(SourceStatus::WaitForInputs)
     }
@@ -92,7 +102,13 @@ struct PController {
 }
 
 impl Operator for PController {
-    fn on_data(&mut self, _: usize, time: u64, data: Payload, out: &mut Output) -> Result<(), OpError> {
+    fn on_data(
+        &mut self,
+        _: usize,
+        time: u64,
+        data: Payload,
+        out: &mut Output,
+    ) -> Result<(), OpError> {
         let Payload::Records(states) = data else {
             return Ok(());
         };
@@ -120,19 +136,31 @@ impl Operator for PController {
 }
 
 fn plant_spec() -> OperatorSpec {
-    OperatorSpec::device("toy.point_mass", "a 1 kg point mass with viscous damping", |ctx| {
-        Ok(Box::new(PointMass {
-            params: ctx.params()?,
-            x: 0.0,
-            v: 0.0,
-            force: 0.0,
-            delivered: Vec::new(),
-            steps: 0,
-            results: ctx.results.clone(),
-        }) as Box<dyn Device>)
-    })
-    .input(PortSpec::new("force", PortKind::Records, "{force: N}, fed back from a controller"))
-    .output(PortSpec::new("state", PortKind::Records, "{x: m, v: m/s} after each step"))
+    OperatorSpec::device(
+        "toy.point_mass",
+        "a 1 kg point mass with viscous damping",
+        |ctx| {
+            Ok(Box::new(PointMass {
+                params: ctx.params()?,
+                x: 0.0,
+                v: 0.0,
+                force: 0.0,
+                delivered: Vec::new(),
+                steps: 0,
+                results: ctx.results.clone(),
+            }) as Box<dyn Device>)
+        },
+    )
+    .input(PortSpec::new(
+        "force",
+        PortKind::Records,
+        "{force: N}, fed back from a controller",
+    ))
+    .output(PortSpec::new(
+        "state",
+        PortKind::Records,
+        "{x: m, v: m/s} after each step",
+    ))
     .param(ParamSpec::int("step_us", 1000, "integration step, µs").range(1.0, 1e9))
     .param(ParamSpec::float("damping", 6.0, "viscous damping, N s/m").min(0.0))
     .param(ParamSpec::int("steps", 3000, "steps to simulate").range(1.0, 1e9))
@@ -166,7 +194,10 @@ fn main() {
     match run(1) {
         Ok(summary) if summary.ok() => {
             for name in ["plant", "control"] {
-                println!("{name}: {}", summary.section(name).cloned().unwrap_or_default());
+                println!(
+                    "{name}: {}",
+                    summary.section(name).cloned().unwrap_or_default()
+                );
             }
         }
         Ok(summary) => {

@@ -39,7 +39,11 @@ fn a_cycle_through_a_feedback_edge_checks_ok() {
         assert_eq!(stdout(&out), format!("{}: ok (4 nodes)\n", arg(&g)));
     }
     // The mapping form without feedback is a plain edge: the cycle is still an error.
-    let g = write(dir.path(), "g.yaml", &ring("{ from: c.events, feedback: false }"));
+    let g = write(
+        dir.path(),
+        "g.yaml",
+        &ring("{ from: c.events, feedback: false }"),
+    );
     let out = flowgrasp(&["check", arg(&g)]);
     assert_eq!(
         stderr(&out),

@@ -23,7 +23,9 @@ fn info_of_dev_zero_as_text_ends_at_once_with_the_line_limit() {
 fn a_raw_file_of_an_unknown_format_is_refused_by_name() {
     let dir = tempfile::tempdir().unwrap();
     // EVT 3.0 words would decode (a TIME_HIGH and an event): the header must stop them.
-    let mut bytes = b"% camera_integrator_name Prophesee\n% format EVT4;height=720;width=1280\n% end\n".to_vec();
+    let mut bytes =
+        b"% camera_integrator_name Prophesee\n% format EVT4;height=720;width=1280\n% end\n"
+            .to_vec();
     bytes.extend([0x01, 0x80, 0x05, 0x00, 0x01, 0x20]);
     let path = dir.path().join("evt4.raw");
     std::fs::write(&path, &bytes).unwrap();
@@ -47,7 +49,9 @@ fn info_of_damaged_evt3_data_counts_its_anomalies() {
     let dir = tempfile::tempdir().unwrap();
     let mut bytes = b"% evt 3.0\n% format EVT3;height=480;width=640\n% end\n".to_vec();
     // A TIME_HIGH one step back (a flipped bit) and an unknown word type.
-    for word in [0x8002u16, 0x0005, 0x2001, 0x8001, 0x2002, 0x9000, 0x8002, 0x2003] {
+    for word in [
+        0x8002u16, 0x0005, 0x2001, 0x8001, 0x2002, 0x9000, 0x8002, 0x2003,
+    ] {
         bytes.extend(word.to_le_bytes());
     }
     let path = dir.path().join("damaged.raw");

@@ -50,7 +50,16 @@ fn the_loop_is_the_same_on_one_two_workers_and_two_processes() {
         let report = format!("r{process}.json");
         Command::new(env!("CARGO_BIN_EXE_flowgrasp"))
             .current_dir(dir.path())
-            .args(["run", "g.yaml", "-w", "1", "--processes", "2", "--process", process])
+            .args([
+                "run",
+                "g.yaml",
+                "-w",
+                "1",
+                "--processes",
+                "2",
+                "--process",
+                process,
+            ])
             .args(["--hosts", "hosts.txt", "--report", &report])
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())

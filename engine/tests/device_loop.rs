@@ -50,7 +50,13 @@ impl Device for Stepper {
 /// Answers every record at its time (a controller).
 struct Echo;
 impl Operator for Echo {
-    fn on_data(&mut self, _: usize, time: u64, d: Payload, out: &mut Output) -> Result<(), OpError> {
+    fn on_data(
+        &mut self,
+        _: usize,
+        time: u64,
+        d: Payload,
+        out: &mut Output,
+    ) -> Result<(), OpError> {
         out.emit(0, time, d);
         Ok(())
     }
@@ -102,7 +108,12 @@ fn registry() -> Registry {
 }
 
 /// Runs stepper -> `middle` -> back to the stepper with the feedback options `edge`.
-fn run(tag: &str, middle: &str, edge: &str, workers: usize) -> (runtime::RunSummary, Vec<(u64, Vec<u64>)>) {
+fn run(
+    tag: &str,
+    middle: &str,
+    edge: &str,
+    workers: usize,
+) -> (runtime::RunSummary, Vec<(u64, Vec<u64>)>) {
     let yaml = format!(
         "version: 1\nname: t\nnodes:\n  - id: dev\n    op: test.stepper\n    inputs: {{ in: {{ from: mid.out, {edge} }} }}\n    params: {{ tag: {tag} }}\n  - id: mid\n    op: {middle}\n    inputs: {{ in: dev.out }}\n"
     );
@@ -123,7 +134,12 @@ fn expected(delivered: impl Fn(u64) -> Vec<u64>) -> Vec<(u64, Vec<u64>)> {
 fn a_feedback_edge_delivers_each_answer_at_the_first_step_after_its_delay() {
     for workers in [1, 2] {
         // Delay 1 µs: the answer to step T arrives at T + 1, in time for step T + 10.
-        let (summary, steps) = run(&format!("d1w{workers}"), "test.echo", "feedback: true", workers);
+        let (summary, steps) = run(
+            &format!("d1w{workers}"),
+            "test.echo",
+            "feedback: true",
+            workers,
+        );
         assert!(summary.ok(), "{:?}", summary.errors);
         assert_eq!(
             steps,

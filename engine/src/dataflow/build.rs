@@ -17,7 +17,9 @@ use std::rc::Rc;
 use std::sync::Arc;
 use timely::container::CapacityContainerBuilder;
 use timely::dataflow::operators::core::feedback::Handle;
-use timely::dataflow::operators::core::{ConnectLoop, Concatenate, Feedback, Map, Partition, Probe};
+use timely::dataflow::operators::core::{
+    Concatenate, ConnectLoop, Feedback, Map, Partition, Probe,
+};
 use timely::dataflow::operators::generic::operator::empty;
 use timely::dataflow::{ProbeHandle, Scope};
 
@@ -105,7 +107,14 @@ pub fn build<'s>(
                     input_kinds: spec.inputs.iter().map(|p| p.kind).collect(),
                     outputs,
                 };
-                device_node(input, info, core, probe.clone(), run.clone(), monitor.clone())
+                device_node(
+                    input,
+                    info,
+                    core,
+                    probe.clone(),
+                    run.clone(),
+                    monitor.clone(),
+                )
             }
         };
         if spec.is_sink() {

@@ -57,15 +57,16 @@ pub(crate) fn device_node<'s>(
     // so the frontier of what it emits is its capability alone. This is what lets a loop
     // through it close once the device is done, whatever operators on the loop still hold.
     let no_connection: [(usize, Antichain<u64>); 0] = [];
-    let mut input = builder.new_input_connection(
-        input,
-        ExchangePact::new(|_: &Tagged| 0u64),
-        no_connection,
-    );
+    let mut input =
+        builder.new_input_connection(input, ExchangePact::new(|_: &Tagged| 0u64), no_connection);
     builder.build(move |mut capabilities| {
         let activator = scope.activator_for(address);
         let mut driver = Driver {
-            cap: if core.is_some() { capabilities.pop() } else { None },
+            cap: if core.is_some() {
+                capabilities.pop()
+            } else {
+                None
+            },
             core,
             pacing: Pacing::new(scope.peers()),
             stall: StallWatch::default(),
@@ -136,7 +137,14 @@ impl Driver {
         }
         // Everything before this has been delivered: the oldest input still buffered, or
         // the inputs' frontier.
-        let delivered = self.buffer.keys().next().copied().into_iter().chain(frontier).min();
+        let delivered = self
+            .buffer
+            .keys()
+            .next()
+            .copied()
+            .into_iter()
+            .chain(frontier)
+            .min();
         match self.pacing.ready(&self.probe, frontier) {
             Ok(()) => self.stall.clear(),
             Err(NotYet::After(wait)) => return activator.activate_after(wait),

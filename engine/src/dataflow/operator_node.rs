@@ -42,7 +42,10 @@ pub(crate) fn check_kind(kinds: &[PortKind], port: usize, payload: &Payload) -> 
     if payload.kind().feeds(expected) {
         Ok(())
     } else {
-        Err(format!("input {port} expects {expected}, got {}", payload.kind()))
+        Err(format!(
+            "input {port} expects {expected}, got {}",
+            payload.kind()
+        ))
     }
 }
 

@@ -138,7 +138,12 @@ impl Pacing {
 
     /// The core returned `status` with its time advanced to `frontier`; returns how long
     /// to wait before the next activation (`None`: only when the inputs move).
-    pub(super) fn after(&mut self, status: SourceStatus, frontier: u64, has_inputs: bool) -> Option<Duration> {
+    pub(super) fn after(
+        &mut self,
+        status: SourceStatus,
+        frontier: u64,
+        has_inputs: bool,
+    ) -> Option<Duration> {
         match status {
             SourceStatus::WaitUntil(due) => {
                 self.wait = Wait::Until(due);

@@ -110,10 +110,7 @@ fn report_cycle(file: &GraphFile, cycle: &[usize], diags: &mut Diagnostics) {
     };
     let at = cycle.iter().position(|&i| i == first).unwrap_or(0);
     let rotated: Vec<usize> = cycle[at..].iter().chain(&cycle[..at]).copied().collect();
-    let mut path: Vec<&str> = rotated
-        .iter()
-        .map(|&i| file.nodes[i].id.as_str())
-        .collect();
+    let mut path: Vec<&str> = rotated.iter().map(|&i| file.nodes[i].id.as_str()).collect();
     path.push(&file.nodes[first].id);
     let last = &file.nodes[*rotated.last().unwrap_or(&first)].id;
     let node = &file.nodes[first];

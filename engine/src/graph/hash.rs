@@ -24,7 +24,9 @@ pub(crate) fn graph_hash(file: &GraphFile) -> u64 {
         inputs.sort();
         for (port, source, feedback) in inputs {
             // A plain edge hashes as before feedback edges existed.
-            let delay = feedback.map(|d| format!(" feedback {d}")).unwrap_or_default();
+            let delay = feedback
+                .map(|d| format!(" feedback {d}"))
+                .unwrap_or_default();
             text.push_str(&format!(" <{port}={source}{delay}\n"));
         }
     }

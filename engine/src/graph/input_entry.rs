@@ -123,7 +123,6 @@ fn parse_mapping(
         port_pos: pos(key),
         source,
         source_pos,
-        feedback: feedback
-            .then(|| delay.map_or(DEFAULT_FEEDBACK_DELAY_US, |(d, _)| d)),
+        feedback: feedback.then(|| delay.map_or(DEFAULT_FEEDBACK_DELAY_US, |(d, _)| d)),
     })
 }

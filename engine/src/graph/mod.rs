@@ -2,8 +2,8 @@
 //! checking collects every problem as `FILE:LINE:COL: error: MESSAGE`.
 
 mod check;
-mod diag;
 mod cycles;
+mod diag;
 mod hash;
 mod input_entry;
 pub mod limits;

@@ -156,7 +156,9 @@ fn run_graph(graph: &str, workers: usize) -> BTreeMap<String, Vec<(u64, f64)>> {
 }
 
 fn run_on(workers: usize) -> Vec<(u64, f64)> {
-    run_graph(GRAPH, workers).remove("probe").unwrap_or_default()
+    run_graph(GRAPH, workers)
+        .remove("probe")
+        .unwrap_or_default()
 }
 
 #[test]
@@ -188,5 +190,8 @@ fn two_cells_in_one_graph_each_run_their_own_world() {
     let still = both.remove("still_probe").unwrap_or_default();
     assert_eq!(still.len(), 150);
     let z0 = still[0].1;
-    assert!(still.iter().all(|(_, z)| (z - z0).abs() < 1e-12), "the still cell moved");
+    assert!(
+        still.iter().all(|(_, z)| (z - z0).abs() < 1e-12),
+        "the still cell moved"
+    );
 }

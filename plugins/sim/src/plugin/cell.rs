@@ -138,8 +138,7 @@ impl Device for CellDevice {
         emit(out, METRICS, Payload::Records(records));
         out.advance_to(t + self.slice_us);
         // The slice is out: its commands' latency is counted from here.
-        self.latency
-            .emitted(t, t + self.slice_us, Instant::now());
+        self.latency.emitted(t, t + self.slice_us, Instant::now());
         Ok(SourceStatus::WaitForInputs)
     }
 }
@@ -150,7 +149,11 @@ fn build(ctx: &mut BuildContext) -> Result<Box<dyn Device>, OpError> {
         .world_config(&ctx.base_dir)
         .map_err(|problems| refusal(&problems))?;
     let world = World::new(config)?;
-    Ok(Box::new(CellDevice::new(world, &params, ctx.results.clone())))
+    Ok(Box::new(CellDevice::new(
+        world,
+        &params,
+        ctx.results.clone(),
+    )))
 }
 
 pub fn cell_spec() -> OperatorSpec {
