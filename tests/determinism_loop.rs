@@ -6,8 +6,7 @@ mod common;
 use common::*;
 use serde_json::{Value, json};
 use std::path::Path;
-use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// What must not depend on the workers: the metrics bytes and the report's sections.
 fn outcome(dir: &Path, report: &str) -> (Vec<u8>, Value) {
@@ -19,14 +18,6 @@ fn outcome(dir: &Path, report: &str) -> (Vec<u8>, Value) {
         "events": r["events"], "event_time_us": r["event_time_us"],
     });
     (metrics, sections)
-}
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
 }
 
 #[test]
@@ -41,44 +32,22 @@ fn the_loop_is_the_same_on_one_two_workers_and_two_processes() {
         runs.push(outcome(dir.path(), "r.json"));
         std::fs::remove_file(dir.path().join("metrics.jsonl")).unwrap();
     }
-    let hosts = write(
-        dir.path(),
-        "hosts.txt",
-        &format!("127.0.0.1:{}\n127.0.0.1:{}\n", free_port(), free_port()),
-    );
-    let spawn = |process: &str| {
-        let report = format!("r{process}.json");
-        Command::new(env!("CARGO_BIN_EXE_flowgrasp"))
-            .current_dir(dir.path())
-            .args([
-                "run",
-                "g.yaml",
-                "-w",
-                "1",
-                "--processes",
-                "2",
-                "--process",
+    let hosts = hosts_file(dir.path(), "hosts.txt", &free_ports(2));
+    let children: Vec<_> = [1, 0]
+        .into_iter()
+        .map(|process| {
+            let report = dir.path().join(format!("r{process}.json"));
+            spawn_cluster_process(
+                &g,
+                &hosts,
+                2,
                 process,
-            ])
-            .args(["--hosts", "hosts.txt", "--report", &report])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap()
-    };
-    let mut children = vec![spawn("1"), spawn("0")];
-    let started = Instant::now();
-    while children.iter_mut().any(|c| c.try_wait().unwrap().is_none()) {
-        if started.elapsed() > Duration::from_secs(300) {
-            for c in &mut children {
-                let _ = c.kill();
-            }
-            panic!("cluster run did not finish in 300 s");
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
+                &["-w", "1", "--report", arg(&report)],
+            )
+        })
+        .collect();
     for child in children {
-        let out = child.wait_with_output().unwrap();
+        let out = wait_at_most(child, Duration::from_secs(300));
         assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     }
     // Process 0 holds worker 0, where the cell runs and the sinks write.
