@@ -4,7 +4,7 @@
 
 use super::device_node::{DeviceInfo, device_node};
 use super::operator_node::{NodeInfo, operator_node};
-use super::source_node::{SourceInfo, source_node};
+use super::source_node::source_as_device;
 use super::stats::{Monitor, WorkerRun};
 use super::{PortStream, Tagged, TaggedStream};
 use crate::graph::ValidatedGraph;
@@ -62,59 +62,50 @@ pub fn build<'s>(
             outputs: outputs.clone(),
         };
         let outputs = node.output_kinds.len();
+        let device = |input, core| {
+            let info = DeviceInfo {
+                id: node.id.clone(),
+                index,
+                input_kinds: spec.inputs.iter().map(|p| p.kind).collect(),
+                outputs,
+            };
+            device_node(
+                input,
+                info,
+                core,
+                probe.clone(),
+                run.clone(),
+                monitor.clone(),
+            )
+        };
         let tagged: TaggedStream<'s> = match &spec.constructor {
+            // A source is a device that never gets input.
             Constructor::Source(construct) => {
-                let core = if runs_here {
-                    construct_or_fail(|| construct(&mut ctx), node.id.as_str(), run, monitor)
-                } else {
-                    None
-                };
-                let info = SourceInfo {
-                    id: node.id.clone(),
-                    index,
-                    outputs,
-                };
-                source_node(
-                    scope,
-                    info,
+                let core = runs_here
+                    .then(|| {
+                        let construct = || construct(&mut ctx).map(source_as_device);
+                        construct_or_fail(construct, &node.id, run, monitor)
+                    })
+                    .flatten();
+                device(empty(scope), core)
+            }
+            Constructor::Device(construct) => {
+                let core = runs_here
+                    .then(|| construct_or_fail(|| construct(&mut ctx), &node.id, run, monitor))
+                    .flatten();
+                device(
+                    merge_inputs(scope, input_streams(scope, node, &streams, &mut loops)),
                     core,
-                    probe.clone(),
-                    run.clone(),
-                    monitor.clone(),
                 )
             }
             Constructor::Operator(construct) => {
-                let core = if runs_here {
-                    construct_or_fail(|| construct(&mut ctx), node.id.as_str(), run, monitor)
-                } else {
-                    None
-                };
+                let core = runs_here
+                    .then(|| construct_or_fail(|| construct(&mut ctx), &node.id, run, monitor))
+                    .flatten();
                 let input = merge_inputs(scope, input_streams(scope, node, &streams, &mut loops));
                 let mut info = node_info(&node.id, index, spec, outputs);
                 info.worker = scope.index();
                 operator_node(input, info, core, run.clone(), monitor.clone())
-            }
-            Constructor::Device(construct) => {
-                let core = if runs_here {
-                    construct_or_fail(|| construct(&mut ctx), node.id.as_str(), run, monitor)
-                } else {
-                    None
-                };
-                let input = merge_inputs(scope, input_streams(scope, node, &streams, &mut loops));
-                let info = DeviceInfo {
-                    id: node.id.clone(),
-                    index,
-                    input_kinds: spec.inputs.iter().map(|p| p.kind).collect(),
-                    outputs,
-                };
-                device_node(
-                    input,
-                    info,
-                    core,
-                    probe.clone(),
-                    run.clone(),
-                    monitor.clone(),
-                )
             }
         };
         if spec.is_sink() {
