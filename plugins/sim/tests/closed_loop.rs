@@ -111,21 +111,8 @@ nodes:
     inputs: { state: cell.robot_state }
 ";
 
-/// The same loop, beside a second cell that gets no command.
-const TWO_CELLS: &str = "version: 1
-name: two_cells
-nodes:
-  - id: cell
-    op: sim.cell
-    inputs: { commands: { from: ctl.commands, feedback: true } }
-    params: { scene: single, duration_s: 0.3, stop_when_done: false, binning: 4 }
-  - id: ctl
-    op: test.lift
-    inputs: { state: cell.robot_state }
-  - id: probe
-    op: test.capture
-    inputs: { state: cell.robot_state }
-  - id: still
+/// Added to `GRAPH`: a second cell that gets no command, and its probe.
+const STILL_CELL: &str = "  - id: still
     op: sim.cell
     params: { scene: single, duration_s: 0.3, stop_when_done: false, binning: 4 }
   - id: still_probe
@@ -185,7 +172,7 @@ fn closed_loop_is_lock_step_and_worker_count_independent() {
 #[test]
 fn two_cells_in_one_graph_each_run_their_own_world() {
     let alone = run_on(1);
-    let mut both = run_graph(TWO_CELLS, 1);
+    let mut both = run_graph(&format!("{GRAPH}{STILL_CELL}"), 1);
     assert_eq!(both.remove("probe").unwrap_or_default(), alone);
     let still = both.remove("still_probe").unwrap_or_default();
     assert_eq!(still.len(), 150);
