@@ -150,10 +150,10 @@ impl Driver {
             Err(NotYet::After(wait)) => return activator.activate_after(wait),
             Err(NotYet::Soon) => return activator.activate(),
             Err(NotYet::Inputs(time)) => {
-                // Look again at once, as the old lock-step with the sinks did: waiting for
-                // the frontier-change wake-up alone cost up to the recheck per slice.
+                // Look again at once, as a source waiting for its sinks did: the lock-step
+                // runs a slice per wait, so any sleep here is paid every slice.
                 match self.stall.check(time, frontier, &self.monitor) {
-                    Ok(_) => activator.activate(),
+                    Ok(()) => activator.activate(),
                     Err(message) => self.fail(message),
                 }
                 return;

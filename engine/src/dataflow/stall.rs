@@ -13,9 +13,6 @@ const STALL: Duration = Duration::from_secs(3);
 /// times longer before the run fails.
 const UNSEEN_HOLDER_FACTOR: u32 = 10;
 
-/// How often a waiting device looks again.
-const RECHECK: Duration = Duration::from_millis(100);
-
 /// What a waiting device last saw, and since when.
 #[derive(Default)]
 pub(super) struct StallWatch {
@@ -28,32 +25,32 @@ impl StallWatch {
         self.seen = None;
     }
 
-    /// The device waits for its input frontier (`frontier`) to pass `time`. Returns when
-    /// to look again, or the error of a stall (the adapter prefixes the node).
+    /// The device waits for its input frontier (`frontier`) to pass `time`: the error of a
+    /// stall, if it is one (the adapter prefixes the node).
     pub(super) fn check(
         &mut self,
         time: u64,
         frontier: Option<u64>,
         monitor: &Monitor,
-    ) -> Result<Duration, String> {
+    ) -> Result<(), String> {
         let activity = monitor.activity();
         let now = Instant::now();
         let since = match self.seen {
             Some((t, f, a, since)) if (t, f, a) == (time, frontier, activity) => since,
             _ => {
                 self.seen = Some((time, frontier, activity, now));
-                return Ok(RECHECK);
+                return Ok(());
             }
         };
         let stood = now.duration_since(since);
         if stood < STALL || monitor.in_core() {
-            return Ok(RECHECK);
+            return Ok(());
         }
         let holders = monitor.holders_at_or_before(time);
         let at = frontier.map_or("closed".to_owned(), |f| format!("{f} µs"));
         if holders.is_empty() {
             if stood < STALL * UNSEEN_HOLDER_FACTOR {
-                return Ok(RECHECK);
+                return Ok(());
             }
             return Err(format!(
                 "device stalled at {time} µs: its inputs stand at {at} for {:.0} s and no node of this process holds an earlier time (one of another process may)",
