@@ -94,6 +94,7 @@ where
                 run,
                 monitor,
                 held: None,
+                published: None,
                 buffer: BTreeMap::new(),
                 last_frontier: None,
             };
@@ -120,6 +121,8 @@ struct Driver {
     monitor: Arc<Monitor>,
     /// Capability for the time the core holds (`Operator::hold`).
     held: Option<Capability<u64>>,
+    /// The hold last told to the monitor (told only when it changes: it takes a lock).
+    published: Option<Option<u64>>,
     /// Ordered delivery: input waiting for the frontier to pass its time.
     buffer: BTreeMap<u64, (Capability<u64>, Vec<(usize, Payload)>)>,
     /// The frontier last shown to the core; `Some(None)` once finished.
@@ -241,8 +244,12 @@ impl Driver {
     }
 
     /// Tells the process's monitor the time this node holds (for a stalled device).
-    fn publish_hold(&self) {
+    fn publish_hold(&mut self) {
         let held = self.held.as_ref().map(|c| *c.time());
+        if self.published == Some(held) {
+            return;
+        }
+        self.published = Some(held);
         self.monitor
             .set_hold(self.info.index, self.info.worker, &self.info.id, held);
     }

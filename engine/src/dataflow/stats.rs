@@ -47,20 +47,21 @@ impl Monitor {
         self.failed.store(true, Ordering::Relaxed);
     }
 
-    /// Runs `f`, a call into an operator core, counted as activity.
+    /// Runs `f`, a call into an operator core, counted as activity. Relaxed: a stalled
+    /// device reads these over seconds, not to order anything.
     pub(crate) fn in_core_call<R>(&self, f: impl FnOnce() -> R) -> R {
-        self.in_core.fetch_add(1, Ordering::SeqCst);
+        self.in_core.fetch_add(1, Ordering::Relaxed);
         let result = f();
-        self.activity.fetch_add(1, Ordering::SeqCst);
-        self.in_core.fetch_sub(1, Ordering::SeqCst);
+        self.activity.fetch_add(1, Ordering::Relaxed);
+        self.in_core.fetch_sub(1, Ordering::Relaxed);
         result
     }
     pub(crate) fn activity(&self) -> u64 {
-        self.activity.load(Ordering::SeqCst)
+        self.activity.load(Ordering::Relaxed)
     }
     /// Whether an operator core is running now (on any worker of the process).
     pub(crate) fn in_core(&self) -> bool {
-        self.in_core.load(Ordering::SeqCst) > 0
+        self.in_core.load(Ordering::Relaxed) > 0
     }
     /// Node `node` (index `index`) on `worker` holds `time`, or nothing.
     pub(crate) fn set_hold(&self, index: usize, worker: usize, node: &str, time: Option<u64>) {
