@@ -46,18 +46,16 @@ nodes:
   - id: segment
     op: mems
     inputs: { events: denoise.events }
-    # min_cluster_size 25 (default 50): the medium box of `sizes` (albedo 0.65 on the 0.35
-    # table, the weakest contrast) dropped out of the clusters in most windows while the
-    # hand turned above it, and the track lost it three times (seed 2).
+    # min_cluster_size 25 (default 50): the weakest-contrast box must stay a cluster while
+    # the hand turns above it (docs/tuning.md).
     params: { alpha: 0.35, beta: 4, window_us: 30000, min_cluster_size: 25 }
   - id: corners
     op: corners.eharris
     inputs: { events: denoise.events }
   # The target's corners (SAFE -> SALE through its mask) give the heat-map centre (SAVE);
   # corner_weight says how far the servo's centroid moves from the events' box centre
-  # towards it. 0: over 5 seeds the heat-map centre was 0.6 to 1.5 cm off in 5 of 7
-  # alignments (spots mid-edge, corners unseen) and its mean with the box centre gave
-  # e_gp 0.40 cm (sizes) and 0.52 cm (shapes), the box centre alone 0.24 and 0.31.
+  # towards it. 0: the heat-map centre lands mid-edge where corners are unseen
+  # (docs/tuning.md).
   # corner_weight 1 is the corners' centre alone (the paper's SAVE), 0.5 the mean of the two.
   - id: sequencer
     op: task.sequencer

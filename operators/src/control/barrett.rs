@@ -20,10 +20,8 @@ pub struct HandConfig {
     /// so that they pass between the target and its neighbours.
     pub clearance: f64,
     /// Radius of a finger, metres: the opening is measured between the fingers' axes, so
-    /// each side's gap to the object is the clearance only once the radius is added. (With
-    /// the 3 cm clearance alone, the BH8's 1.25 cm fingers left 1.75 cm: the octahedron-8,
-    /// whose slope turned from the light is as dark as the table, was seen 7.6 cm wide
-    /// instead of 10 and centred 1.27 cm off, and the fingers landed on it: shapes, seed 5.)
+    /// each side's gap to the object is the clearance only once the radius is added
+    /// (docs/tuning.md).
     pub finger_radius: f64,
     /// Height of the grasp plane as a fraction of the object's height.
     pub height_fraction: f64,

@@ -4,20 +4,13 @@
 //!
 //! The track admits the clusters whose centroid lies within its reach, a circle. A box's
 //! corners lie farther from its centre than the middles of its sides, so a reach that takes
-//! in the corners also takes in a neighbour's edge facing a side: in low light (`sizes`,
-//! seeds 6 and 9) the medium box's near edge, 40 px beyond the large box's side across
-//! bare table, was a tenth of the large box's outline. It made the outline's rectangle
-//! 120 x 91 px instead of 100 x 80 and turned it by 90 degrees, and moved the box centre:
-//! both grasps were 4.5 cm and 90 degrees off. Over a whole dither circle every edge of the
-//! target has fired and its outline is a ring around the track; a neighbour's edge is a
-//! separate piece across the gap. Only such pieces are left out, never the body's
-//! complement: the first outline of a servo, gathered while the track still moved, can
-//! hold a broken ring, and bounding the events by its body (a box cut at one side) drew
-//! the track off the object (low light seed 5: 57 px, the grasp 8 cm off). Nor do the
-//! pieces left out feed back into the track: kept from one outline to the next, the
-//! target's own far side, once taken for a neighbour, never came back (low light seed 6,
-//! the medium box's servo timed out). Each outline is split afresh, and the split serves
-//! its own rectangle and the grasp position (`position`) only.
+//! in the corners also takes in a neighbour's edge facing a side. Over a whole dither circle
+//! the target's outline is a ring around the track and a neighbour's edge a separate piece
+//! across the gap: only such pieces are left out, never the body's complement (a first
+//! outline can hold a broken ring), and they do not feed back into the track (the target's
+//! own far side, once taken for a neighbour, would never come back). Each outline is split
+//! afresh, and the split serves its own rectangle and the grasp position (`position`) only.
+//! The cases that showed each rule: docs/tuning.md.
 
 use super::cells::{Cell, cell_of, components};
 use std::collections::{BTreeMap, BTreeSet};

@@ -508,8 +508,8 @@ impl Sequencer {
             return;
         }
         // A view with nothing new may only have missed an object: the slosh shows an object
-        // at the image's edge in fewer windows, and in low light one was seen too seldom
-        // to count (`sizes` seed 7, the small box). Slosh again before finishing.
+        // at the image's edge in fewer windows, and in low light one may be seen too seldom
+        // to count. Slosh again before finishing.
         if self.empty_views < self.p.max_searches {
             self.empty_views += 1;
             self.record(serde_json::json!({"type": "search", "t": self.now, "reason": "nothing new in view", "search": self.empty_views}));
@@ -597,9 +597,7 @@ impl Sequencer {
             Phase::Lift | Phase::Place => self.carry_failed("timed out"),
             // Home is how every recovery ends: when it fails, the arm is not usable.
             Phase::Home | Phase::Release | Phase::Drop => self.finish("timeout"),
-            // A servo that swung too long may settle from a fresh start (low light sizes
-            // seed 3: the medium box's centre swung by 30 px between windows of 20 to 70
-            // events for 25 s, and the box was never tried).
+            // A servo that swung too long may settle from a fresh start (docs/tuning.md).
             Phase::Servo => self.search_again("phase servo timed out"),
             _ => self.give_up(&format!("phase {phase} timed out")),
         }

@@ -4,10 +4,8 @@
 //! One 30 ms window holds only the edges that cross the motion of that moment, 50 to 150
 //! events of a low-contrast box; over a full circle every edge has moved across itself once
 //! and the outline is whole. Its principal axis (PCA) is still a poor estimate for a box
-//! whose sides differ by 1.5x: on the `sizes` scene's medium box (15 x 10 cm, seed 2) the
-//! outline's PCA yaw scattered over +-70 degrees from sample to sample, while the axis of
-//! the smallest robust rectangle around the same points stayed within 1 degree of the truth
-//! in 95 % of them. A rectangle's area grows with |sin 2 phi| away from its axes, sharply,
+//! whose sides differ by 1.5x (docs/tuning.md), where the smallest robust rectangle's axis
+//! holds: a rectangle's area grows with |sin 2 phi| away from its axes, sharply,
 //! whatever its aspect ratio; its variance along an axis changes only by (W^2 - H^2) phi^2.
 
 use super::recent::Recent;

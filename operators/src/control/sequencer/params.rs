@@ -97,11 +97,7 @@ pub fn params() -> Vec<ParamSpec> {
             "exponential smoothing of the target's centroid (0: none)",
         )
         .range(0.0, 0.99),
-        // Two dither circles (see `position`): pooled over one, two and four circles, the
-        // events' box centre was 0.097, 0.074 and 0.088 cm from the object's centre in low
-        // light (sizes, seeds 1-4, the same windows each). Over 5 seeds, e_gp with 0.6
-        // against 0 (the smoothed centroid, before the rectangle fit left the control path):
-        // sizes 0.059 / 0.238 cm, low light 0.074 / 0.377 cm, shapes 0.245 / 0.311 cm.
+        // Two dither circles (see `position`; the choice: docs/tuning.md).
         ParamSpec::float(
             "position_span_s",
             0.6,

@@ -2,25 +2,9 @@
 //! (5th..95th percentile) box of its events of the last span, each event put on the table
 //! through the camera pose of the moment it fired.
 //!
-//! Through each event's own pose, the dither, which keeps moving the camera on a 3 mm
-//! circle, cancels out. The smoothed centroid of the last window, read through the last
-//! pose, lags the dither by about half its radius (smoothing 0.6 on a circle of ten windows:
-//! 1 px, 1.7 mm at 0.55 m), and one window with a wrong box moves it: in low light a window
-//! holds 70 to 120 events of the medium and small boxes of `sizes`, its box misses an edge
-//! or takes in noise, the box centres scatter by 1 to 2 cm, and seed 5's medium box was
-//! grasped 0.94 cm off along its long side after one such window. Pooled over two dither
-//! circles, every edge has crossed the motion several times and the box is whole: on the
-//! same windows (low light, seeds 1-4), the pooled box centre was 0.074 cm from the
-//! object's centre on average, the median of the windows' box centres 0.148 cm.
-//!
-//! The pose is the event's, not its window's: at the dither's 6 cm/s the camera moves
-//! 1.8 mm during a 30 ms window, and an event put through the window's pose lies ahead of
-//! its edge by the camera's motion since it fired. Over a circle that cancels only where
-//! the edges fire evenly; in low light they do not: low light seed 1's medium box had both
-//! its short sides 1.5 to 2 mm off the same way through the windows' poses, and was grasped
-//! 0.20 cm off; through the events' poses 0.12 cm. Over 10 seeds (with the whole-span wait
-//! of the servo), low light e_gp went from 0.100 to 0.062 cm, normal light from 0.057 to
-//! 0.053 cm.
+//! Through each event's own pose the dither, which keeps moving the camera on a 3 mm
+//! circle, cancels out, and pooling two circles makes the box whole where one window's box
+//! misses an edge or takes in noise (low light). The observations: docs/tuning.md.
 
 use super::recent::Recent;
 use super::target::{SPAN_QUANTILES, quantiles};
@@ -59,8 +43,7 @@ impl Position {
     /// The centre of the points' robust box along the world direction `yaw` (the target's
     /// principal axis, radians) and across it; None below 10 points or with a span of 0
     /// (then the caller uses the smoothed centroid). Along the target's own axes, not the
-    /// world's: a corner cut off a rotated box (the heptahedron of `shapes`) bounds the
-    /// world-axis box on one side only, and moved its centre by 0.67 cm (seed 5).
+    /// world's: a corner cut off a rotated box bounds the world-axis box on one side only.
     pub fn centre(&self, yaw: f64) -> Option<[f64; 2]> {
         if self.points.span_us() == 0 || self.points.len() < 10 || !yaw.is_finite() {
             return None;

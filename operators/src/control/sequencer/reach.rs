@@ -10,9 +10,7 @@ use flowgrasp_engine::payload::Pose;
 /// Steps along the line, metres.
 const STEP_M: f64 = 0.01;
 /// A step turning some joint more than this is the singularity or a jump to another IK
-/// branch. Lifting at 0.90 m from the base (shapes seed 9), the largest joint step per cm
-/// grew from 0.014 rad at the table to 0.086 rad 1 cm below the straight elbow (0.39 m);
-/// over the table's usual reach (0.6 to 0.9 m) whole lifts to 0.40 m stay under 0.055 rad.
+/// branch: well above the steps of a lift over the table's usual reach (docs/tuning.md).
 const MAX_JOINT_STEP: f64 = 0.1;
 /// The model must put the TCP this close to where the arm reports it, else it is not this
 /// arm's model and says nothing.

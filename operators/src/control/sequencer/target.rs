@@ -293,14 +293,12 @@ impl Track {
     /// selection's margin), if that is larger, but at most halfway to the nearest other
     /// object. A target first seen at the image's edge was cut off there: its reach from
     /// that view is too short, the track then takes in only the middles of its long sides,
-    /// which look alike wherever along them the track sits, and the servo centred the 15 cm
-    /// box 3 cm off (sizes, seed 1). Called once the target is in the middle of the image,
+    /// which look alike wherever along them the track sits. Called once the target is in the middle of the image,
     /// wholly in view. The other objects are the clusters beyond the current reach (those
     /// within it are pieces of the target, see `update`): mean shift gives the target's
     /// cluster the table texture around it, its diagonal then reached over the gap, the
     /// track took in the neighbour's near edge and the grasp axis turned by 90 degrees
-    /// (sizes seed 3, low light seed 4: reach 62 -> 83 px, the neighbour's cluster 146 px
-    /// away).
+    /// (docs/tuning.md).
     pub fn widen(&mut self, clusters: &[Cluster], gate_px: f64) {
         if self.widened {
             return;

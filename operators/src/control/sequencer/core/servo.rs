@@ -124,10 +124,7 @@ impl Sequencer {
         }
         // Centred counts as aligned only once the position has pooled its whole span since
         // the target last came back to the middle (see `position`): until then the servo
-        // goes on, and the target must be centred again after. Low light seed 1's medium box
-        // aligned 0.33 s after such a return, on 642 points where a whole span holds about
-        // 1 100; shapes seed 4's heptahedron was centred as the servo swept across it, the
-        // camera still at 8 cm/s, and was grasped 0.8 cm off where the pool filled.
+        // goes on, and the target must be centred again after (docs/tuning.md).
         if self.evs.stage() == EvsStage::Aligned && !self.position.full(self.now) {
             self.evs.reset();
         }
