@@ -1,5 +1,5 @@
 //! `flowgrasp experiments`: runs an experiment set (graphs/experiments.yaml: each experiment
-//! a graph plus `--set` overrides) for seeds 1..=N, each run a `flowgrasp run` subprocess of
+//! a graph plus `--set` overrides) for seeds 1..=N (or A..=B), each run a `flowgrasp run` subprocess of
 //! this binary with `--report`, then summarises the reports (`summary`) as DIR/summary.md and
 //! DIR/summary.csv. A run that fails is recorded in the summary; the others go on.
 
@@ -17,9 +17,10 @@ pub struct ExperimentsArgs {
     /// Experiment set file (YAML; see graphs/experiments.yaml).
     #[arg(default_value = "graphs/experiments.yaml")]
     set_file: PathBuf,
-    /// Seeds per experiment: runs seeds 1..=N through the set's seed parameter.
-    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..))]
-    seeds: u32,
+    /// Seeds per experiment, through the set's seed parameter: N runs seeds 1..=N, A-B runs
+    /// seeds A..=B (1-10 are the tuning seeds; judge on others, e.g. 11-15).
+    #[arg(long, default_value = "5", value_parser = parse_seeds)]
+    seeds: std::ops::RangeInclusive<u32>,
     /// Output directory: summary.md, summary.csv, runs.csv and runs/ (reports and logs).
     #[arg(long, default_value = "out/experiments")]
     out: PathBuf,
@@ -32,6 +33,25 @@ pub struct ExperimentsArgs {
     /// An override for every run, NODE.PARAM=VALUE (repeatable; after the experiment's own).
     #[arg(long = "set", value_name = "NODE.PARAM=VALUE")]
     set: Vec<String>,
+}
+
+/// `N` (seeds 1..=N) or `A-B` (seeds A..=B), seeds from 1.
+fn parse_seeds(text: &str) -> Result<std::ops::RangeInclusive<u32>, String> {
+    let number = |t: &str| {
+        t.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|&n| n >= 1)
+            .ok_or_else(|| format!("`{t}` is not a seed (a whole number from 1)"))
+    };
+    let (first, last) = match text.split_once('-') {
+        Some((a, b)) => (number(a)?, number(b)?),
+        None => (1, number(text)?),
+    };
+    if first > last {
+        return Err(format!("the range {first}-{last} holds no seed"));
+    }
+    Ok(first..=last)
 }
 
 /// An experiment set file.
@@ -180,7 +200,7 @@ pub fn run(args: ExperimentsArgs) -> Result<(), Failure> {
     let jobs: Vec<Job> = experiments
         .iter()
         .flat_map(|e| {
-            (1..=args.seeds).map(move |seed| Job {
+            args.seeds.clone().map(move |seed| Job {
                 experiment: e,
                 seed,
             })
@@ -227,5 +247,29 @@ pub fn run(args: ExperimentsArgs) -> Result<(), Failure> {
             outcomes.len(),
             args.out.join("summary.md").display()
         )))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_seeds;
+
+    #[test]
+    fn seeds_are_a_count_from_one_or_an_inclusive_range() {
+        assert_eq!(parse_seeds("5"), Ok(1..=5));
+        assert_eq!(parse_seeds("11-15"), Ok(11..=15));
+        assert_eq!(parse_seeds("7-7"), Ok(7..=7));
+        assert_eq!(
+            parse_seeds("0"),
+            Err("`0` is not a seed (a whole number from 1)".into())
+        );
+        assert_eq!(
+            parse_seeds("15-11"),
+            Err("the range 15-11 holds no seed".into())
+        );
+        assert_eq!(
+            parse_seeds("a-3"),
+            Err("`a` is not a seed (a whole number from 1)".into())
+        );
     }
 }

@@ -205,8 +205,13 @@ fn markdown(
     outcomes: &[RunOutcome],
     rows: &[Vec<String>],
 ) -> String {
-    let seeds = outcomes.iter().map(|o| o.seed).max().unwrap_or(0);
-    let mut md = format!("# Experiments ({seeds} seed(s) each)\n\n");
+    let first = outcomes.iter().map(|o| o.seed).min().unwrap_or(0);
+    let last = outcomes.iter().map(|o| o.seed).max().unwrap_or(0);
+    let mut md = if first == last {
+        format!("# Experiments (seed {first})\n\n")
+    } else {
+        format!("# Experiments (seeds {first}-{last})\n\n")
+    };
     let header = "| experiment | graph | runs | completed | all placed | grasps | e_gp (cm) | e_gr (°) | SS | D_P (cm) | D_R (°) | Q_G | collisions | refused | protective stops | RTF | latency p50 (µs) | latency p99 (µs) |";
     md.push_str(header);
     md.push('\n');
