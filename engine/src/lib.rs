@@ -10,6 +10,7 @@ pub mod operator;
 pub mod output;
 pub mod param_rules;
 pub mod payload;
+pub mod picture;
 pub mod plugin;
 pub mod recording;
 pub mod registry;

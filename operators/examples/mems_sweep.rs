@@ -7,9 +7,9 @@
 //! Run: `cargo run --release -p flowgrasp-operators --example mems_sweep [OUT_DIR]`.
 
 use flowgrasp_engine::Event;
+use flowgrasp_engine::picture::Image;
 use flowgrasp_operators::mems::metrics::{accuracy, e_score};
 use flowgrasp_operators::mems::{MemsConfig, segment};
-use flowgrasp_operators::sae::write_png;
 use flowgrasp_operators::synthetic::{SceneConfig, render, three_objects};
 use std::io::Write;
 use std::time::Instant;
@@ -225,6 +225,12 @@ fn plot(rows: &[Row], path: &std::path::Path) -> Result<(), Box<dyn std::error::
             dot(x, ph - 18, [120, 120, 120]);
         }
     }
-    write_png(path, w, ph, &rgb)?;
+    let picture = Image {
+        width: w as u32,
+        height: ph as u32,
+        channels: 3,
+        data: rgb,
+    };
+    picture.write_png(path)?;
     Ok(())
 }

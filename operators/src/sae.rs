@@ -2,14 +2,15 @@
 //! latest event per pixel and polarity), SAFE (corner events), SALE (the target's corners)
 //! and SAVE (the virtual robust centroid), kept as timestamp surfaces and rendered to PNG
 //! side by side: SAE red (OFF) and blue (ON), SAFE yellow, SALE green, SAVE a purple block,
-//! each pixel shown while its latest event is younger than `decay_us`.
+//! each pixel shown while its latest event is younger than `decay_us`; a legend of those
+//! colours in the top right corner, the event time in the top left.
 
-use flowgrasp_engine::output::{AtomicOutput, Commit};
 use flowgrasp_engine::payload::{Cluster, Record};
+use flowgrasp_engine::picture::{Corner, Image, time_text};
 use flowgrasp_engine::spec::{Exchange, OperatorSpec, ParamSpec, PathRole, PortSpec};
 use flowgrasp_engine::{BuildContext, Event, OpError, Operator, Output, Payload, PortKind};
 use serde::Deserialize;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// A surface of active events: per pixel the latest time + 1 (0 = never), and its polarity.
 #[derive(Clone)]
@@ -82,13 +83,13 @@ impl Layers {
             for x in 0..w {
                 let i = y * w + x;
                 if let Some(on) = self.sae.active(i, now, decay) {
-                    put(0, x, y, if on { [40, 90, 255] } else { [255, 50, 40] });
+                    put(0, x, y, if on { SAE_ON } else { SAE_OFF });
                 }
                 if self.safe.active(i, now, decay).is_some() {
-                    put(1, x, y, [255, 220, 0]);
+                    put(1, x, y, SAFE);
                 }
                 if self.sale.active(i, now, decay).is_some() {
-                    put(2, x, y, [60, 220, 60]);
+                    put(2, x, y, SALE);
                 }
             }
         }
@@ -98,7 +99,7 @@ impl Layers {
                 for y in cy - 3..=cy + 3 {
                     for x in cx - 3..=cx + 3 {
                         if x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h {
-                            put(3, x as usize, y as usize, [200, 60, 255]);
+                            put(3, x as usize, y as usize, SAVE);
                         }
                     }
                 }
@@ -112,22 +113,35 @@ impl Layers {
         }
         (stride, h, rgb)
     }
+
+    /// The rendering with its legend and the time `now` in the corners.
+    pub fn picture(&self, now: u64, decay: u64) -> Image {
+        let (width, height, data) = self.render(now, decay);
+        let mut picture = Image {
+            width: width as u32,
+            height: height as u32,
+            channels: 3,
+            data,
+        };
+        let (ink, paper) = ([255, 255, 255], [40, 40, 40]);
+        picture.caption(Corner::TopLeft, &[(None, &time_text(now))], ink, paper);
+        picture.caption(Corner::TopRight, &LEGEND, ink, paper);
+        picture
+    }
 }
 
-/// Writes an 8-bit RGB PNG.
-pub fn write_png(path: &Path, width: usize, height: usize, rgb: &[u8]) -> Result<(), OpError> {
-    let fail = |e: &dyn std::fmt::Display| {
-        OpError::new(format!("sae: cannot write {}: {e}", path.display()))
-    };
-    let mut file = std::io::BufWriter::new(AtomicOutput::create(path)?);
-    let mut encoder = png::Encoder::new(&mut file, width as u32, height as u32);
-    encoder.set_color(png::ColorType::Rgb);
-    encoder.set_depth(png::BitDepth::Eight);
-    let mut writer = encoder.write_header().map_err(|e| fail(&e))?;
-    writer.write_image_data(rgb).map_err(|e| fail(&e))?;
-    writer.finish().map_err(|e| fail(&e))?;
-    file.commit()
-}
+pub const SAE_ON: [u8; 3] = [40, 90, 255];
+pub const SAE_OFF: [u8; 3] = [255, 50, 40];
+pub const SAFE: [u8; 3] = [255, 220, 0];
+pub const SALE: [u8; 3] = [60, 220, 60];
+pub const SAVE: [u8; 3] = [200, 60, 255];
+const LEGEND: [(Option<[u8; 3]>, &str); 5] = [
+    (Some(SAE_ON), "SAE ON"),
+    (Some(SAE_OFF), "SAE OFF"),
+    (Some(SAFE), "SAFE corners"),
+    (Some(SALE), "SALE target"),
+    (Some(SAVE), "SAVE centroid"),
+];
 
 #[derive(Deserialize)]
 struct Params {
@@ -170,12 +184,12 @@ impl Operator for SaeOperator {
             self.next_render = Some(self.now.saturating_add(self.params.render_every_us.max(1)));
             let mut record = serde_json::json!({ "t": self.now });
             if let Some(dir) = &self.params.dir {
-                let (w, h, rgb) = self.layers.render(self.now, self.params.decay_us);
+                let picture = self.layers.picture(self.now, self.params.decay_us);
                 std::fs::create_dir_all(dir).map_err(|e| {
                     OpError::new(format!("sae: cannot create {}: {e}", dir.display()))
                 })?;
                 let path = dir.join(format!("sae_{:012}.png", self.now));
-                write_png(&path, w, h, &rgb)?;
+                picture.write_png(&path).map_err(|e| OpError::new(format!("sae: {e}")))?;
                 record["png"] = serde_json::Value::from(path.display().to_string());
             }
             out.emit(0, time, Payload::Records(vec![Record::new(record)]));
@@ -290,7 +304,7 @@ mod tests {
         op.on_data(
             0,
             0,
-            Payload::Events(vec![Event::new(5, 10, 10, true)]),
+            Payload::Events(vec![Event::new(5, 10, 100, true)]),
             &mut out,
         )
         .unwrap();
@@ -299,8 +313,22 @@ mod tests {
             panic!()
         };
         let path = PathBuf::from(r[0].0["png"].as_str().unwrap());
-        let bytes = std::fs::read(&path).unwrap();
-        assert_eq!(&bytes[1..4], b"PNG");
+        let png = flowgrasp_engine::picture::read_png(&path).unwrap();
+        assert_eq!((png.width, png.height, png.channels), (4 * 346, 260, 3));
+        let at = |x: u32, y: u32| png.data[((y * png.width + x) * 3) as usize..][..3].to_vec();
+        assert_eq!(at(10, 100), SAE_ON, "the event");
+        // The legend's five swatches down the top right corner, the time "t 0.000 s" (9
+        // characters) top left, white on dark grey.
+        let x = png.width - (2 + 10 + 13 * 8 + 2) + 2;
+        for (k, colour) in [SAE_ON, SAE_OFF, SAFE, SALE, SAVE].into_iter().enumerate() {
+            assert_eq!(at(x + 3, 2 + 10 * k as u32 + 3), colour, "swatch {k}");
+        }
+        let text = (0..2 + 9 * 8 + 2)
+            .flat_map(|x| (0..12).map(move |y| (x, y)))
+            .filter(|&(x, y)| at(x, y) == [255, 255, 255])
+            .count();
+        assert!(text > 60, "{text} pixels of the time");
+        assert_eq!(at(2 + 9 * 8 + 2, 0), [0, 0, 0], "the time's box ends there");
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -2,6 +2,7 @@
 //! arguments and calls these).
 
 use crate::image_out::Image;
+use flowgrasp_engine::picture::{Corner, Rect, time_text};
 use crate::plugin::CellParams;
 use crate::render::{Frame, Renderer};
 use crate::scene::ObjectState;
@@ -46,7 +47,15 @@ pub struct RenderReport {
     pub events: PathBuf,
     pub top: PathBuf,
     pub event_count: usize,
+    /// The captions of events.png: its time window (top left) and colour legend (top right).
+    pub events_time: Rect,
+    pub events_legend: Rect,
 }
+
+const INK: [u8; 3] = [0, 0, 0];
+const PAPER: [u8; 3] = [235, 235, 235];
+pub const ON: [u8; 3] = [0, 0, 255];
+pub const OFF: [u8; 3] = [255, 0, 0];
 
 pub(crate) fn world_for(
     scene: &str,
@@ -99,6 +108,7 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport, String> {
     for (p, v) in intensity.data.iter_mut().zip(&frame.intensity) {
         *p = ((*v as f64 / scale).clamp(0.0, 1.0) * 255.0).round() as u8;
     }
+    intensity.caption(Corner::TopLeft, &[(None, &time_text(0))], INK, PAPER);
     let intensity_path = args.out.join("intensity.png");
     intensity.write_png(&intensity_path)?;
 
@@ -109,30 +119,37 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport, String> {
     let mut count = 0;
     for _ in 0..slices {
         for e in world.step(slice_us).events {
-            events.put(
-                e.x as i64,
-                e.y as i64,
-                if e.polarity {
-                    &[0, 0, 255]
-                } else {
-                    &[255, 0, 0]
-                },
-            );
+            events.put(e.x as i64, e.y as i64, if e.polarity { &ON } else { &OFF });
             count += 1;
         }
     }
+    let end_us = slices * slice_us;
+    let window = format!("t 0.000-{:.3} s", end_us as f64 * 1e-6);
+    let events_time = events.caption(Corner::TopLeft, &[(None, &window)], INK, PAPER);
+    let legend = [(Some(ON), "ON"), (Some(OFF), "OFF")];
+    let events_legend = events.caption(Corner::TopRight, &legend, INK, PAPER);
     let events_path = args.out.join("events.png");
     events.write_png(&events_path)?;
 
     let top_path = args.out.join("top.png");
-    top_view(&world).write_png(&top_path)?;
+    let mut top = top_view(&world);
+    top.caption(Corner::TopLeft, &[(None, &time_text(end_us))], INK, PAPER);
+    let legend = [(Some(OBJECT_TINT), "object (id)"), (Some(TABLE_TINT), "table")];
+    top.caption(Corner::TopRight, &legend, INK, PAPER);
+    top.write_png(&top_path)?;
     Ok(RenderReport {
         intensity: intensity_path,
         events: events_path,
         top: top_path,
         event_count: count,
+        events_time,
+        events_legend,
     })
 }
+
+/// The legend's swatches of the top view: an object of albedo 0.8 and the bare table.
+const OBJECT_TINT: [u8; 3] = [204, 204, 153];
+const TABLE_TINT: [u8; 3] = [89, 89, 89];
 
 /// Top view, 2 mm per pixel, of the region around the objects; image up = base +x, image
 /// right = base -y (as seen standing behind the robot). Objects are filled grey by albedo

@@ -39,18 +39,46 @@ fn render_writes_intensity_event_and_top_view_pngs() {
         (events.width, events.height, events.channels),
         (346, 260, 3)
     );
-    let px: Vec<&[u8]> = events.data.chunks(3).collect();
+    let (time, legend) = (report.events_time, report.events_legend);
+    let in_caption = |i: usize| {
+        let (x, y) = ((i % 346) as i64, (i / 346) as i64);
+        time.contains(x, y) || legend.contains(x, y)
+    };
+    let px: Vec<&[u8]> = events
+        .data
+        .chunks(3)
+        .enumerate()
+        .filter(|(i, _)| !in_caption(*i))
+        .map(|(_, p)| p)
+        .collect();
     let on = px.iter().filter(|p| **p == [0, 0, 255]).count();
     let off = px.iter().filter(|p| **p == [255, 0, 0]).count();
     let white = px.iter().filter(|p| **p == [255, 255, 255]).count();
     assert_eq!(
         on + off + white,
         px.len(),
-        "only white, blue and red pixels"
+        "only white, blue and red pixels outside the captions"
     );
     // The camera moves along +y: the box edges give both polarities, most pixels stay quiet.
     assert!(on > 200 && off > 200, "ON {on}, OFF {off}");
     assert!(white > px.len() / 2);
+    // The legend in the top right corner: an ON swatch, an OFF swatch, black text; the time
+    // window "t 0.000-0.030 s" in the top left.
+    assert_eq!((legend.x + legend.w, legend.y, legend.h), (346, 0, 22));
+    assert_eq!((time.x, time.y, time.w, time.h), (0, 0, 2 + 15 * 8 + 2, 12));
+    let at = |x: i64, y: i64| {
+        let i = ((y * 346 + x) * 3) as usize;
+        events.data[i..i + 3].to_vec()
+    };
+    assert_eq!(at(legend.x + 2, 2), [0, 0, 255]);
+    assert_eq!(at(legend.x + 9, 19), [255, 0, 0]);
+    let ink = |r: flowgrasp_engine::picture::Rect| {
+        (r.x..r.x + r.w)
+            .flat_map(|x| (r.y..r.y + r.h).map(move |y| (x, y)))
+            .filter(|&(x, y)| at(x, y) == [0, 0, 0])
+            .count()
+    };
+    assert!(ink(legend) > 30 && ink(time) > 60, "text pixels {} {}", ink(legend), ink(time));
     assert!(report.event_count >= on + off);
 
     let top = read_png(&report.top).expect("top.png");
