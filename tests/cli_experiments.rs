@@ -32,6 +32,8 @@ fn writes_the_summary_of_each_experiment() {
         "{err}"
     );
     assert!(err.contains("] broken seed 1: FAILED (exit 2: "), "{err}");
+    // Not a terminal: plain result lines, no progress bars.
+    assert!(!err.contains('\x1b') && !err.contains("ETA"), "{err}");
 
     let report: Value = serde_json::from_str(
         &std::fs::read_to_string(out_dir.join("runs/gt_seed1.report.json")).expect("report"),
@@ -128,4 +130,36 @@ fn unknown_experiment_names_are_usage_errors() {
         "{}",
         stderr(&out)
     );
+}
+
+/// On a terminal (`script` gives the command a pseudo-terminal) the runs get progress bars:
+/// the overall one with the ETA, and the result line of each finished run above them.
+#[test]
+fn a_terminal_shows_progress_bars_and_the_result_lines() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    write(dir.path(), "gt.yaml", &ground_truth_graph("single"));
+    let set = write(
+        dir.path(),
+        "set.yaml",
+        "version: 1\nexperiments:\n  - { name: gt, graph: gt.yaml }\n",
+    );
+    let command = format!(
+        "{} experiments {} --seeds 2 --out {}",
+        env!("CARGO_BIN_EXE_flowgrasp"),
+        arg(&set),
+        arg(&dir.path().join("out"))
+    );
+    let out = std::process::Command::new("script")
+        .args(["-qefc", &command, "/dev/null"])
+        .env_remove("RUST_LOG")
+        .stdin(std::process::Stdio::null())
+        .output()
+        .expect("run script (util-linux)");
+    let screen = stdout(&out);
+    assert!(out.status.success(), "{screen}");
+    assert!(screen.contains("runs, ") && screen.contains("ETA"), "{screen}");
+    assert!(screen.contains("/2 runs"), "{screen}");
+    assert!(screen.contains("[1/2] gt seed "), "{screen}");
+    assert!(screen.contains("[2/2] gt seed "), "{screen}");
+    assert!(screen.contains("1 of 1 placed"), "{screen}");
 }

@@ -3,6 +3,7 @@
 //! this binary with `--report`, then summarises the reports (`summary`) as DIR/summary.md and
 //! DIR/summary.csv. A run that fails is recorded in the summary; the others go on.
 
+use super::experiment_progress::Board;
 use super::summary_table::{self, RunOutcome};
 use super::{Failure, child_run};
 use clap::Args;
@@ -130,8 +131,19 @@ struct Job<'a> {
     seed: u32,
 }
 
+impl Job<'_> {
+    fn stem(&self) -> String {
+        format!("{}_seed{}", self.experiment.name, self.seed)
+    }
+
+    /// The run's stderr: its phase lines, which the job's progress bar shows.
+    fn log(&self, runs: &Path) -> PathBuf {
+        runs.join(format!("{}.log", self.stem()))
+    }
+}
+
 fn run_one(job: &Job, set: &SetFile, extra: &[String], runs: &Path) -> RunOutcome {
-    let stem = format!("{}_seed{}", job.experiment.name, job.seed);
+    let stem = job.stem();
     let report = runs.join(format!("{stem}.report.json"));
     let _ = std::fs::remove_file(&report);
     let started = Instant::now();
@@ -142,7 +154,7 @@ fn run_one(job: &Job, set: &SetFile, extra: &[String], runs: &Path) -> RunOutcom
         &sets,
         Some(&report),
         &runs.join(format!("{stem}.out")),
-        &runs.join(format!("{stem}.log")),
+        &job.log(runs),
     )
     .err();
     let report = std::fs::read_to_string(&report)
@@ -190,15 +202,19 @@ pub fn run(args: ExperimentsArgs) -> Result<(), Failure> {
     let done = AtomicUsize::new(0);
     let outcomes: Mutex<Vec<Option<RunOutcome>>> =
         Mutex::new((0..jobs.len()).map(|_| None).collect());
+    let board = Board::new(jobs.len());
     std::thread::scope(|scope| {
         for _ in 0..(args.jobs as usize).min(jobs.len()) {
             scope.spawn(|| {
                 loop {
                     let i = next.fetch_add(1, Ordering::SeqCst);
                     let Some(job) = jobs.get(i) else { break };
+                    let label = format!("{} seed {}", job.experiment.name, job.seed);
+                    let bar = board.job(label, job.log(&runs));
                     let outcome = run_one(job, &set, &args.set, &runs);
+                    drop(bar);
                     let n = done.fetch_add(1, Ordering::SeqCst) + 1;
-                    eprintln!("[{n}/{}] {}", jobs.len(), outcome.line());
+                    board.finished(&format!("[{n}/{}] {}", jobs.len(), outcome.line()));
                     if let Ok(mut all) = outcomes.lock() {
                         all[i] = Some(outcome);
                     }
@@ -206,6 +222,7 @@ pub fn run(args: ExperimentsArgs) -> Result<(), Failure> {
             });
         }
     });
+    board.finish();
     let outcomes: Vec<RunOutcome> = outcomes
         .into_inner()
         .unwrap_or_default()

@@ -5,6 +5,7 @@ mod calibrate;
 mod catalogue;
 mod child_run;
 pub mod closed_pipe;
+mod experiment_progress;
 mod experiments;
 mod files;
 pub mod logging;
