@@ -78,3 +78,21 @@ nodes:
     op: sink.jsonl
     inputs: { in: cell.metrics }
     params: { path: "-" }
+  # The Rerun viewer's wiring, idle unless given somewhere to log (docs/viewing.md):
+  # --set viz.path=run.rrd writes a recording, --set viz.connect=true streams to a viewer.
+  - id: viz
+    op: sink.rerun
+    inputs:
+      events: denoise.events
+      corners: corners.stable
+      corner_centre: corners.centroid
+      clusters: segment.clusters
+      camera: cell.camera
+      robot_state: cell.robot_state
+      commands: sequencer.commands
+      progress: sequencer.progress
+      depth_map: depth.depth_map
+      cloud: depth.cloud
+      truth: cell.objects
+      grasps: sequencer.grasps
+      metrics: cell.metrics

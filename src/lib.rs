@@ -4,6 +4,7 @@
 pub use flowgrasp_engine as engine;
 pub use flowgrasp_formats as formats;
 pub use flowgrasp_operators as operators;
+pub use flowgrasp_rerun as rerun;
 pub use flowgrasp_sim as sim;
 
 use flowgrasp_engine::Registry;
@@ -19,6 +20,7 @@ pub fn registry() -> Registry {
     flowgrasp_operators::register(&mut registry);
     flowgrasp_formats::register(&mut registry);
     flowgrasp_sim::register(&mut registry);
+    flowgrasp_rerun::register(&mut registry);
     registry
 }
 
