@@ -15,7 +15,9 @@ use re_sdk_types::components::Color;
 use re_sdk_types::datatypes::ChannelDatatype;
 use serde_json::Value;
 
-const TARGET_COLOUR: Color = Color::from_rgb(255, 0, 255);
+fn target_colour() -> Color {
+    Color::from_rgb(255, 0, 255)
+}
 /// A cluster nearer than this to the servo's target pixel is the target.
 const TARGET_RADIUS_PX: f64 = 40.0;
 /// Half length of a principal axis drawn in the image (px) and on the table (m).
@@ -105,7 +107,7 @@ impl SceneState {
                 out.log(
                     e::TARGET,
                     &Points2D::new([[c.centroid[0] as f32, c.centroid[1] as f32]])
-                        .with_colors([TARGET_COLOUR])
+                        .with_colors([target_colour()])
                         .with_radii([8.0])
                         .with_labels([label]),
                 )
@@ -167,7 +169,7 @@ impl SceneState {
         self.track.push([pixel[0] as f32, pixel[1] as f32]);
         out.log(
             e::TRACK,
-            &LineStrips2D::new([self.track.iter().copied()]).with_colors([TARGET_COLOUR]),
+            &LineStrips2D::new([self.track.iter().copied()]).with_colors([target_colour()]),
         )
     }
 
@@ -220,12 +222,12 @@ fn aligned(out: &Recorder, r: &Value) -> Result<(), OpError> {
     out.log(
         e::TARGET_CENTRE,
         &Points3D::new([[x as f32, y as f32, top as f32]])
-            .with_colors([TARGET_COLOUR])
+            .with_colors([target_colour()])
             .with_radii([0.006]),
     )?;
     out.log(
         e::TARGET_AXIS,
-        &LineStrips3D::new([ends]).with_colors([TARGET_COLOUR]),
+        &LineStrips3D::new([ends]).with_colors([target_colour()]),
     )
 }
 

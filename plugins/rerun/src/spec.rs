@@ -192,7 +192,7 @@ pub fn spec() -> OperatorSpec {
         ParamSpec::int(
             "frame_us",
             33_333,
-            "event time per event frame, corner set and throttled state, µs",
+            "event time per event frame and corner set, µs",
         )
         .range(100.0, 1e9),
     )
