@@ -2,12 +2,8 @@
 //! `info`. Spec: iniVation "AEDAT 4.0" file format documentation and the DV flatbuffer
 //! schemas (`IOHeader`, `EventPacket`, `FileDataTable`).
 
-mod events;
-mod flatbuf;
-pub mod header;
-mod lz4block;
-mod lz4frame;
-pub mod packet;
+// The wire codec is shared with the DV network nodes and the served cell's camera.
+pub use flowgrasp_dv_protocol::{header, packet};
 mod reader;
 mod writer;
 

@@ -11,7 +11,7 @@
 //! before them, which here are the previous bytes of the same buffer. Checksums are
 //! skipped, not verified (dv-processing writes none).
 
-use super::lz4block;
+use crate::lz4block;
 
 const MAGIC: u32 = 0x184d_2204;
 const WINDOW: usize = 64 << 10;

@@ -10,7 +10,7 @@
 //! `typeIdentifier` (`EVTS`, `FRME`, `IMUS`, `TRIG`, ...) and, for events and frames, an
 //! `info` node with `sizeX` and `sizeY`.
 
-use super::flatbuf;
+use crate::flatbuf;
 use std::io::Read;
 
 pub const MAGIC: &[u8; 14] = b"#!AER-DAT4.0\r\n";
@@ -91,26 +91,39 @@ pub fn read(input: &mut impl Read, file_len: u64) -> Result<Header, String> {
             String::from_utf8_lossy(&magic)
         ));
     }
+    let header = read_sized(input, 14, file_len - 14)?;
+    Ok(Header {
+        len: 14 + header.len,
+        ..header
+    })
+}
+
+/// Reads an `i32` (LE) length and the IOHeader flatbuffer of that length, which start at
+/// byte `at` of the input and have at most `available` bytes: what follows the version line
+/// of a file, and all a DV network stream sends before its packets. `len` of the result is
+/// the bytes read.
+pub fn read_sized(input: &mut impl Read, at: u64, available: u64) -> Result<Header, String> {
     let mut len = [0u8; 4];
     read_exact(input, &mut len, "the IOHeader length")?;
     let len = i32::from_le_bytes(len);
-    if len < 8 || len as usize > MAX_HEADER || 18 + len as u64 > file_len {
+    if len < 8 || len as usize > MAX_HEADER || 4 + len as u64 > available {
         return Err(format!(
-            "byte offset 14: IOHeader length {len} is impossible (file is {file_len} bytes, limit {MAX_HEADER})"
+            "byte offset {at}: IOHeader length {len} is impossible ({available} bytes available, limit {MAX_HEADER})"
         ));
     }
     let mut buf = vec![0u8; len as usize];
     read_exact(input, &mut buf, "the IOHeader")?;
-    let header = parse_ioheader(&buf).map_err(|e| format!("byte offset 18: IOHeader: {e}"))?;
+    let header =
+        parse_ioheader(&buf).map_err(|e| format!("byte offset {}: IOHeader: {e}", at + 4))?;
     Ok(Header {
-        len: 18 + len as u64,
+        len: 4 + len as u64,
         ..header
     })
 }
 
 fn read_exact(input: &mut impl Read, buf: &mut [u8], what: &str) -> Result<(), String> {
     input.read_exact(buf).map_err(|e| match e.kind() {
-        std::io::ErrorKind::UnexpectedEof => format!("file ends inside {what} (truncated)"),
+        std::io::ErrorKind::UnexpectedEof => format!("input ends inside {what} (truncated)"),
         _ => format!("read error in {what}: {e}"),
     })
 }

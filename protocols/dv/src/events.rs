@@ -11,7 +11,7 @@
 //! one subtraction or-ed into an accumulator for all checks; field by field it takes four
 //! stores and a dozen scalar operations.
 
-use super::packet::EVENT_SIZE;
+use crate::packet::EVENT_SIZE;
 use flowgrasp_engine::Event;
 use std::mem::{offset_of, size_of};
 

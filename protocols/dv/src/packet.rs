@@ -8,8 +8,8 @@
 //! where `struct Event { t: int64; x: int16; y: int16; on: bool }` takes 16 bytes (3 bytes of
 //! padding). Timestamps are absolute microseconds.
 
-use super::header::Compression;
-use super::{events, flatbuf};
+use crate::header::Compression;
+use crate::{events, flatbuf};
 use flowgrasp_engine::{Event, Resolution};
 use std::io::Read;
 
@@ -33,7 +33,7 @@ pub fn decompress(
             out.extend_from_slice(raw);
             raw.len()
         }
-        Compression::Lz4 => super::lz4frame::decompress(raw, out, MAX_PACKET)?,
+        Compression::Lz4 => crate::lz4frame::decompress(raw, out, MAX_PACKET)?,
         Compression::Zstd => zstd_decompress(raw, out)?,
     };
     if n > MAX_PACKET {
