@@ -6,6 +6,7 @@ pub mod bag;
 pub mod bag_events;
 pub mod bag_poses;
 pub mod db3;
+pub mod dv_net;
 pub mod es;
 pub mod evt2;
 pub mod evt3;
@@ -56,6 +57,7 @@ pub fn register(registry: &mut Registry) {
     registry.register(rpg_calib::replay_camera_spec());
     registry.register(bag_poses::replay_poses_spec());
     registry.register(bag_poses::replay_camera_spec());
+    dv_net::register(registry);
 }
 
 /// The replay source of one format (or of any, when `format` is `None`).

@@ -64,6 +64,14 @@ impl Socket {
         })
     }
 
+    pub fn set_read_timeout(&self, timeout: Option<Duration>) -> std::io::Result<()> {
+        match self {
+            Socket::Tcp(s) => s.set_read_timeout(timeout),
+            #[cfg(unix)]
+            Socket::Unix(s) => s.set_read_timeout(timeout),
+        }
+    }
+
     /// Closes both directions, which also ends a read blocked on another handle.
     pub fn shutdown(&self) {
         let _ = match self {
@@ -153,6 +161,8 @@ struct Shared {
     clients: Mutex<Vec<Client>>,
     accepted: AtomicU64,
     stop: AtomicBool,
+    /// At the end, how long a client's connection stays open after its last packet, ms.
+    linger_ms: AtomicU64,
 }
 
 /// A listening DV stream server.
@@ -274,8 +284,10 @@ impl Server {
         self.stats.packets += 1;
     }
 
-    /// Stops accepting, lets each client's writer send what is queued (at most `linger`),
-    /// then closes every connection: the clients see the end of the stream.
+    /// Stops accepting, lets each client's writer send what is queued, then keeps each
+    /// connection open until the client closes it or `linger` has passed: dv-processing's
+    /// `NetworkReader` hands out nothing more once the socket is closed, so a reader must
+    /// get time to take what it has received.
     pub fn close(mut self, linger: Duration) -> ServerStats {
         self.stop(linger);
         self.stats()
@@ -283,11 +295,15 @@ impl Server {
 
     fn stop(&mut self, linger: Duration) {
         self.shared.stop.store(true, Ordering::Relaxed);
+        self.shared
+            .linger_ms
+            .store(linger.as_millis() as u64, Ordering::Relaxed);
         if let Some(a) = self.acceptor.take() {
             let _ = a.join();
         }
         let clients = std::mem::take(&mut *lock(&self.shared.clients));
-        let end = Instant::now() + linger;
+        // The writers' own linger plus time to send what is queued.
+        let end = Instant::now() + linger + Duration::from_secs(1);
         for c in clients {
             // Dropping the queue's sender ends the writer after the queued packets.
             drop(c.queue);
@@ -317,7 +333,7 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-fn accept_loop(listener: &Listener, shared: &Shared, description: &Arc<Vec<u8>>) {
+fn accept_loop(listener: &Listener, shared: &Arc<Shared>, description: &Arc<Vec<u8>>) {
     while !shared.stop.load(Ordering::Relaxed) {
         match listener.accept() {
             Ok(socket) => {
@@ -325,9 +341,12 @@ fn accept_loop(listener: &Listener, shared: &Shared, description: &Arc<Vec<u8>>)
                 let alive = Arc::new(AtomicBool::new(true));
                 let writer = {
                     let (alive, description) = (alive.clone(), description.clone());
+                    let shared = shared.clone();
                     std::thread::Builder::new()
                         .name("dv-client".into())
-                        .spawn(move || write_loop(socket, &description, &packets, &alive))
+                        .spawn(move || {
+                            write_loop(socket, &description, &packets, &alive, &shared)
+                        })
                 };
                 if let Ok(writer) = writer {
                     shared.accepted.fetch_add(1, Ordering::Relaxed);
@@ -344,23 +363,51 @@ fn accept_loop(listener: &Listener, shared: &Shared, description: &Arc<Vec<u8>>)
 }
 
 /// One client: the description, then each queued packet, until the queue closes, the
-/// client goes away or the server gives up on it.
+/// client goes away or the server gives up on it; after the last packet, the linger.
 fn write_loop(
     mut socket: Socket,
     description: &[u8],
     packets: &Receiver<Arc<Vec<u8>>>,
     alive: &AtomicBool,
+    shared: &Shared,
 ) {
     let mut ok = socket.write_all(description).is_ok();
+    let mut ended = false;
     while ok {
-        let Ok(packet) = packets.recv() else { break };
+        let Ok(packet) = packets.recv() else {
+            ended = true;
+            break;
+        };
         if !alive.load(Ordering::Relaxed) {
             break;
         }
         ok = socket.write_all(&packet).is_ok();
     }
+    if ended && alive.load(Ordering::Relaxed) {
+        let linger = Duration::from_millis(shared.linger_ms.load(Ordering::Relaxed));
+        wait_for_close(&mut socket, linger);
+    }
     alive.store(false, Ordering::Relaxed);
     socket.shutdown();
+}
+
+/// Reads (and drops) what the client sends until it closes or `linger` has passed.
+fn wait_for_close(socket: &mut Socket, linger: Duration) {
+    use std::io::Read;
+    let end = Instant::now() + linger;
+    let mut scratch = [0u8; 256];
+    loop {
+        let left = end.saturating_duration_since(Instant::now());
+        if left.is_zero() || socket.set_read_timeout(Some(left)).is_err() {
+            return;
+        }
+        match socket.read(&mut scratch) {
+            Ok(0) => return,
+            Ok(_) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(_) => return,
+        }
+    }
 }
 
 #[cfg(test)]

@@ -9,7 +9,7 @@ mod writer;
 
 pub use header::Compression;
 pub use reader::{Aedat4Reader, FILE_BUFFER, OnError, StreamCounts};
-pub use writer::Aedat4Writer;
+pub use writer::{Aedat4Writer, PACKET_EVENTS};
 
 use crate::format::{Format, Options};
 use flowgrasp_engine::OpError;
