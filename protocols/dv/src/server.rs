@@ -302,17 +302,23 @@ impl Server {
             let _ = a.join();
         }
         let clients = std::mem::take(&mut *lock(&self.shared.clients));
-        // The writers' own linger plus time to send what is queued.
+        // Dropping a queue's sender ends its writer after the queued packets and the linger;
+        // all at once, so that the clients linger side by side.
+        let writers: Vec<_> = clients
+            .into_iter()
+            .map(|c| {
+                drop(c.queue);
+                (c.writer, c.alive)
+            })
+            .collect();
         let end = Instant::now() + linger + Duration::from_secs(1);
-        for c in clients {
-            // Dropping the queue's sender ends the writer after the queued packets.
-            drop(c.queue);
-            while !c.writer.is_finished() && Instant::now() < end {
+        for (writer, alive) in writers {
+            while !writer.is_finished() && Instant::now() < end {
                 std::thread::sleep(Duration::from_millis(1));
             }
-            c.alive.store(false, Ordering::Relaxed);
-            if c.writer.is_finished() {
-                let _ = c.writer.join();
+            alive.store(false, Ordering::Relaxed);
+            if writer.is_finished() {
+                let _ = writer.join();
             }
         }
         if let Some(path) = self.unix_path.take() {
@@ -450,7 +456,8 @@ mod tests {
         for chunk in events.chunks(3) {
             server.send(event_packet(Compression::Lz4, chunk, &mut plain).unwrap());
         }
-        let stats = server.close(Duration::from_secs(5));
+        // The readers read until the connection closes: a short linger.
+        let stats = server.close(Duration::from_millis(200));
         assert_eq!((stats.accepted, stats.packets, stats.too_slow), (2, 4, 0));
         for r in readers {
             assert_eq!(r.join().unwrap(), events);

@@ -227,14 +227,22 @@ impl CameraDv {
                     self.skipped += 1;
                     self.first_skip.get_or_insert_with(|| error.to_string());
                 } else {
-                    return Err(self.error(error));
+                    return Err(self.error(format!(
+                        "{error}; delivered before it: {} events",
+                        self.events
+                    )));
                 }
             }
             Message::Closed => {
                 self.connected = false;
                 match self.params.on_close.as_str() {
                     "end" => return Ok(true),
-                    "fail" => return Err(self.error("the server closed the stream (on_close: fail)")),
+                    "fail" => {
+                        return Err(self.error(format!(
+                            "the server closed the stream (on_close: fail); delivered before it: {} events",
+                            self.events
+                        )));
+                    }
                     _ => self.closed_at_t = self.last_t,
                 }
             }
@@ -269,8 +277,8 @@ impl Source for CameraDv {
         let stall = Duration::from_millis(self.params.stall_ms);
         if self.connected && !stall.is_zero() && self.last_packet.elapsed() >= stall {
             return Err(self.error(format!(
-                "no packet for {} ms: the stream stalled (stall_ms watchdog)",
-                self.params.stall_ms
+                "no packet for {} ms: the stream stalled (stall_ms watchdog); delivered before it: {} events",
+                self.params.stall_ms, self.events
             )));
         }
         Ok(SourceStatus::WaitUntil(Instant::now() + IDLE))

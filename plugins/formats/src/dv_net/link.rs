@@ -84,9 +84,21 @@ fn run(
             let _ = tx.send(Message::Failed(format!("{endpoint}: cannot clone the socket")));
             return;
         };
+        // A server that accepts but never describes its stream must not hold us forever.
+        let described_by = Instant::now() + connect_timeout;
+        let _ = handle.set_read_timeout(Some(connect_timeout.max(Duration::from_millis(1))));
+        let described = StreamReader::new(BufReader::with_capacity(1 << 16, socket));
+        let _ = handle.set_read_timeout(None);
         *lock(held) = Some(handle);
-        let mut reader = match StreamReader::new(BufReader::with_capacity(1 << 16, socket)) {
+        let mut reader = match described {
             Ok(r) => r,
+            Err(_) if Instant::now() >= described_by => {
+                let _ = tx.send(Message::Failed(format!(
+                    "{endpoint}: connected, but no stream description came within {} ms (connect_timeout_ms)",
+                    connect_timeout.as_millis()
+                )));
+                return;
+            }
             Err(e) => {
                 let _ = tx.send(Message::Failed(format!("{endpoint}: {e}")));
                 return;
