@@ -6,6 +6,7 @@
 //! here with the protocol crate. The tests fail, never skip, without the Python environment.
 
 mod common;
+mod ur_server;
 
 use common::python::Script;
 use common::{arg, flowgrasp, stderr, write};
@@ -17,6 +18,7 @@ use std::io::Write;
 use std::net::TcpListener;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
+use ur_server::{LineClient, Server, fresh_base};
 
 const RECORDING: &str = "plugins/formats/tests/data/aedat4_lz4_346x260.aedat4";
 
@@ -335,4 +337,42 @@ fn camera_dv_reconnects_with_on_close_reconnect_until_a_server_describes_no_stre
     );
     assert!(stderr(&out).lines().any(|l| l == expected), "{}", stderr(&out));
     assert_eq!(decode(&dir.path().join("out.fgr.partial")), [a, b].concat());
+}
+
+#[test]
+fn dv_processing_reads_the_served_cameras_events_while_the_arm_moves() {
+    let server = Server::start(Some(fresh_base()), &["--camera"]);
+    let camera_port = server.base + flowgrasp::sim::serve::CAMERA_OFFSET;
+    let dir = tempfile::tempdir().unwrap();
+    let events_out = dir.path().join("camera.csv");
+    let port = camera_port.to_string();
+    let mut reader = Script::start(
+        "dv_read_stream.py",
+        &[arg(&events_out), "--port", &port, "--seconds", "60"],
+        dir.path(),
+    );
+    reader.wait_for("connected", Duration::from_secs(20));
+    // Down and aside over the table, as tests/ur_serve.rs moves it.
+    let mut script = LineClient::connect(server.port(30002));
+    script.send("def sweep():\n  movel(p[0.75, 0.08, 0.5, 3.14159265358979, 0, 0], a=1.2, v=0.25)\n  movel(p[0.75, 0.13, 0.5, 3.14159265358979, 0, 0], a=1.2, v=0.25)\nend\n");
+    std::thread::sleep(Duration::from_millis(2500));
+    let finished = server.shutdown();
+    assert_eq!(finished.code, Some(0), "{:?}", finished.log);
+    let read = reader.finish(Duration::from_secs(30));
+    // What the server sent, from its log: "serve: camera: N events in K packets to 1 client(s)".
+    let sent: u64 = finished
+        .log
+        .iter()
+        .find_map(|l| l.strip_prefix("serve: camera: "))
+        .and_then(|l| l.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no camera line in {:?}", finished.log));
+    assert_eq!(read["count"].as_u64(), Some(sent), "{read}");
+    // The moving camera sees the boxes' edges: far more than the sensor noise of a still one.
+    assert!(sent > 20_000, "only {sent} events while the arm moved");
+    assert_eq!(read["monotonic"], true);
+    assert_eq!((read["width"].as_u64(), read["height"].as_u64()), (Some(346), Some(260)));
+    let events = read_csv(&events_out);
+    assert!(events.iter().all(|e| e.x < 346 && e.y < 260));
+    assert_eq!(events.len() as u64, sent);
 }

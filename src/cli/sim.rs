@@ -97,6 +97,9 @@ pub struct ServeOptions {
     /// Answer as a CB3 controller (RTDE output at most 125 Hz).
     #[arg(long)]
     cb3: bool,
+    /// Render the camera and serve it as a DV network stream on port P+10 (docs/robots.md).
+    #[arg(long)]
+    camera: bool,
 }
 
 pub fn run(command: SimCommand) -> Result<(), Failure> {
@@ -150,6 +153,7 @@ pub fn run(command: SimCommand) -> Result<(), Failure> {
                 report: o.report,
                 trace: o.trace,
                 cb3: o.cb3,
+                camera: o.camera,
             };
             let outcome =
                 serve::serve(&args).map_err(|e| Failure::runtime(format!("error: {e}")))?;

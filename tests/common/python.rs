@@ -76,6 +76,17 @@ impl Script {
             .unwrap_or_else(|e| panic!("{}: {e}: {out}\n{}", self.name, self.log()))
     }
 
+    /// Waits until the script has printed a line starting with `text` on stderr.
+    pub fn wait_for(&mut self, text: &str, limit: Duration) {
+        let end = Instant::now() + limit;
+        while !self.log().lines().any(|l| l.starts_with(text)) {
+            if Instant::now() > end || matches!(self.child.try_wait(), Ok(Some(_))) {
+                panic!("{} did not print {text:?}: {}", self.name, self.log());
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
     fn log(&self) -> String {
         std::fs::read_to_string(&self.stderr).unwrap_or_default()
     }

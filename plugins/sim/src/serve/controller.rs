@@ -100,6 +100,8 @@ pub struct Controller {
     pub stats: ServeStats,
     pub shutdown: bool,
     version: ControllerVersion,
+    /// The camera's events of the last tick (none unless the world renders).
+    pub camera_events: Vec<flowgrasp_engine::Event>,
 }
 
 fn log(message: &str) {
@@ -125,6 +127,7 @@ impl Controller {
             stats: ServeStats::default(),
             shutdown: false,
             version,
+            camera_events: Vec::new(),
         }
     }
 
@@ -197,6 +200,7 @@ impl Controller {
     pub fn tick(&mut self) -> Arc<Snapshot> {
         self.step_program();
         let mut out = self.world.step(TICK_US);
+        self.camera_events = std::mem::take(&mut out.events);
         self.log.observe(&mut out.records);
         for r in &out.records {
             if let Some(m) = r.0["message"]

@@ -4,6 +4,7 @@
 //! 2 ms of wall time; each connection has its own thread and talks to the world through a
 //! channel, so a slow or broken client never holds the arm.
 
+mod camera;
 mod controller;
 mod files;
 mod motion;
@@ -17,6 +18,7 @@ mod snapshot;
 mod text_conn;
 mod version;
 
+pub use camera::CAMERA_OFFSET;
 pub use ports::{STANDARD_BASE, Service};
 
 use controller::{Controller, ToWorld};
@@ -44,6 +46,8 @@ pub struct ServeArgs {
     pub trace: Option<PathBuf>,
     /// Answer as a CB3 controller (RTDE output at most 125 Hz).
     pub cb3: bool,
+    /// Render the camera and serve it as a DV network stream on `ports_base + CAMERA_OFFSET`.
+    pub camera: bool,
 }
 
 impl Default for ServeArgs {
@@ -58,6 +62,7 @@ impl Default for ServeArgs {
             report: None,
             trace: None,
             cb3: false,
+            camera: false,
         }
     }
 }
@@ -87,8 +92,16 @@ pub fn serve(args: &ServeArgs) -> Result<ServeOutcome, String> {
         .map_err(|_| format!("--bind {}: not an IP address", args.bind))?;
     let (mut world, _) =
         crate::cli::world_for(&args.scene, args.seed, &args.lighting, "none", 0.1)?;
-    // The camera is not served yet: no rendering (kinematics, grasps and ground truth).
-    world.config.render = false;
+    // Without the camera: no rendering (kinematics, grasps and ground truth only).
+    world.config.render = args.camera;
+    let mut camera = match args.camera {
+        true => Some(camera::CameraServer::start(
+            ip,
+            args.ports_base,
+            world.geometry().resolution,
+        )?),
+        false => None,
+    };
     let version = if args.cb3 {
         version::CB3
     } else {
@@ -133,12 +146,30 @@ pub fn serve(args: &ServeArgs) -> Result<ServeOutcome, String> {
         );
     }
     drop(to_world);
+    let mut listening = listening;
+    if let Some(c) = &camera {
+        listening.push(format!("camera {}", c.address()));
+    }
     eprintln!("serve: listening: {}", listening.join(", "));
     let mut controller = Controller::new(world, version);
     let end = args
         .duration_s
         .map(|d| Instant::now() + Duration::from_secs_f64(d));
-    run(&mut controller, &from_connections, end, trace.as_mut())?;
+    run(
+        &mut controller,
+        &from_connections,
+        end,
+        trace.as_mut(),
+        camera.as_mut(),
+    )?;
+    if let Some(c) = camera.take() {
+        let events = c.events;
+        let stats = c.close();
+        eprintln!(
+            "serve: camera: {events} events in {} packets to {} client(s)",
+            stats.packets, stats.accepted
+        );
+    }
     if let Some(t) = trace {
         t.finish()?;
     }
@@ -156,6 +187,7 @@ fn run(
     messages: &Receiver<ToWorld>,
     end: Option<Instant>,
     mut trace: Option<&mut AtomicFile>,
+    mut camera: Option<&mut camera::CameraServer>,
 ) -> Result<(), String> {
     let mut next = Instant::now();
     let mut stopping: Option<Instant> = None;
@@ -164,6 +196,9 @@ fn run(
             c.handle(m);
         }
         let s = c.tick();
+        if let Some(camera) = camera.as_deref_mut() {
+            camera.send(&c.camera_events);
+        }
         if let Some(t) = trace.as_deref_mut() {
             let values: Vec<String> =
                 s.q.iter()
