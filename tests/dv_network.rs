@@ -376,3 +376,22 @@ fn dv_processing_reads_the_served_cameras_events_while_the_arm_moves() {
     assert!(events.iter().all(|e| e.x < 346 && e.y < 260));
     assert_eq!(events.len() as u64, sent);
 }
+
+#[test]
+fn check_wants_exactly_one_of_port_and_socket() {
+    let dir = tempfile::tempdir().unwrap();
+    let graph = write(
+        dir.path(),
+        "bad.yaml",
+        "version: 1\nname: bad\nnodes:\n  - id: cam\n    op: camera.dv\n    params: { port: 7777, socket: /tmp/x.sock }\n  - id: serve\n    op: sink.dv\n    inputs: { events: cam.events }\n",
+    );
+    let out = flowgrasp(&["check", arg(&graph)]);
+    assert_eq!(out.status.code(), Some(2));
+    let g = graph.display();
+    assert_eq!(
+        stderr(&out),
+        format!(
+            "{g}:6:35: error: node 'cam': parameter 'socket' is given together with port: give one of them\n{g}:7:9: error: node 'serve': parameter 'port' is missing: give port (TCP, with host) or socket (a UNIX socket path)\n"
+        )
+    );
+}

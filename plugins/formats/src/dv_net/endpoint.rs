@@ -28,11 +28,11 @@ pub fn problems(p: &EndpointParams) -> Vec<ParamProblem> {
     match (&p.port, &p.socket) {
         (Some(_), Some(_)) => vec![ParamProblem::new(
             "socket",
-            "give either port (TCP) or socket (a UNIX socket path), not both",
+            "is given together with port: give one of them",
         )],
         (None, None) => vec![ParamProblem::new(
             "port",
-            "give port (TCP, with host) or socket (a UNIX socket path)",
+            "is missing: give port (TCP, with host) or socket (a UNIX socket path)",
         )],
         _ => Vec::new(),
     }
