@@ -2,18 +2,14 @@
 //! `info`. Spec: iniVation "AEDAT 4.0" file format documentation and the DV flatbuffer
 //! schemas (`IOHeader`, `EventPacket`, `FileDataTable`).
 
-mod events;
-mod flatbuf;
-pub mod header;
-mod lz4block;
-mod lz4frame;
-pub mod packet;
+// The wire codec is shared with the DV network nodes and the served cell's camera.
+pub use flowgrasp_dv_protocol::{header, packet};
 mod reader;
 mod writer;
 
 pub use header::Compression;
 pub use reader::{Aedat4Reader, FILE_BUFFER, OnError, StreamCounts};
-pub use writer::Aedat4Writer;
+pub use writer::{Aedat4Writer, PACKET_EVENTS};
 
 use crate::format::{Format, Options};
 use flowgrasp_engine::OpError;
