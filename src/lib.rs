@@ -1,6 +1,7 @@
 //! flowgrasp: an event-camera robotics engine. This facade links the engine, the operators
 //! and the plugins, and offers the registry with everything registered.
 
+pub use flowgrasp_barrett as barrett;
 pub use flowgrasp_engine as engine;
 pub use flowgrasp_formats as formats;
 pub use flowgrasp_operators as operators;
@@ -19,6 +20,7 @@ pub fn registry() -> Registry {
     flowgrasp_operators::register(&mut registry);
     flowgrasp_formats::register(&mut registry);
     flowgrasp_sim::register(&mut registry);
+    flowgrasp_barrett::register(&mut registry);
     registry
 }
 

@@ -3,86 +3,17 @@
 //! interfaces use the standard ports, so these tests take turns on 127.0.0.1. They fail,
 //! never skip, when the Python environment is missing.
 
+mod python_client;
 mod ur_server;
 
+use python_client::run_python;
 use serde_json::Value;
-use std::path::PathBuf;
-use std::process::{Command, Stdio};
 use std::sync::Mutex;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 use ur_server::{Finished, Server};
 
 /// The standard ports are one set: one served controller at a time.
 static STANDARD_PORTS: Mutex<()> = Mutex::new(());
-
-fn python() -> PathBuf {
-    let python = std::env::var_os("FLOWGRASP_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"));
-    assert!(
-        python.exists(),
-        "{} not found: run .ci/python-env to create the virtual environment with ur_rtde (or set FLOWGRASP_PYTHON)",
-        python.display()
-    );
-    python
-}
-
-/// Runs tests/python/SCRIPT with ARGS, at most `limit`, and parses its JSON output.
-fn run_python(script: &str, args: &[&str], limit: Duration) -> Value {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/python")
-        .join(script);
-    let mut child = Command::new(python())
-        .arg(&path)
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start python");
-    // Read both pipes while the script runs: a full pipe would block it.
-    let drain = |pipe: Option<Box<dyn std::io::Read + Send>>| {
-        std::thread::spawn(move || {
-            let mut text = String::new();
-            if let Some(mut p) = pipe {
-                let _ = p.read_to_string(&mut text);
-            }
-            text
-        })
-    };
-    let stdout = drain(
-        child
-            .stdout
-            .take()
-            .map(|p| Box::new(p) as Box<dyn std::io::Read + Send>),
-    );
-    let stderr = drain(
-        child
-            .stderr
-            .take()
-            .map(|p| Box::new(p) as Box<dyn std::io::Read + Send>),
-    );
-    let deadline = Instant::now() + limit;
-    let status = loop {
-        if let Some(status) = child.try_wait().expect("wait") {
-            break status;
-        }
-        if Instant::now() > deadline {
-            let _ = child.kill();
-            panic!("{script} {args:?} ran past {limit:?}");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    let (stdout, stderr) = (
-        stdout.join().unwrap_or_default(),
-        stderr.join().unwrap_or_default(),
-    );
-    assert!(
-        status.success(),
-        "{script} {args:?} failed ({status:?}); if ur_rtde is missing run .ci/python-env\n{stdout}\n{stderr}"
-    );
-    serde_json::from_str(stdout.lines().last().unwrap_or(""))
-        .unwrap_or_else(|e| panic!("{script}: {e}: {stdout}\n{stderr}"))
-}
 
 fn served<T>(extra: &[&str], client: impl FnOnce(&mut Server) -> T) -> (T, Finished) {
     let _turn = STANDARD_PORTS.lock().unwrap_or_else(|e| e.into_inner());

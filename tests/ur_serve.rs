@@ -6,24 +6,7 @@ mod ur_server;
 
 use flowgrasp_ur_protocol::rtde::{ClientRequest, ControllerReply, Recipe, Value, WireType};
 use std::time::{Duration, Instant};
-use ur_server::{LineClient, RtdeClient, Server, fresh_base, message_text};
-
-/// Asks the dashboard `command` until it answers `expected` (at most 10 s: the controller's
-/// clock runs behind the wall on a loaded machine).
-fn wait_for(d: &mut LineClient, command: &str, expected: &str) {
-    let deadline = Instant::now() + Duration::from_secs(10);
-    loop {
-        let answer = d.ask(command);
-        if answer == expected {
-            return;
-        }
-        assert!(
-            Instant::now() < deadline,
-            "{command}: still '{answer}', not '{expected}'"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
-}
+use ur_server::{LineClient, RtdeClient, Server, fresh_base, message_text, wait_for};
 
 fn server() -> Server {
     Server::start(Some(fresh_base()), &[])

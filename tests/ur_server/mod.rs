@@ -339,3 +339,20 @@ pub fn message_text(r: &ControllerReply) -> &str {
         other => panic!("expected a text message, got {other:?}"),
     }
 }
+
+/// Asks the dashboard `command` until it answers `expected` (at most 10 s: the controller's
+/// clock runs behind the wall on a loaded machine).
+pub fn wait_for(d: &mut LineClient, command: &str, expected: &str) {
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        let answer = d.ask(command);
+        if answer == expected {
+            return;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "{command}: still '{answer}', not '{expected}'"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}

@@ -48,7 +48,7 @@ pub struct RenderReport {
     pub event_count: usize,
 }
 
-pub(crate) fn world_for(
+pub fn world_for(
     scene: &str,
     seed: u64,
     lighting: &str,

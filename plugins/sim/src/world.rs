@@ -3,11 +3,13 @@
 
 use crate::arm::{ArmSim, TICK_US};
 use crate::events::{EventConfig, EventSim};
-use crate::hand::{BarrettHand, CollisionMonitor, GraspOutcome, HandAction, grasp_outcome};
+use crate::hand::{
+    BarrettHand, CollisionMonitor, GraspOutcome, HandAction, first_contact, grasp_outcome,
+};
 use crate::kinematics::{Joints, Ur10, Workspace};
 use crate::metrics::{GraspMetrics, summary};
 use crate::render::{Frame, MountingErrors, Renderer, SimCamera};
-use crate::scene::{Lighting, ObjectState, Reach, Scene, SceneSpec, build_scene};
+use crate::scene::{Lighting, ObjectState, Reach, Scene, SceneObject, SceneSpec, build_scene};
 use crate::trajectory::Trajectory;
 use flowgrasp_engine::payload::{
     ArmCommand, Command, GripperCommand, LabeledEvent, ObjectEstimate, Record, RobotState,
@@ -88,6 +90,33 @@ pub struct SliceOutput {
     pub states: Vec<RobotState>,
     pub objects: Vec<ObjectEstimate>,
     pub records: Vec<Record>,
+}
+
+/// Where closing fingers first meet an object (`World::finger_contact`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FingerContact {
+    pub object: u32,
+    /// The finger that touches first, 1-3 (3 is the thumb).
+    pub finger: u8,
+    /// The hand's closure (0 open .. 1 closed) at the touch.
+    pub closure: f64,
+}
+
+/// The object the fingers close on: the one nearest to the hand's axis within reach of the
+/// open fingers.
+fn grasp_target<'a>(
+    objects: &'a [SceneObject],
+    tcp: &Isometry3<f64>,
+    aperture: f64,
+) -> Option<&'a SceneObject> {
+    let p = tcp.translation.vector;
+    objects
+        .iter()
+        .filter(|o| o.state == ObjectState::OnTable)
+        .map(|o| ((o.pose.translation.vector - p).xy().norm(), o))
+        .filter(|(d, o)| *d < aperture / 2.0 + o.size[0].max(o.size[1]))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, o)| o)
 }
 
 /// A grasp whose fingers are still closing.
@@ -257,20 +286,25 @@ impl World {
         Ok(())
     }
 
+    /// Where the fingers, closing from where they are, first touch the grasp target: the
+    /// object, the finger (1-3) and the hand's closure then. `None`: nothing in their way.
+    pub fn finger_contact(&self) -> Option<FingerContact> {
+        let aperture = self.hand.aperture();
+        let object = grasp_target(&self.scene.objects, &self.arm.tcp(), aperture)?;
+        let (finger, travel) = first_contact(&self.arm.tcp(), self.hand.spread, aperture, object)?;
+        // Every finger travels the same distance: the opening shrinks by twice it.
+        let closure = 1.0 - (aperture - 2.0 * travel) / self.hand.max_aperture;
+        Some(FingerContact {
+            object: object.id,
+            finger: finger as u8 + 1,
+            closure: closure.clamp(self.hand.closure, 1.0),
+        })
+    }
+
     /// The fingers start closing: decide from the contact geometry what they will do.
     fn start_grasp(&mut self, now: u64) {
         let tcp = self.arm.tcp();
-        let p = tcp.translation.vector;
-        // The object nearest to the hand's axis within reach of the open fingers.
-        let target = self
-            .scene
-            .objects
-            .iter()
-            .filter(|o| o.state == ObjectState::OnTable)
-            .map(|o| ((o.pose.translation.vector - p).xy().norm(), o))
-            .filter(|(d, o)| *d < self.hand.aperture() / 2.0 + o.size[0].max(o.size[1]))
-            .min_by(|a, b| a.0.total_cmp(&b.0))
-            .map(|(_, o)| o);
+        let target = grasp_target(&self.scene.objects, &tcp, self.hand.aperture());
         let collisions = self.collisions.start_attempt(target.map(|o| o.id));
         let Some(object) = target else {
             self.pending = None;

@@ -89,6 +89,19 @@ fn cast(
     })
 }
 
+/// The finger (0-2) that touches `object` first when the fingers close from `aperture`, and
+/// the distance it travels to it, metres; `None` when no finger meets it.
+pub fn first_contact(
+    tcp: &Isometry3<f64>,
+    spread: f64,
+    aperture: f64,
+    object: &SceneObject,
+) -> Option<(usize, f64)> {
+    (0..3)
+        .filter_map(|i| cast(tcp, &object.pose, object, i, spread, aperture).map(|c| (i, c.travel)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+}
+
 /// The outcome of closing the hand at `tcp` on `object` (not yet held).
 pub fn grasp_outcome(
     tcp: &Isometry3<f64>,

@@ -9,7 +9,9 @@ mod grasp;
 
 pub use collision::{FINGER_LENGTH, FINGER_RADIUS, HandPart, HandVolumes, PALM_HALF};
 pub use contacts::CollisionMonitor;
-pub use grasp::{FINGER_OFFSET, FRICTION, GraspOutcome, MAX_ALIGN_DEG, finger_ray, grasp_outcome};
+pub use grasp::{
+    FINGER_OFFSET, FRICTION, GraspOutcome, MAX_ALIGN_DEG, finger_ray, first_contact, grasp_outcome,
+};
 
 use flowgrasp_engine::payload::{GripperCommand, GripperState};
 
@@ -143,6 +145,11 @@ impl BarrettHand {
                 Ok(HandAction::None)
             }
         }
+    }
+
+    /// Whether the fingers and the spread are at rest (a supervisory command is complete).
+    pub fn is_idle(&self) -> bool {
+        self.motion == FingerMotion::Still && self.spread == self.spread_target
     }
 
     /// The closure at which the current closing stops (the grasp's contact closure).

@@ -2,6 +2,7 @@
 //! time, with the controller's modes, the safety latch, the running program and the
 //! registers. Connections talk to it only through `ToWorld` messages.
 
+use super::hand::ServedHand;
 use super::motion::{Plan, plan};
 use super::program::{ScriptRun, Step, Wait};
 use super::registers::Registers;
@@ -54,6 +55,12 @@ pub enum ToWorld {
     },
     /// A malformed request was answered with an error (for the report).
     ProtocolError(String),
+    /// A BH8 command line for the hand; the whole reply (echo to prompt) goes back on
+    /// `reply` once the hand has done it.
+    Hand {
+        line: String,
+        reply: Sender<Vec<u8>>,
+    },
 }
 
 enum Program {
@@ -100,6 +107,8 @@ pub struct Controller {
     pub stats: ServeStats,
     pub shutdown: bool,
     version: ControllerVersion,
+    /// The Barrett hand's supervisory interface.
+    pub hand: ServedHand,
 }
 
 fn log(message: &str) {
@@ -125,6 +134,7 @@ impl Controller {
             stats: ServeStats::default(),
             shutdown: false,
             version,
+            hand: ServedHand::default(),
         }
     }
 
@@ -156,6 +166,7 @@ impl Controller {
                 }
             }
             ToWorld::ProtocolError(e) => self.protocol_error(e),
+            ToWorld::Hand { line, reply } => self.hand.request(&mut self.world, &line, reply),
         }
     }
 
@@ -197,6 +208,7 @@ impl Controller {
     pub fn tick(&mut self) -> Arc<Snapshot> {
         self.step_program();
         let mut out = self.world.step(TICK_US);
+        self.hand.tick(&mut self.world);
         self.log.observe(&mut out.records);
         for r in &out.records {
             if let Some(m) = r.0["message"]

@@ -6,6 +6,9 @@
 
 mod controller;
 mod files;
+mod hand;
+mod hand_conn;
+mod hand_pty;
 mod motion;
 mod ports;
 mod program;
@@ -132,6 +135,11 @@ pub fn serve(args: &ServeArgs) -> Result<ServeOutcome, String> {
             version,
         );
     }
+    let pty = hand_pty::HandPty::open()?;
+    let pty_path = pty.path.display().to_string();
+    // Before the listening line: a client that waits for that line knows the path.
+    eprintln!("serve: hand: BH8 supervisory protocol on pty {pty_path}");
+    pty.serve(to_world.clone());
     drop(to_world);
     eprintln!("serve: listening: {}", listening.join(", "));
     let mut controller = Controller::new(world, version);
@@ -142,7 +150,8 @@ pub fn serve(args: &ServeArgs) -> Result<ServeOutcome, String> {
     if let Some(t) = trace {
         t.finish()?;
     }
-    let (report, text) = report::build(&controller, args.ports_base, &args.bind);
+    let (mut report, text) = report::build(&controller, args.ports_base, &args.bind);
+    report["serve"]["hand"]["pty"] = pty_path.into();
     if let Some(path) = &args.report {
         let json = serde_json::to_string_pretty(&report).unwrap_or_default() + "\n";
         files::write(path, json.as_bytes()).map_err(|e| format!("cannot write the report: {e}"))?;
@@ -211,6 +220,13 @@ fn accept(
             std::thread::spawn(move || match service {
                 Service::Dashboard => text_conn::dashboard(stream, to_world),
                 Service::Rtde => RtdeConnection::serve(stream, conn, to_world, owners, version),
+                Service::Hand => {
+                    // The echo and the rest of a reply are two writes: send each at once.
+                    let _ = stream.set_nodelay(true);
+                    if let Ok(output) = stream.try_clone() {
+                        hand_conn::session(stream, output, to_world);
+                    }
+                }
                 _ => text_conn::script(stream, service.to_string(), to_world),
             });
         }

@@ -1,6 +1,7 @@
 //! The controller's TCP services and their ports: the standard ones (29999, 30001-30004)
 //! shifted by `--ports-base P` as `P + (standard - 29999)`, so P = 29999 is the standard set
-//! and tests can run servers side by side on other bases.
+//! and tests can run servers side by side on other bases. The Barrett hand's serial line
+//! over TCP (as a serial-to-TCP bridge serves it) has no standard port: it takes P + 6.
 
 use std::fmt;
 
@@ -11,17 +12,19 @@ pub enum Service {
     Secondary,
     RealTime,
     Rtde,
+    Hand,
 }
 
 pub const STANDARD_BASE: u16 = 29999;
 
 impl Service {
-    pub const ALL: [Service; 5] = [
+    pub const ALL: [Service; 6] = [
         Service::Dashboard,
         Service::Primary,
         Service::Secondary,
         Service::RealTime,
         Service::Rtde,
+        Service::Hand,
     ];
 
     pub fn standard_port(self) -> u16 {
@@ -31,6 +34,7 @@ impl Service {
             Service::Secondary => 30002,
             Service::RealTime => 30003,
             Service::Rtde => 30004,
+            Service::Hand => 30005,
         }
     }
 
@@ -56,6 +60,7 @@ impl fmt::Display for Service {
             Service::Secondary => "secondary",
             Service::RealTime => "realtime",
             Service::Rtde => "rtde",
+            Service::Hand => "bh8",
         })
     }
 }
@@ -70,5 +75,6 @@ mod tests {
         assert_eq!(Service::Dashboard.port(40000), Some(40000));
         assert_eq!(Service::RealTime.port(40000), Some(40004));
         assert_eq!(Service::Rtde.port(65533), None);
+        assert_eq!(Service::Hand.port(40000), Some(40006));
     }
 }

@@ -25,6 +25,7 @@ pub fn build(c: &Controller, base: u16, bind: &str) -> (Value, String) {
         "protocol_errors": s.protocol_errors,
         "errors": s.errors,
         "dropped_samples": s.dropped_samples,
+        "hand": hand(c),
         "final": {
             "timestamp": snapshot.timestamp,
             "actual_q": snapshot.q,
@@ -50,4 +51,27 @@ pub fn build(c: &Controller, base: u16, bind: &str) -> (Value, String) {
         "serve": serve,
     });
     (report, text)
+}
+
+/// The hand's part: what its clients asked and where its fingers ended, in the protocol's
+/// encoder counts as `FGET P` reads them.
+fn hand(c: &Controller) -> Value {
+    use flowgrasp_bh8_protocol::units::{FINGERS, SPREAD};
+    let (hand, stats) = (&c.world.hand, &c.hand.stats);
+    json!({
+        "commands": stats.commands,
+        "errors": stats.errors,
+        "stalls": stats.stalls,
+        "final": {
+            "closure": hand.closure,
+            "spread": hand.spread,
+            "holding": hand.holding,
+            "positions": [
+                FINGERS.to_counts(hand.closure),
+                FINGERS.to_counts(hand.closure),
+                FINGERS.to_counts(hand.closure),
+                SPREAD.to_counts(hand.spread),
+            ],
+        },
+    })
 }
