@@ -4,6 +4,7 @@
 //! line's faults (no answer, no prompt, a malformed reply) from a scripted fake hand. The
 //! served hand's framing is also checked with pyserial, a serial client nobody here wrote.
 
+mod common;
 mod python_client;
 mod ur_server;
 
@@ -39,6 +40,11 @@ fn pty_path(s: &mut Server) -> String {
 
 fn tcp_addr(s: &Server) -> String {
     format!("127.0.0.1:{}", s.base + 6)
+}
+
+/// The node's `port` for a serial-to-TCP bridge at `addr`.
+fn bridge(addr: &str) -> Value {
+    json!({ "port": format!("tcp:{addr}") })
 }
 
 /// The node, built as the engine builds it (declared defaults filled in).
@@ -195,14 +201,14 @@ fn the_node_grasps_through_the_served_pty() {
 
 #[test]
 fn the_node_grasps_through_the_served_tcp_line() {
-    grasp_through(|s| json!({ "tcp": tcp_addr(s) }));
+    grasp_through(|s| bridge(&tcp_addr(s)));
 }
 
 #[test]
 fn a_finger_stalled_on_an_object_stops_there_and_stops_the_task() {
     let s = server();
     let (_, pose) = plan();
-    let mut hand = Driver::new(hand_node(json!({ "tcp": tcp_addr(&s) }), 10.0));
+    let mut hand = Driver::new(hand_node(bridge(&tcp_addr(&s)), 10.0));
     hand.run(&[]).expect("connect");
     // The open hand around the object, then a preshape narrower than the object.
     move_arm(&s, pose);
@@ -259,7 +265,7 @@ fn fake_hand(script: &'static [(&'static str, &'static str)]) -> String {
 
 fn fault(script: &'static [(&'static str, &'static str)], commands: &[GripperCommand]) -> String {
     let addr = fake_hand(script);
-    let mut hand = Driver::new(hand_node(json!({ "tcp": addr }), 0.5));
+    let mut hand = Driver::new(hand_node(bridge(&addr), 0.5));
     match hand.run(&[]) {
         Err(e) => e,
         Ok(_) => hand.run(commands).expect_err("a fault"),
@@ -345,4 +351,58 @@ fn pyserial_reads_the_served_replies_on_the_pty_and_over_tcp() {
     let f = s.shutdown();
     assert_eq!(f.report["serve"]["hand"]["errors"], 2);
     assert_eq!(f.report["serve"]["hand"]["pty"], json!(pty));
+}
+
+/// A graph with the hand alone: the checker refuses a bad `port` (exit 2), a run with no
+/// hand there fails with one line naming it (exit 1), a run with the served hand connects,
+/// initialises and logs the positions (exit 0).
+#[test]
+fn a_graph_with_the_hand_checks_its_port_and_runs_against_the_served_hand() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let graph = |port: &str| {
+        format!(
+            "version: 1\nname: hand\nnodes:\n  - id: hand\n    op: barrett.bh8\n    params: {{ port: \"{port}\", timeout_s: 5 }}\n  - id: log\n    op: sink.log\n    inputs: {{ in: hand.state }}\n    params: {{ path: state.log }}\n"
+        )
+    };
+    let bad = common::write(dir.path(), "bad.yaml", &graph("tcp:localhost"));
+    let out = common::flowgrasp(&["check", common::arg(&bad)]);
+    assert_eq!(
+        common::stderr(&out),
+        format!(
+            "{}:6:21: error: node 'hand': parameter 'port' 'tcp:localhost' is not tcp:HOST:PORT\n",
+            common::arg(&bad)
+        )
+    );
+    assert_eq!(out.status.code(), Some(2));
+    // A port where nothing listens.
+    let free = TcpListener::bind("127.0.0.1:0").expect("bind");
+    let nobody = free.local_addr().expect("addr").to_string();
+    drop(free);
+    let absent = common::write(dir.path(), "absent.yaml", &graph(&format!("tcp:{nobody}")));
+    let out = common::flowgrasp(&["run", common::arg(&absent)]);
+    let err = common::stderr(&out);
+    assert_eq!(
+        err.lines().last(),
+        Some(
+            format!(
+                "error: node 'hand': cannot connect to {nobody}: Connection refused (os error 111)"
+            )
+            .as_str()
+        ),
+        "{err}"
+    );
+    assert_eq!(out.status.code(), Some(1));
+    let s = server();
+    let served = common::write(
+        dir.path(),
+        "served.yaml",
+        &graph(&format!("tcp:{}", tcp_addr(&s))),
+    );
+    let out = common::flowgrasp(&["run", common::arg(&served)]);
+    assert_eq!(out.status.code(), Some(0), "{}", common::stderr(&out));
+    let log = std::fs::read_to_string(dir.path().join("state.log")).expect("state log");
+    assert_eq!(
+        log,
+        "[    0.000 s] hand after=connect positions=[0, 0, 0, 0] closure=0 spread=0\n"
+    );
 }

@@ -37,6 +37,7 @@ fn every_validated_spec_accepts_its_defaults() {
     assert_eq!(
         validated,
         [
+            "barrett.bh8",
             "emvs",
             "replay.bag_camera",
             "replay.bag_poses",

@@ -23,8 +23,7 @@ pub const STATE: usize = 0;
 
 #[derive(Clone, Debug, Deserialize)]
 pub struct Bh8Params {
-    pub port: Option<String>,
-    pub tcp: Option<String>,
+    pub port: String,
     pub baud: u32,
     pub timeout_s: f64,
     pub initialize: bool,
@@ -35,8 +34,7 @@ pub struct Bh8Params {
 
 fn params() -> Vec<ParamSpec> {
     vec![
-        ParamSpec::string("port", "", "serial device of the hand (/dev/ttyS0, /dev/ttyUSB0, a pty); or give 'tcp'").unset(),
-        ParamSpec::string("tcp", "", "host:port of a serial-to-TCP bridge to the hand; or give 'port'").unset(),
+        ParamSpec::string("port", "", "the hand's serial device (/dev/ttyS0, /dev/ttyUSB0, a pty), or tcp:HOST:PORT for a serial-to-TCP bridge").required(),
         ParamSpec::int("baud", 9600, "serial baud rate (the hand's default is 9600)").range(300.0, 115_200.0),
         ParamSpec::float("timeout_s", 5.0, "longest wait for a reply's prompt (a command's motion included), seconds").range(0.01, 600.0),
         ParamSpec::bool("initialize", true, "send HI (find the limits, open) when connecting"),
@@ -46,24 +44,33 @@ fn params() -> Vec<ParamSpec> {
     ]
 }
 
+/// Where the hand is: a serial device, or a bridge's address after `tcp:`.
+enum Place<'a> {
+    Serial(&'a str),
+    Tcp(&'a str),
+}
+
+fn place(port: &str) -> Result<Place<'_>, String> {
+    let Some(addr) = port.strip_prefix(TCP_PREFIX) else {
+        return if port.is_empty() {
+            Err("is empty: give the hand's serial device or tcp:HOST:PORT".into())
+        } else {
+            Ok(Place::Serial(port))
+        };
+    };
+    match addr.rsplit_once(':') {
+        Some((host, n)) if !host.is_empty() && n.parse::<u16>().is_ok() => Ok(Place::Tcp(addr)),
+        _ => Err(format!("'{port}' is not tcp:HOST:PORT")),
+    }
+}
+
+/// The prefix of a serial-to-TCP bridge's address in `port`.
+const TCP_PREFIX: &str = "tcp:";
+
 fn problems(p: &Bh8Params, _: &Path) -> Vec<ParamProblem> {
-    match (&p.port, &p.tcp) {
-        (Some(_), Some(_)) => vec![ParamProblem::new(
-            "tcp",
-            "and 'port' are both given: the hand is on a serial device or behind a bridge, not both",
-        )],
-        (None, None) => vec![ParamProblem::new(
-            "port",
-            "is missing: give 'port' (a serial device) or 'tcp' (host:port of a serial-to-TCP bridge)",
-        )],
-        (None, Some(addr)) => match addr.rsplit_once(':') {
-            Some((host, port)) if !host.is_empty() && port.parse::<u16>().is_ok() => vec![],
-            _ => vec![ParamProblem::new(
-                "tcp",
-                format!("'{addr}' is not host:port"),
-            )],
-        },
-        (Some(_), None) => vec![],
+    match place(&p.port) {
+        Ok(_) => vec![],
+        Err(e) => vec![ParamProblem::new("port", e)],
     }
 }
 
@@ -108,10 +115,9 @@ impl Bh8Device {
 
     fn connect(&self) -> Result<Link, String> {
         let timeout = Duration::from_secs_f64(self.params.timeout_s);
-        let mut link = match (&self.params.port, &self.params.tcp) {
-            (Some(path), _) => Link::serial(path, self.params.baud, timeout)?,
-            (None, Some(addr)) => Link::tcp(addr, timeout)?,
-            (None, None) => return Err("no 'port' or 'tcp' to reach the hand".into()),
+        let mut link = match place(&self.params.port)? {
+            Place::Serial(path) => Link::serial(path, self.params.baud, timeout)?,
+            Place::Tcp(addr) => Link::tcp(addr, timeout)?,
         };
         link.sync()?;
         if self.params.initialize {
@@ -222,7 +228,7 @@ pub fn bh8_spec() -> OperatorSpec {
         "Barrett BH8 hand over its RS-232 supervisory protocol (serial device or serial-to-TCP bridge): gripper commands in, finger positions out",
         build,
     )
-    .input(PortSpec::new("commands", PortKind::Commands, "gripper commands (preshape = GM, close = GC, open = GO, spread = SM); arm commands pass by"))
+    .input(PortSpec::new("commands", PortKind::Commands, "gripper commands (preshape = GM, close = GC, open = GO, spread = SM); arm commands pass by. Unconnected: the node connects, initialises, reads the positions once and ends").optional())
     .output(PortSpec::new("state", PortKind::Records, "after connecting and after each completed command: the four motors' encoder positions (FGET P), the closure and the spread"))
     .params(params())
     .validate(problems)
@@ -234,8 +240,7 @@ mod tests {
 
     fn p() -> Bh8Params {
         Bh8Params {
-            port: None,
-            tcp: Some("127.0.0.1:30005".into()),
+            port: "tcp:127.0.0.1:30005".into(),
             baud: 9600,
             timeout_s: 1.0,
             initialize: true,
@@ -259,29 +264,30 @@ mod tests {
     }
 
     #[test]
-    fn the_hand_is_on_a_port_or_behind_a_bridge() {
-        let base = Path::new(".");
-        assert!(problems(&p(), base).is_empty());
-        let both = Bh8Params {
-            port: Some("/dev/ttyS0".into()),
-            ..p()
+    fn the_hand_is_on_a_serial_device_or_behind_a_bridge() {
+        let problem = |port: &str| {
+            let p = Bh8Params {
+                port: port.into(),
+                ..p()
+            };
+            problems(&p, Path::new("."))
+                .iter()
+                .map(|p| p.to_string())
+                .collect::<Vec<_>>()
         };
+        assert!(problem("tcp:127.0.0.1:30005").is_empty());
+        assert!(problem("/dev/ttyUSB0").is_empty());
         assert_eq!(
-            problems(&both, base)[0].to_string(),
-            "parameter 'tcp' and 'port' are both given: the hand is on a serial device or behind a bridge, not both"
+            problem("tcp:localhost"),
+            ["parameter 'port' 'tcp:localhost' is not tcp:HOST:PORT"]
         );
-        let neither = Bh8Params { tcp: None, ..p() };
         assert_eq!(
-            problems(&neither, base)[0].to_string(),
-            "parameter 'port' is missing: give 'port' (a serial device) or 'tcp' (host:port of a serial-to-TCP bridge)"
+            problem("tcp::4001"),
+            ["parameter 'port' 'tcp::4001' is not tcp:HOST:PORT"]
         );
-        let bad = Bh8Params {
-            tcp: Some("localhost".into()),
-            ..p()
-        };
         assert_eq!(
-            problems(&bad, base)[0].to_string(),
-            "parameter 'tcp' 'localhost' is not host:port"
+            problem(""),
+            ["parameter 'port' is empty: give the hand's serial device or tcp:HOST:PORT"]
         );
     }
 }
