@@ -6,6 +6,7 @@ pub use flowgrasp_engine as engine;
 pub use flowgrasp_formats as formats;
 pub use flowgrasp_operators as operators;
 pub use flowgrasp_sim as sim;
+pub use flowgrasp_usbcam as usbcam;
 
 use flowgrasp_engine::Registry;
 use flowgrasp_engine::graph::{self, Diagnostics, ValidatedGraph};
@@ -21,6 +22,7 @@ pub fn registry() -> Registry {
     flowgrasp_formats::register(&mut registry);
     flowgrasp_sim::register(&mut registry);
     flowgrasp_barrett::register(&mut registry);
+    flowgrasp_usbcam::register(&mut registry);
     registry
 }
 

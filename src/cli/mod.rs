@@ -88,6 +88,8 @@ enum Command {
         #[arg(long = "opt", value_name = "KEY=VALUE")]
         options: Vec<String>,
     },
+    /// List the attached USB event cameras (serial, model, geometry) as JSON: `[]` when none.
+    Devices,
     /// The simulated work cell: render views, record streams.
     #[command(subcommand)]
     Sim(sim::SimCommand),
@@ -124,5 +126,18 @@ pub fn dispatch(cli: Cli) -> Result<(), Failure> {
             options,
         } => files::convert(&input, &output, &format, &options),
         Command::Sim(command) => sim::run(command),
+        Command::Devices => devices(),
     }
+}
+
+/// `flowgrasp devices`: the cameras `camera.usb` can open.
+fn devices() -> Result<(), Failure> {
+    let cameras = flowgrasp_usbcam::list_cameras().map_err(Failure::runtime)?;
+    if let Some(why) = flowgrasp_usbcam::no_usb_bus() {
+        eprintln!("devices: {why}: no cameras");
+    }
+    let text =
+        serde_json::to_string_pretty(&cameras).map_err(|e| Failure::runtime(e.to_string()))?;
+    println!("{text}");
+    Ok(())
 }
