@@ -46,3 +46,22 @@ fn a_graph_with_camera_usb_and_no_camera_fails_naming_what_it_looked_for() {
     );
     assert_eq!(out.status.code(), Some(1));
 }
+
+#[test]
+fn check_refuses_biases_that_are_not_name_value_pairs() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let graph = write(
+        dir.path(),
+        "usb.yaml",
+        "version: 1\nname: usb\nnodes:\n  - id: cam\n    op: camera.usb\n    params: { biases: \"pr=3, diff_on\" }\n  - id: count\n    op: sink.count\n    inputs: { in: cam.events }\n",
+    );
+    let out = flowgrasp(&["check", arg(&graph)]);
+    assert_eq!(
+        stderr(&out),
+        format!(
+            "{}:6:23: error: node 'cam': parameter 'biases' 'diff_on' is not name=value\n",
+            arg(&graph)
+        )
+    );
+    assert_eq!(out.status.code(), Some(2));
+}

@@ -38,6 +38,7 @@ fn every_validated_spec_accepts_its_defaults() {
         validated,
         [
             "barrett.bh8",
+            "camera.usb",
             "emvs",
             "replay.bag_camera",
             "replay.bag_poses",

@@ -4,6 +4,7 @@
 //! devices`. The cargo feature `usb` (on by default) brings the drivers in; without it
 //! `camera.usb` still checks, and fails at run time saying the build lacks it.
 
+pub mod biases;
 #[cfg(feature = "usb")]
 pub mod decode;
 mod listing;

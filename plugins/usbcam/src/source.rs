@@ -27,6 +27,7 @@ pub const MODELS: &[&str] = &[
 pub struct UsbParams {
     pub model: String,
     pub serial: String,
+    pub biases: String,
     pub duration_s: f64,
 }
 
@@ -104,6 +105,13 @@ mod live {
             let device = listed
                 .open(None, None, event_loop.clone(), flag.clone())
                 .map_err(|e| format!("cannot open the {} camera: {e}", listed.device_type))?;
+            let biases = crate::biases::parse(&p.biases)?;
+            if !biases.is_empty() {
+                let configuration = crate::biases::apply(&device.default_configuration(), &biases)?;
+                device
+                    .update_configuration(configuration)
+                    .map_err(|e| format!("cannot set the biases: {e}"))?;
+            }
             Ok(Open {
                 decoder: PacketDecoder::new(device.create_adapter()),
                 device,
@@ -181,5 +189,10 @@ pub fn usb_spec() -> OperatorSpec {
     .output(PortSpec::new("events", PortKind::Events, "the camera's polarity events, one batch per USB buffer"))
     .param(ParamSpec::choice("model", MODELS, "any", "the camera model to open (any: the first camera found)"))
     .param(ParamSpec::string("serial", "", "the camera's serial (empty: any); `flowgrasp devices` lists them"))
+    .param(ParamSpec::string("biases", "", "name=value pairs, comma-separated, set on the camera's default biases by the driver's names (per camera: docs/robots.md)"))
+    .validate(|p: &UsbParams, _: &std::path::Path| match crate::biases::parse(&p.biases) {
+        Ok(_) => vec![],
+        Err(e) => vec![flowgrasp_engine::spec::ParamProblem::new("biases", e)],
+    })
     .param(ParamSpec::float("duration_s", 0.0, "sensor time to stream, seconds (0: until the run is stopped)").min(0.0))
 }
