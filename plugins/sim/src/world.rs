@@ -312,7 +312,11 @@ impl World {
         };
         let outcome = grasp_outcome(&tcp, self.hand.spread, self.hand.aperture(), object);
         if outcome.held {
-            self.hand.stop_closing_at(outcome.closure);
+            // The outcome's closure is a share of the opening the fingers close from (a
+            // preshape's); the hand's is a share of its full opening.
+            let from = self.hand.closure;
+            self.hand
+                .stop_closing_at(1.0 - (1.0 - from) * (1.0 - outcome.closure));
         }
         let done_us = self.hand.contact_time().unwrap_or(now);
         self.pending = Some(PendingGrasp {
@@ -746,6 +750,37 @@ mod tests {
         // The hand passed beside the box, closed on it and carried it: no collision.
         assert_eq!(grasp.0["collisions"], 0, "{grasp:?}");
         assert_eq!(w.summary().0["collisions"], 0);
+    }
+
+    #[test]
+    fn a_preshaped_hand_closes_until_its_fingers_touch_the_box() {
+        let mut w = world_with("single", Trajectory::None, false);
+        let o = w.scene.objects[0].clone();
+        let (_, _, yaw) = o.pose.rotation.euler_angles();
+        let (x, y) = (o.pose.translation.x, o.pose.translation.y);
+        let grip = |command| Command::Gripper { t: 0, command };
+        let run = |w: &mut World, cmd: Command, slices: usize| {
+            assert!(w.apply(&cmd).is_none(), "refused: {cmd:?}");
+            for _ in 0..slices {
+                w.step(10_000);
+            }
+        };
+        run(&mut w, grip(GripperCommand::Preshape(0.2)), 50);
+        let down = tcp_down(x, y, o.size[2] * 0.5, yaw + std::f64::consts::FRAC_PI_2);
+        let mv = ArmCommand::MoveL {
+            pose: down,
+            speed: 0.5,
+            acceleration: 2.0,
+        };
+        run(&mut w, Command::Arm { t: 0, command: mv }, 150);
+        run(&mut w, grip(GripperCommand::Close), 120);
+        assert_eq!(w.hand.holding, Some(o.id));
+        // Across the box's 10 cm side: the fingers stop where they touch it.
+        assert!(
+            (w.hand.aperture() - o.size[1]).abs() < 1e-9,
+            "{}",
+            w.hand.aperture()
+        );
     }
 
     #[test]

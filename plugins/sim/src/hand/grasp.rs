@@ -41,7 +41,8 @@ pub struct GraspOutcome {
     pub held: bool,
     /// The object's pose once the fingers have closed (unchanged when nothing touches).
     pub object_after: Isometry3<f64>,
-    /// Finger closure (0 open .. 1 closed) at which the grasp is complete.
+    /// Finger closure at which the grasp is complete, as a share of the opening the fingers
+    /// close from (0: where they are .. 1: closed).
     pub closure: f64,
     /// Why the grasp failed, when it did.
     pub reason: Option<String>,
