@@ -1,11 +1,13 @@
 //! flowgrasp: an event-camera robotics engine. This facade links the engine, the operators
 //! and the plugins, and offers the registry with everything registered.
 
+pub use flowgrasp_barrett as barrett;
 pub use flowgrasp_engine as engine;
 pub use flowgrasp_formats as formats;
 pub use flowgrasp_operators as operators;
 pub use flowgrasp_rerun as rerun;
 pub use flowgrasp_sim as sim;
+pub use flowgrasp_usbcam as usbcam;
 
 use flowgrasp_engine::Registry;
 use flowgrasp_engine::graph::{self, Diagnostics, ValidatedGraph};
@@ -21,6 +23,8 @@ pub fn registry() -> Registry {
     flowgrasp_formats::register(&mut registry);
     flowgrasp_sim::register(&mut registry);
     flowgrasp_rerun::register(&mut registry);
+    flowgrasp_barrett::register(&mut registry);
+    flowgrasp_usbcam::register(&mut registry);
     registry
 }
 

@@ -57,7 +57,7 @@ const PAPER: [u8; 3] = [235, 235, 235];
 pub const ON: [u8; 3] = [0, 0, 255];
 pub const OFF: [u8; 3] = [255, 0, 0];
 
-pub(crate) fn world_for(
+pub fn world_for(
     scene: &str,
     seed: u64,
     lighting: &str,

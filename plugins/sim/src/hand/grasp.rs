@@ -41,7 +41,8 @@ pub struct GraspOutcome {
     pub held: bool,
     /// The object's pose once the fingers have closed (unchanged when nothing touches).
     pub object_after: Isometry3<f64>,
-    /// Finger closure (0 open .. 1 closed) at which the grasp is complete.
+    /// Finger closure at which the grasp is complete, as a share of the opening the fingers
+    /// close from (0: where they are .. 1: closed).
     pub closure: f64,
     /// Why the grasp failed, when it did.
     pub reason: Option<String>,
@@ -87,6 +88,19 @@ fn cast(
         travel: hit.time_of_impact,
         normal: hit.normal,
     })
+}
+
+/// The finger (0-2) that touches `object` first when the fingers close from `aperture`, and
+/// the distance it travels to it, metres; `None` when no finger meets it.
+pub fn first_contact(
+    tcp: &Isometry3<f64>,
+    spread: f64,
+    aperture: f64,
+    object: &SceneObject,
+) -> Option<(usize, f64)> {
+    (0..3)
+        .filter_map(|i| cast(tcp, &object.pose, object, i, spread, aperture).map(|c| (i, c.travel)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
 }
 
 /// The outcome of closing the hand at `tcp` on `object` (not yet held).
