@@ -5,6 +5,7 @@ pub use flowgrasp_engine as engine;
 pub use flowgrasp_formats as formats;
 pub use flowgrasp_operators as operators;
 pub use flowgrasp_sim as sim;
+pub use flowgrasp_ur as ur;
 
 use flowgrasp_engine::Registry;
 use flowgrasp_engine::graph::{self, Diagnostics, ValidatedGraph};
@@ -19,6 +20,7 @@ pub fn registry() -> Registry {
     flowgrasp_operators::register(&mut registry);
     flowgrasp_formats::register(&mut registry);
     flowgrasp_sim::register(&mut registry);
+    flowgrasp_ur::register(&mut registry);
     registry
 }
 

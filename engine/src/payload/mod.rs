@@ -13,7 +13,7 @@ mod robot;
 pub use perception::{Cluster, DepthMap, GraspPlan, LabeledEvent, ObjectEstimate, PointCloud};
 pub use pose::{Pose, StampedPose};
 pub use record::Record;
-pub use robot::{ArmCommand, Command, GripperCommand, GripperState, RobotState};
+pub use robot::{ArmCommand, ArmStatus, Command, GripperCommand, GripperState, RobotState};
 
 use crate::camera::CameraGeometry;
 use crate::event::EventBatch;

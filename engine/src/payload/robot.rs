@@ -14,6 +14,42 @@ pub struct GripperState {
     pub holding: Option<u32>,
 }
 
+/// What the arm's controller says about itself with each state: its own clock and its
+/// modes, in Universal Robots' codes (RTDE `robot_mode`, `safety_mode`), which the
+/// simulated UR10, the served controller and a real arm share.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ArmStatus {
+    /// The controller's clock at this sample, µs since it started (RTDE `timestamp`).
+    pub controller_us: u64,
+    /// 7 running, 5 idle, 4 power on, 3 power off, ...
+    pub robot_mode: i32,
+    /// 1 normal, 2 reduced, 3 protective stop, 5 safeguard stop, 6/7 emergency stop, ...
+    pub safety_mode: i32,
+}
+
+impl ArmStatus {
+    pub const RUNNING: i32 = 7;
+    pub const NORMAL: i32 = 1;
+    pub const REDUCED: i32 = 2;
+    pub const PROTECTIVE_STOP: i32 = 3;
+
+    /// A running arm in normal safety at controller time `controller_us`.
+    pub fn running(controller_us: u64) -> Self {
+        ArmStatus {
+            controller_us,
+            robot_mode: Self::RUNNING,
+            safety_mode: Self::NORMAL,
+        }
+    }
+}
+
+/// Recordings made before the status existed: a running arm at an unknown controller time.
+impl Default for ArmStatus {
+    fn default() -> Self {
+        ArmStatus::running(0)
+    }
+}
+
 /// The arm and gripper at time `t` (µs).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RobotState {
@@ -25,6 +61,8 @@ pub struct RobotState {
     /// TCP twist in the base frame: vx vy vz (m/s), wx wy wz (rad/s).
     pub tcp_speed: [f64; 6],
     pub gripper: GripperState,
+    #[serde(default)]
+    pub status: ArmStatus,
 }
 
 /// A command for the arm.

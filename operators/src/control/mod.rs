@@ -9,6 +9,7 @@ pub mod hand_eye;
 pub mod kinematics;
 pub mod pbvs;
 pub mod sequencer;
+pub mod waypoints;
 
 use flowgrasp_engine::Registry;
 
@@ -17,4 +18,5 @@ pub fn register(registry: &mut Registry) {
     registry.register(pbvs::spec());
     registry.register(barrett::spec());
     registry.register(sequencer::spec());
+    registry.register(waypoints::spec());
 }

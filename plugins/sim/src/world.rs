@@ -366,6 +366,9 @@ impl World {
             tcp_pose: self.arm.tcp(),
             tcp_speed: self.arm.tcp_speed(),
             gripper: self.hand.state(),
+            // The simulated controller runs, and its protective stops do not latch: it
+            // refuses a command and goes on (the served controller latches them).
+            status: flowgrasp_engine::payload::ArmStatus::running(t),
         }
     }
 

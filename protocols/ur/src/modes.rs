@@ -69,6 +69,43 @@ impl RuntimeState {
     }
 }
 
+/// The name of any `robot_mode` code (RTDE guide), for messages about a real arm's modes.
+pub fn robot_mode_name(code: i32) -> &'static str {
+    match code {
+        -1 => "NO_CONTROLLER",
+        0 => "DISCONNECTED",
+        1 => "CONFIRM_SAFETY",
+        2 => "BOOTING",
+        3 => "POWER_OFF",
+        4 => "POWER_ON",
+        5 => "IDLE",
+        6 => "BACKDRIVE",
+        7 => "RUNNING",
+        8 => "UPDATING_FIRMWARE",
+        _ => "UNKNOWN",
+    }
+}
+
+/// The name of any `safety_mode` code (RTDE guide).
+pub fn safety_mode_name(code: i32) -> &'static str {
+    match code {
+        1 => "NORMAL",
+        2 => "REDUCED",
+        3 => "PROTECTIVE_STOP",
+        4 => "RECOVERY",
+        5 => "SAFEGUARD_STOP",
+        6 => "SYSTEM_EMERGENCY_STOP",
+        7 => "ROBOT_EMERGENCY_STOP",
+        8 => "VIOLATION",
+        9 => "FAULT",
+        10 => "VALIDATE_JOINT_ID",
+        11 => "UNDEFINED_SAFETY_MODE",
+        12 => "AUTOMATIC_MODE_SAFEGUARD_STOP",
+        13 => "SYSTEM_THREE_POSITION_ENABLING_STOP",
+        _ => "UNKNOWN",
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -82,5 +119,9 @@ mod tests {
         assert_eq!(robot_status_bits(RobotMode::Running, true), 3);
         assert_eq!(robot_status_bits(RobotMode::PowerOff, false), 0);
         assert_eq!(RuntimeState::Playing as u32, 2);
+        assert_eq!(safety_mode_name(SafetyMode::ProtectiveStop as i32), "PROTECTIVE_STOP");
+        assert_eq!(safety_mode_name(7), "ROBOT_EMERGENCY_STOP");
+        assert_eq!(robot_mode_name(RobotMode::PowerOff as i32), "POWER_OFF");
+        assert_eq!(robot_mode_name(42), "UNKNOWN");
     }
 }

@@ -281,6 +281,7 @@ impl Bench {
                 closure: if self.holding.is_some() { 1.0 } else { 0.0 },
                 holding: self.holding.map(|i| i as u32 + 1),
             },
+            status: flowgrasp_engine::payload::ArmStatus::running(self.t),
         };
         self.seq.on_state(&[state], self.t);
         if self.t % WINDOW_US == 0 {
