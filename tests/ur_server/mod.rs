@@ -114,6 +114,11 @@ impl Server {
         }
     }
 
+    /// The server's process id (to pause it: a stalled controller).
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
     pub fn port(&self, standard: u16) -> u16 {
         self.base + (standard - 29_999)
     }

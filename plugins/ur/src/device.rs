@@ -120,15 +120,18 @@ impl RtdeDevice {
     }
 
     /// Best effort: the connection may be what failed.
-    fn stop_arm(&mut self) {
-        if self.script.send(&script::stop(self.stop_deceleration)).is_ok() {
-            self.counts.commands_sent += 1;
-        }
+    fn stop_arm(&mut self) -> Result<(), String> {
         self.moving = false;
+        self.script.send(&script::stop(self.stop_deceleration))?;
+        self.counts.commands_sent += 1;
+        Ok(())
     }
 
     fn fault(&mut self, reason: String, out: &mut SourceOutput) -> OpError {
-        self.stop_arm();
+        let stopped = match self.stop_arm() {
+            Ok(()) => "arm stopped".to_owned(),
+            Err(e) => format!("the stop could not be sent ({e})"),
+        };
         self.finished = true;
         let t = out.frontier();
         out.emit(
@@ -139,7 +142,7 @@ impl RtdeDevice {
                 self.summary(t),
             ]),
         );
-        OpError::new(format!("{reason}; arm stopped"))
+        OpError::new(format!("{reason}; {stopped}"))
     }
 
     /// Checks every queued command and sends the newest arm command (a URScript line at
@@ -280,7 +283,7 @@ impl Device for RtdeDevice {
             return Ok(SourceStatus::WaitUntil(Instant::now() + LOOK_AGAIN));
         };
         if last >= self.end_us {
-            self.stop_arm();
+            self.stop_arm().map_err(|e| self.fault(e, out))?;
             self.finished = true;
             out.emit(METRICS, last, Payload::Records(vec![self.summary(last)]));
             return Ok(SourceStatus::Done);
@@ -295,7 +298,7 @@ impl Drop for RtdeDevice {
     /// command (a movel would run to its end).
     fn drop(&mut self) {
         if !self.finished && self.moving {
-            self.stop_arm();
+            let _ = self.stop_arm();
         }
     }
 }

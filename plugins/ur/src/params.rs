@@ -92,7 +92,7 @@ pub fn params() -> Vec<ParamSpec> {
         ParamSpec::int("script_port", 30002, "URScript port the commands go to (30002 secondary, 30003 real-time)").range(1.0, 65535.0),
         ParamSpec::float("frequency", 125.0, "RTDE output rate, Hz (a CB3 streams at most 125, an e-Series 500)").range(1.0, 500.0),
         ParamSpec::int("connect_timeout_ms", 2000, "connecting and the RTDE handshake give up after this long").range(10.0, 60_000.0),
-        ParamSpec::int("stall_ms", 100, "no data package for this long stops the arm and fails the run").range(5.0, 60_000.0),
+        ParamSpec::int("stall_ms", 250, "no data package for this long stops the arm and fails the run").range(5.0, 60_000.0),
         ParamSpec::float("duration_s", 60.0, "controller time after the first sample at which the node stops the arm and ends").range(0.0, 86_400.0),
         ParamSpec::float("stop_deceleration", 2.0, "deceleration of the node's own stops (stall, fault, end), m/s^2").range(0.1, 15.0),
         ParamSpec::float("max_speed", 0.5, "refuse a speedl or movel faster than this, m/s").range(0.0, 3.0),
