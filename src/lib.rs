@@ -8,6 +8,7 @@ pub use flowgrasp_operators as operators;
 pub use flowgrasp_rerun as rerun;
 pub use flowgrasp_sim as sim;
 pub use flowgrasp_usbcam as usbcam;
+pub use flowgrasp_ur as ur;
 
 use flowgrasp_engine::Registry;
 use flowgrasp_engine::graph::{self, Diagnostics, ValidatedGraph};
@@ -25,6 +26,7 @@ pub fn registry() -> Registry {
     flowgrasp_rerun::register(&mut registry);
     flowgrasp_barrett::register(&mut registry);
     flowgrasp_usbcam::register(&mut registry);
+    flowgrasp_ur::register(&mut registry);
     registry
 }
 
