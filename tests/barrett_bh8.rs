@@ -406,3 +406,32 @@ fn a_graph_with_the_hand_checks_its_port_and_runs_against_the_served_hand() {
         "[    0.000 s] hand after=connect positions=[0, 0, 0, 0] closure=0 spread=0\n"
     );
 }
+
+/// A fault in a run stops it: exit 1 and the fault's line last.
+#[test]
+fn a_hand_fault_in_a_run_stops_it_with_its_line() {
+    static SCRIPT: &[(&str, &str)] = &[
+        ("", "\r\n\r=> "),
+        ("HI", "HI\r\n\r=> "),
+        ("FGET P", "FGET P\r\n\r0 0 zero 0\n\r=> "),
+    ];
+    let addr = fake_hand(SCRIPT);
+    let dir = tempfile::tempdir().expect("temp dir");
+    let graph = common::write(
+        dir.path(),
+        "hand.yaml",
+        &format!(
+            "version: 1\nname: hand\nnodes:\n  - id: hand\n    op: barrett.bh8\n    params: {{ port: \"tcp:{addr}\", timeout_s: 2 }}\n"
+        ),
+    );
+    let out = common::flowgrasp(&["run", common::arg(&graph)]);
+    let err = common::stderr(&out);
+    assert_eq!(
+        err.lines().last(),
+        Some(
+            "error: node 'hand': 'FGET P': malformed reply: expected 4 integers, got \"0 0 zero 0\""
+        ),
+        "{err}"
+    );
+    assert_eq!(out.status.code(), Some(1));
+}
