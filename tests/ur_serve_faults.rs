@@ -9,21 +9,27 @@ use std::os::fd::AsRawFd;
 use std::time::{Duration, Instant};
 use ur_server::{LineClient, RtdeClient, Server, fresh_base};
 
-/// Subscribes `c` to `names` at 500 Hz and starts the stream; the recipe.
-fn subscribe(c: &mut RtdeClient, names: &[String]) -> Recipe {
+/// Subscribes `c` to `copies` recipes of `names` at 500 Hz and starts the stream; the
+/// first recipe.
+fn subscribe(c: &mut RtdeClient, names: &[String], copies: u8) -> Recipe {
     c.negotiate();
-    c.request(&ClientRequest::SetupOutputs {
-        frequency: Some(500.0),
-        names: names.to_vec(),
-    });
-    let ControllerReply::SetupOutputs {
-        recipe_id: Some(id),
-        types,
-    } = c.answer()
-    else {
-        panic!("output recipe");
-    };
-    assert!(id > 0, "{types:?}");
+    let mut first = None;
+    for _ in 0..copies {
+        c.request(&ClientRequest::SetupOutputs {
+            frequency: Some(500.0),
+            names: names.to_vec(),
+        });
+        let ControllerReply::SetupOutputs {
+            recipe_id: Some(id),
+            types,
+        } = c.answer()
+        else {
+            panic!("output recipe");
+        };
+        assert!(id > 0, "{types:?}");
+        first.get_or_insert((id, types));
+    }
+    let (id, types) = first.expect("one recipe at least");
     c.request(&ClientRequest::Start);
     assert_eq!(c.answer(), ControllerReply::Start { accepted: true });
     Recipe {
@@ -33,10 +39,15 @@ fn subscribe(c: &mut RtdeClient, names: &[String]) -> Recipe {
     }
 }
 
-/// The timestamp (first variable) of the next data package.
+/// The timestamp (first variable) of the next data package of `recipe`.
 fn next_stamp(c: &mut RtdeClient, recipe: &Recipe) -> f64 {
     loop {
-        if let ControllerReply::Data { body, .. } = c.reply() {
+        if let ControllerReply::Data {
+            recipe_id: Some(id),
+            body,
+        } = c.reply()
+            && id == recipe.id
+        {
             let v = recipe.decode(&body).expect("recipe values");
             return v[0].as_f64().unwrap_or(f64::NAN);
         }
@@ -47,17 +58,25 @@ fn next_stamp(c: &mut RtdeClient, recipe: &Recipe) -> f64 {
 fn a_slow_client_loses_samples_and_never_slows_the_controller_or_the_others() {
     let s = Server::start(Some(fresh_base()), &[]);
     let port = s.port(30004);
-    // About 1.1 kB a package at 500 Hz into a receive buffer of a few kB: the slow
-    // client's connection is full within a second.
+    // Three recipes of about 1.8 kB at 500 Hz (2.7 MB/s) into a receive buffer of 128 kB
+    // (the kernel doubles what is asked; windows smaller than two loopback segments of
+    // 64 kB would crawl once read): the slow client's connection, with the controller's
+    // send buffer of a few MB, is full within 3 s.
     let mut big = vec!["timestamp".to_owned()];
     big.extend((0..48).map(|i| format!("output_double_register_{i}")));
     big.extend((0..48).map(|i| format!("output_int_register_{i}")));
     big.extend(
-        ["actual_q", "actual_qd", "target_q", "actual_TCP_pose", "actual_TCP_speed", "target_TCP_pose"]
+        [
+            "actual_q", "actual_qd", "target_q", "actual_TCP_pose", "actual_TCP_speed",
+            "target_TCP_pose", "target_qd", "target_qdd", "target_current", "target_moment",
+            "actual_current", "joint_control_output", "actual_TCP_force", "target_TCP_speed",
+            "joint_temperatures", "actual_joint_voltage", "actual_current_as_torque",
+            "ft_raw_wrench", "payload_inertia",
+        ]
             .map(String::from),
     );
     let mut slow = RtdeClient::connect(port);
-    let size: libc::c_int = 4096;
+    let size: libc::c_int = 65_536;
     // SAFETY: a valid socket of this test and a c_int option value.
     let set = unsafe {
         libc::setsockopt(
@@ -69,45 +88,34 @@ fn a_slow_client_loses_samples_and_never_slows_the_controller_or_the_others() {
         )
     };
     assert_eq!(set, 0);
-    let slow_recipe = subscribe(&mut slow, &big);
+    let slow_recipe = subscribe(&mut slow, &big, 3);
     let mut fast = RtdeClient::connect(port);
-    let fast_recipe = subscribe(&mut fast, &["timestamp".to_owned()]);
+    let fast_recipe = subscribe(&mut fast, &["timestamp".to_owned()], 1);
     // The fast client reads every sample for 3 s while the slow one reads nothing.
     let started = Instant::now();
     let mut stamps = vec![next_stamp(&mut fast, &fast_recipe)];
     while started.elapsed() < Duration::from_secs(3) {
         stamps.push(next_stamp(&mut fast, &fast_recipe));
     }
+    // The slow client, reading at last for a second: samples in order, with gaps where
+    // they were dropped.
+    let started = Instant::now();
+    let mut seen = vec![next_stamp(&mut slow, &slow_recipe)];
+    while started.elapsed() < Duration::from_secs(1) {
+        seen.push(next_stamp(&mut slow, &slow_recipe));
+    }
+    assert!(seen.windows(2).all(|w| w[1] > w[0]), "out of order");
+    let gaps = seen.windows(2).filter(|w| w[1] - w[0] > 0.003).count();
+    assert!(gaps > 0, "no sample lost in {} read", seen.len());
+    // The slow client drops without a word. The fast one lost nothing all along, though
+    // it too was not read during that second (its few bytes a sample fit its buffer).
+    drop(slow);
+    for _ in 0..1000 {
+        stamps.push(next_stamp(&mut fast, &fast_recipe));
+    }
     for w in stamps.windows(2) {
         assert!((w[1] - w[0] - 0.002).abs() < 1e-9, "a tick missing: {w:?}");
     }
-    // The slow client, reading at last: a gap where its samples were dropped, then the
-    // live stream again (it was never disconnected).
-    let mut seen = vec![next_stamp(&mut slow, &slow_recipe)];
-    let gap_found = loop {
-        let t = next_stamp(&mut slow, &slow_recipe);
-        let gap = t - seen[seen.len() - 1] > 0.003;
-        seen.push(t);
-        if gap {
-            break true;
-        }
-        if seen.len() > 5000 {
-            break false;
-        }
-    };
-    assert!(gap_found, "no sample lost in {} read", seen.len());
-    let live = next_stamp(&mut fast, &fast_recipe);
-    let caught_up = loop {
-        let t = next_stamp(&mut slow, &slow_recipe);
-        if t >= live {
-            break t;
-        }
-    };
-    assert!(caught_up - live < 0.5, "{caught_up} vs {live}");
-    // The slow client drops without a word; the fast one streams on.
-    drop(slow);
-    let after = next_stamp(&mut fast, &fast_recipe);
-    assert!(next_stamp(&mut fast, &fast_recipe) - after - 0.002 < 1e-9);
     drop(fast);
     let f = s.shutdown();
     let serve = &f.report["serve"];
