@@ -60,9 +60,9 @@ impl ScriptLink {
         while let Some(end) = self.pending.iter().position(|b| *b == b'\n') {
             let line: Vec<u8> = self.pending.drain(..=end).collect();
             let text = String::from_utf8_lossy(&line);
-            let text = text.trim_end();
-            if text.starts_with("error:") {
-                refusals.push(text.to_owned());
+            // Binary bytes before it have no line end of their own.
+            if let Some(at) = text.find("error:") {
+                refusals.push(text[at..].trim_end().to_owned());
             }
         }
         if self.pending.len() > LINE_LIMIT {
@@ -73,5 +73,47 @@ impl ScriptLink {
             return Ok(refusals);
         }
         result.map(|()| refusals)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::net::TcpListener;
+
+    /// A controller that streams binary state, then refuses a script, then closes: the
+    /// refusal is read past the binary bytes, and the close is a lost connection.
+    #[test]
+    fn refusals_are_read_past_binary_state_and_a_close_is_lost() {
+        let listener = TcpListener::bind("127.0.0.1:0").expect("bind");
+        let port = listener.local_addr().expect("addr").port();
+        let server = std::thread::spawn(move || {
+            let (mut s, _) = listener.accept().expect("accept");
+            let mut line = [0u8; 13];
+            s.read_exact(&mut line).expect("the script line");
+            assert_eq!(&line, b"stopl(2)\nend\n");
+            s.write_all(&[0, 0, 0, 7, 16, 1, 2]).expect("binary state");
+            s.write_all(b"error: secondary: script refused: line 2:1: unexpected 'end'\n")
+                .expect("refusal");
+        });
+        let mut link =
+            ScriptLink::connect("127.0.0.1", port, Duration::from_secs(2)).expect("connect");
+        link.send("stopl(2)\nend\n").expect("send");
+        server.join().expect("server");
+        let mut refusals = Vec::new();
+        let lost = loop {
+            match link.refusals() {
+                Ok(r) => refusals.extend(r),
+                Err(e) => break e,
+            }
+        };
+        assert_eq!(
+            refusals,
+            ["error: secondary: script refused: line 2:1: unexpected 'end'"]
+        );
+        assert_eq!(
+            lost,
+            format!("lost the script connection to 127.0.0.1:{port}: closed by the controller")
+        );
     }
 }
