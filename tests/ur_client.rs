@@ -183,6 +183,7 @@ fn the_node_drives_the_served_arm_round_a_square_with_movel_and_speedl() {
         .map(|r| to_square(xyz(&r.2)))
         .fold(0.0, f64::max);
     assert!(worst < 0.0005, "the path left the square by {worst} m");
+    eprintln!("the served path's largest distance from the square: {worst:.2e} m");
     for corner in SQUARE {
         let nearest = f
             .trace
