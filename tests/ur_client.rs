@@ -154,7 +154,11 @@ fn the_node_drives_the_served_arm_round_a_square_with_movel_and_speedl() {
         // Every corner reached within the tolerance (0.2 mm), then done.
         let reached = of_type(&r, "waypoint");
         assert_eq!(reached.len(), 5, "{r:?}");
-        assert!(reached.iter().all(|w| w["error_m"].as_f64().unwrap_or(1.0) <= 0.0002));
+        assert!(
+            reached
+                .iter()
+                .all(|w| w["error_m"].as_f64().unwrap_or(1.0) <= 0.0002)
+        );
         assert_eq!(of_type(&r, "done").len(), 1);
         let connected = of_type(&r, "ur.connected");
         assert_eq!(connected[0]["controller"], "5.4.3.0");
@@ -199,7 +203,10 @@ fn the_node_drives_the_served_arm_round_a_square_with_movel_and_speedl() {
         .iter()
         .map(|v| v.as_f64().unwrap_or(f64::NAN))
         .collect::<Vec<_>>();
-    assert!(dist([end[0], end[1], end[2]], SQUARE[4]) < 0.0005, "{end:?}");
+    assert!(
+        dist([end[0], end[1], end[2]], SQUARE[4]) < 0.0005,
+        "{end:?}"
+    );
 
     // The node's time is the controller's clock less the first sample's: each state is
     // the served tick of its controller time, and states come every 8 ms (125 Hz).
@@ -211,13 +218,21 @@ fn the_node_drives_the_served_arm_round_a_square_with_movel_and_speedl() {
         })
         .collect();
     assert!(states.len() > 600, "{} states", states.len());
-    let origin = states[0]["status"]["controller_us"].as_u64().expect("clock");
+    let origin = states[0]["status"]["controller_us"]
+        .as_u64()
+        .expect("clock");
     assert_eq!(states[0]["t"], 0);
     let mut gaps = Vec::new();
     for (i, st) in states.iter().enumerate() {
         let c = st["status"]["controller_us"].as_u64().expect("clock");
         assert_eq!(st["t"].as_u64(), Some(c - origin));
-        assert_eq!((st["status"]["robot_mode"].as_i64(), st["status"]["safety_mode"].as_i64()), (Some(7), Some(1)));
+        assert_eq!(
+            (
+                st["status"]["robot_mode"].as_i64(),
+                st["status"]["safety_mode"].as_i64()
+            ),
+            (Some(7), Some(1))
+        );
         let (_, q, _) = f.trace.at(c).unwrap_or_else(|| panic!("no tick at {c} us"));
         let joints: Vec<f64> = st["joints"]
             .as_array()
@@ -226,10 +241,17 @@ fn the_node_drives_the_served_arm_round_a_square_with_movel_and_speedl() {
             .map(|v| v.as_f64().unwrap_or(f64::NAN))
             .collect();
         for j in 0..6 {
-            assert!((joints[j] - q[j]).abs() < 1e-9, "{joints:?} vs {q:?} at {c}");
+            assert!(
+                (joints[j] - q[j]).abs() < 1e-9,
+                "{joints:?} vs {q:?} at {c}"
+            );
         }
         if i > 0 {
-            gaps.push(c - states[i - 1]["status"]["controller_us"].as_u64().unwrap_or(0));
+            gaps.push(
+                c - states[i - 1]["status"]["controller_us"]
+                    .as_u64()
+                    .unwrap_or(0),
+            );
         }
     }
     assert!(gaps.iter().all(|g| g % 8000 == 0), "{gaps:?}");
@@ -258,7 +280,12 @@ fn a_protective_stop_or_an_arm_that_is_not_running_fails_the_run_with_its_reason
     let r = records(&out);
     let fault = of_type(&r, "fault");
     assert_eq!(fault.len(), 1, "{r:?}");
-    assert!(fault[0]["reason"].as_str().unwrap_or_default().starts_with("safety stop"));
+    assert!(
+        fault[0]["reason"]
+            .as_str()
+            .unwrap_or_default()
+            .starts_with("safety stop")
+    );
     let mut d = LineClient::dashboard(s.port(29999));
     assert_eq!(d.ask("safetymode"), "Safetymode: PROTECTIVE_STOP");
     // Latched: a second run stops at its first state, before any command.
@@ -351,7 +378,10 @@ fn a_stalled_stream_stops_the_arm_and_fails_the_run() {
     assert_eq!(f.report["serve"]["programs"], 2);
     let rows = &f.trace.rows;
     let x_end = rows[rows.len() - 1].2[0];
-    assert!(x_end > 0.7 && x_end < 0.79, "the arm went on to x = {x_end}");
+    assert!(
+        x_end > 0.7 && x_end < 0.79,
+        "the arm went on to x = {x_end}"
+    );
     let end = rows.len() - 1;
     assert_eq!(rows[end].2, rows[end - 50].2, "still moving at the end");
 }

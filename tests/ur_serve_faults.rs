@@ -35,7 +35,10 @@ fn subscribe(c: &mut RtdeClient, names: &[String], copies: u8) -> Recipe {
     Recipe {
         id,
         names: names.to_vec(),
-        types: types.iter().filter_map(|t| WireType::from_name(t)).collect(),
+        types: types
+            .iter()
+            .filter_map(|t| WireType::from_name(t))
+            .collect(),
     }
 }
 
@@ -67,13 +70,27 @@ fn a_slow_client_loses_samples_and_never_slows_the_controller_or_the_others() {
     big.extend((0..48).map(|i| format!("output_int_register_{i}")));
     big.extend(
         [
-            "actual_q", "actual_qd", "target_q", "actual_TCP_pose", "actual_TCP_speed",
-            "target_TCP_pose", "target_qd", "target_qdd", "target_current", "target_moment",
-            "actual_current", "joint_control_output", "actual_TCP_force", "target_TCP_speed",
-            "joint_temperatures", "actual_joint_voltage", "actual_current_as_torque",
-            "ft_raw_wrench", "payload_inertia",
+            "actual_q",
+            "actual_qd",
+            "target_q",
+            "actual_TCP_pose",
+            "actual_TCP_speed",
+            "target_TCP_pose",
+            "target_qd",
+            "target_qdd",
+            "target_current",
+            "target_moment",
+            "actual_current",
+            "joint_control_output",
+            "actual_TCP_force",
+            "target_TCP_speed",
+            "joint_temperatures",
+            "actual_joint_voltage",
+            "actual_current_as_torque",
+            "ft_raw_wrench",
+            "payload_inertia",
         ]
-            .map(String::from),
+        .map(String::from),
     );
     let mut slow = RtdeClient::connect(port);
     let size: libc::c_int = 65_536;
@@ -119,7 +136,10 @@ fn a_slow_client_loses_samples_and_never_slows_the_controller_or_the_others() {
     drop(fast);
     let f = s.shutdown();
     let serve = &f.report["serve"];
-    assert!(serve["dropped_samples"].as_u64().unwrap_or(0) > 0, "{serve}");
+    assert!(
+        serve["dropped_samples"].as_u64().unwrap_or(0) > 0,
+        "{serve}"
+    );
     assert_eq!(serve["protocol_errors"], 0, "{serve}");
 }
 

@@ -114,3 +114,12 @@ pub enum Command {
     Arm { t: u64, command: ArmCommand },
     Gripper { t: u64, command: GripperCommand },
 }
+
+impl Command {
+    /// The event time that caused the command (µs).
+    pub fn t(&self) -> u64 {
+        match self {
+            Command::Arm { t, .. } | Command::Gripper { t, .. } => *t,
+        }
+    }
+}

@@ -202,7 +202,10 @@ mod tests {
         RobotState {
             t,
             joints: [0.0; 6],
-            tcp_pose: Pose::from_parts(Translation3::new(xyz[0], xyz[1], xyz[2]), Default::default()),
+            tcp_pose: Pose::from_parts(
+                Translation3::new(xyz[0], xyz[1], xyz[2]),
+                Default::default(),
+            ),
             tcp_speed: [speed, 0.0, 0.0, 0.0, 0.0, 0.0],
             gripper: GripperState::default(),
             status: ArmStatus::running(t),
@@ -223,8 +226,17 @@ mod tests {
         // At the first point already: reached at once, the move to the second goes out.
         let (c, r) = w.on_state(&state(0, [0.5, 0.0, 0.3], 0.0));
         assert_eq!(r[0].0["index"], 0);
-        let [Command::Arm { t: 0, command: ArmCommand::MoveL { pose, speed, acceleration } }] =
-            c.as_slice()
+        let [
+            Command::Arm {
+                t: 0,
+                command:
+                    ArmCommand::MoveL {
+                        pose,
+                        speed,
+                        acceleration,
+                    },
+            },
+        ] = c.as_slice()
         else {
             panic!("{c:?}")
         };
@@ -245,18 +257,38 @@ mod tests {
         let mut w = Waypoints::new(params("speedl"));
         w.on_state(&state(0, [0.5, 0.0, 0.3], 0.0));
         let twist = |c: &[Command]| match c {
-            [Command::Arm { command: ArmCommand::TcpVelocity { twist, duration_s, .. }, .. }] => {
+            [
+                Command::Arm {
+                    command:
+                        ArmCommand::TcpVelocity {
+                            twist, duration_s, ..
+                        },
+                    ..
+                },
+            ] => {
                 assert_eq!(*duration_s, 0.1);
                 twist[0]
             }
             other => panic!("{other:?}"),
         };
         // 10 cm to go: the full speed; 1 cm: gain 4 * 0.01 = 0.04 m/s.
-        assert_eq!(twist(&w.on_state(&state(2000, [0.5, 0.0, 0.3], 0.0)).0), 0.1);
+        assert_eq!(
+            twist(&w.on_state(&state(2000, [0.5, 0.0, 0.3], 0.0)).0),
+            0.1
+        );
         let v = twist(&w.on_state(&state(4000, [0.59, 0.0, 0.3], 0.0)).0);
         assert!((v - 0.04).abs() < 1e-12, "{v}");
         let (c, _) = w.on_state(&state(6000, [0.5999, 0.0, 0.3], 0.0));
-        assert!(matches!(c[..], [Command::Arm { command: ArmCommand::Stop { deceleration: 0.5 }, t: 6000 }]), "{c:?}");
+        assert!(
+            matches!(
+                c[..],
+                [Command::Arm {
+                    command: ArmCommand::Stop { deceleration: 0.5 },
+                    t: 6000
+                }]
+            ),
+            "{c:?}"
+        );
     }
 
     #[test]

@@ -69,12 +69,6 @@ pub struct RtdeDevice {
     announced: bool,
 }
 
-fn stamp(c: &Command) -> u64 {
-    match c {
-        Command::Arm { t, .. } | Command::Gripper { t, .. } => *t,
-    }
-}
-
 fn name(c: &ArmCommand) -> &'static str {
     match c {
         ArmCommand::TcpVelocity { .. } => "speedl",
@@ -149,7 +143,7 @@ impl RtdeDevice {
     /// top level replaces the running one, so older ones would be cut off at once).
     fn send_commands(&mut self) -> Result<(), String> {
         let mut queued = std::mem::take(&mut self.queued);
-        queued.sort_by_key(stamp);
+        queued.sort_by_key(Command::t);
         let mut newest: Option<ArmCommand> = None;
         for command in queued {
             match command {

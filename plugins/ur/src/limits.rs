@@ -120,7 +120,13 @@ impl Limits {
                 if !finite(joints) || !speed.is_finite() || !acceleration.is_finite() {
                     return Err("movej with a number that is not finite".into());
                 }
-                above("movej speed", *speed, self.joint_speed, "max_joint_speed", "rad/s")?;
+                above(
+                    "movej speed",
+                    *speed,
+                    self.joint_speed,
+                    "max_joint_speed",
+                    "rad/s",
+                )?;
                 above(
                     "movej acceleration",
                     *acceleration,
@@ -138,7 +144,13 @@ impl Limits {
                     return Err("speedj with a number that is not finite".into());
                 }
                 let fastest = qd.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                above("speedj joint speed", fastest, self.joint_speed, "max_joint_speed", "rad/s")?;
+                above(
+                    "speedj joint speed",
+                    fastest,
+                    self.joint_speed,
+                    "max_joint_speed",
+                    "rad/s",
+                )?;
                 above(
                     "speedj acceleration",
                     *acceleration,
@@ -192,7 +204,10 @@ mod tests {
 
     fn movel(xyz: [f64; 3], speed: f64, acceleration: f64) -> ArmCommand {
         ArmCommand::MoveL {
-            pose: Pose::from_parts(Translation3::new(xyz[0], xyz[1], xyz[2]), Default::default()),
+            pose: Pose::from_parts(
+                Translation3::new(xyz[0], xyz[1], xyz[2]),
+                Default::default(),
+            ),
             speed,
             acceleration,
         }
@@ -204,7 +219,10 @@ mod tests {
         let l = limits();
         let at = Vector3::new(0.5, 0.0, 0.5);
         let check = |c: ArmCommand| l.check(&c, &at);
-        assert_eq!(check(speedl([0.25, 0.0, 0.0, 0.0, 0.0, 0.0], 2.0, 0.5)), Ok(()));
+        assert_eq!(
+            check(speedl([0.25, 0.0, 0.0, 0.0, 0.0, 0.0], 2.0, 0.5)),
+            Ok(())
+        );
         assert_eq!(
             check(speedl([0.0, -0.5, 0.0, 0.0, 0.0, 0.0], 1.0, 0.1)).unwrap_err(),
             "speedl speed 0.5 m/s is above max_speed 0.25 m/s"
@@ -227,8 +245,11 @@ mod tests {
         );
         // 0.5 s down at 0.2 m/s from z 0.1 ends at z 0.0, under the box's floor of 0.05.
         assert_eq!(
-            l.check(&speedl([0.0, 0.0, -0.2, 0.0, 0.0, 0.0], 1.0, 0.5), &Vector3::new(0.5, 0.0, 0.1))
-                .unwrap_err(),
+            l.check(
+                &speedl([0.0, 0.0, -0.2, 0.0, 0.0, 0.0], 1.0, 0.5),
+                &Vector3::new(0.5, 0.0, 0.1)
+            )
+            .unwrap_err(),
             "speedl would take the TCP to [0.5000, 0.0000, 0.0000] m is outside the workspace box [-1.0, -1.0, 0.05]..[1.0, 1.0, 1.0]"
         );
         assert_eq!(check(movel([0.5, 0.1, 0.3], 0.25, 2.0)), Ok(()));

@@ -98,7 +98,10 @@ impl RtdeLink {
         let fail = |step: &str, e: String| format!("RTDE {address}: {step}: {e}");
         link.send(&ClientRequest::RequestProtocolVersion(VERSION), 1)
             .map_err(|e| fail("protocol version", e))?;
-        match link.answer(deadline, 1).map_err(|e| fail("protocol version", e))? {
+        match link
+            .answer(deadline, 1)
+            .map_err(|e| fail("protocol version", e))?
+        {
             ControllerReply::ProtocolVersion { accepted: true } => {}
             other => {
                 return Err(fail(
@@ -109,7 +112,10 @@ impl RtdeLink {
         }
         link.send(&ClientRequest::GetControllerVersion, VERSION)
             .map_err(|e| fail("controller version", e))?;
-        match link.answer(deadline, VERSION).map_err(|e| fail("controller version", e))? {
+        match link
+            .answer(deadline, VERSION)
+            .map_err(|e| fail("controller version", e))?
+        {
             ControllerReply::ControllerVersion {
                 major,
                 minor,
@@ -134,7 +140,10 @@ impl RtdeLink {
             VERSION,
         )
         .map_err(|e| fail("output setup", e))?;
-        let (recipe_id, types) = match link.answer(deadline, VERSION).map_err(|e| fail("output setup", e))? {
+        let (recipe_id, types) = match link
+            .answer(deadline, VERSION)
+            .map_err(|e| fail("output setup", e))?
+        {
             ControllerReply::SetupOutputs {
                 recipe_id: Some(id),
                 types,
@@ -159,7 +168,10 @@ impl RtdeLink {
                 format!("refused at {frequency} Hz (types {types:?})"),
             ));
         }
-        let types: Vec<WireType> = types.iter().filter_map(|t| WireType::from_name(t)).collect();
+        let types: Vec<WireType> = types
+            .iter()
+            .filter_map(|t| WireType::from_name(t))
+            .collect();
         link.recipe = Recipe {
             id: recipe_id,
             names,
@@ -167,7 +179,10 @@ impl RtdeLink {
         };
         link.send(&ClientRequest::Start, VERSION)
             .map_err(|e| fail("start", e))?;
-        match link.answer(deadline, VERSION).map_err(|e| fail("start", e))? {
+        match link
+            .answer(deadline, VERSION)
+            .map_err(|e| fail("start", e))?
+        {
             ControllerReply::Start { accepted: true } => {}
             other => return Err(fail("start", format!("refused ({other:?})"))),
         }
@@ -234,16 +249,17 @@ impl RtdeLink {
                 Err(e) if e.kind() == ErrorKind::WouldBlock => break,
                 Err(e) if e.kind() == ErrorKind::Interrupted => continue,
                 Err(e) => {
-                    return Err(format!(
-                        "lost the RTDE connection to {}: {e}",
-                        self.address
-                    ));
+                    return Err(format!("lost the RTDE connection to {}: {e}", self.address));
                 }
             }
         }
         let mut out = Received::default();
         let bad = |e: String| format!("RTDE stream from {}: {e}", self.address);
-        while let Some(p) = self.decoder.next_package().map_err(|e| bad(e.to_string()))? {
+        while let Some(p) = self
+            .decoder
+            .next_package()
+            .map_err(|e| bad(e.to_string()))?
+        {
             match ControllerReply::decode(&p, VERSION).map_err(|e| bad(e.to_string()))? {
                 ControllerReply::Data {
                     recipe_id: Some(id),

@@ -37,10 +37,7 @@ pub fn line(command: &ArmCommand, stop_deceleration: f64) -> String {
             joints,
             speed,
             acceleration,
-        } => format!(
-            "movej([{}], a={acceleration}, v={speed})\n",
-            list(joints)
-        ),
+        } => format!("movej([{}], a={acceleration}, v={speed})\n", list(joints)),
         ArmCommand::Stop { .. } => stop(stop_deceleration),
     }
 }

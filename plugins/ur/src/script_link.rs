@@ -19,8 +19,8 @@ pub struct ScriptLink {
 
 impl ScriptLink {
     pub fn connect(host: &str, port: u16, timeout: Duration) -> Result<ScriptLink, String> {
-        let stream = connect_stream(host, port, timeout)
-            .map_err(|e| format!("script port: {e}"))?;
+        let stream =
+            connect_stream(host, port, timeout).map_err(|e| format!("script port: {e}"))?;
         stream
             .set_write_timeout(Some(timeout))
             .map_err(|e| e.to_string())?;
@@ -32,9 +32,9 @@ impl ScriptLink {
     }
 
     pub fn send(&mut self, line: &str) -> Result<(), String> {
-        self.stream.write_all(line.as_bytes()).map_err(|e| {
-            format!("lost the script connection to {}: {e}", self.address)
-        })
+        self.stream
+            .write_all(line.as_bytes())
+            .map_err(|e| format!("lost the script connection to {}: {e}", self.address))
     }
 
     /// The `error:` lines that have arrived. `Err`: the connection is lost.

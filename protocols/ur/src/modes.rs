@@ -119,7 +119,10 @@ mod tests {
         assert_eq!(robot_status_bits(RobotMode::Running, true), 3);
         assert_eq!(robot_status_bits(RobotMode::PowerOff, false), 0);
         assert_eq!(RuntimeState::Playing as u32, 2);
-        assert_eq!(safety_mode_name(SafetyMode::ProtectiveStop as i32), "PROTECTIVE_STOP");
+        assert_eq!(
+            safety_mode_name(SafetyMode::ProtectiveStop as i32),
+            "PROTECTIVE_STOP"
+        );
         assert_eq!(safety_mode_name(7), "ROBOT_EMERGENCY_STOP");
         assert_eq!(robot_mode_name(RobotMode::PowerOff as i32), "POWER_OFF");
         assert_eq!(robot_mode_name(42), "UNKNOWN");

@@ -43,12 +43,6 @@ pub struct CellDevice {
     results: Results,
 }
 
-fn stamp(command: &Command) -> u64 {
-    match command {
-        Command::Arm { t, .. } | Command::Gripper { t, .. } => *t,
-    }
-}
-
 impl CellDevice {
     pub fn new(world: World, params: &CellParams, results: Results) -> Self {
         CellDevice {
@@ -72,7 +66,7 @@ impl CellDevice {
     /// The queued commands in stamp order (stable: equal stamps keep arrival order).
     fn take_commands(&mut self) -> Vec<Command> {
         let mut commands = std::mem::take(&mut self.commands);
-        commands.sort_by_key(stamp);
+        commands.sort_by_key(Command::t);
         commands
     }
 }
@@ -83,7 +77,7 @@ impl Device for CellDevice {
             (COMMANDS, Payload::Commands(commands)) => {
                 let now = Instant::now();
                 for command in commands {
-                    self.latency.command(stamp(&command), now);
+                    self.latency.command(command.t(), now);
                     self.commands.push(command);
                 }
                 Ok(())
