@@ -44,6 +44,7 @@ fn every_validated_spec_accepts_its_defaults() {
             "replay.file",
             "replay.rosbag2",
             "sim.cell",
+            "sink.rerun",
             "task.sequencer",
         ]
     );
