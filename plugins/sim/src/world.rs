@@ -122,6 +122,14 @@ pub struct World {
     pub renders: u64,
 }
 
+/// A pose in the work plane: x, y, z (m) and the yaw of its x axis (degrees): an object's
+/// first edge, the hand's closing axis.
+fn plane_pose(pose: &Isometry3<f64>) -> Vec<f64> {
+    let t = pose.translation.vector;
+    let x = pose.rotation * Vector3::x();
+    vec![t.x, t.y, t.z, x.y.atan2(x.x).to_degrees()]
+}
+
 /// TCP pointing down (tool z = -world z) at `p` with its x axis at `yaw` (radians).
 pub fn tcp_down(x: f64, y: f64, z: f64, yaw: f64) -> Isometry3<f64> {
     let down = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
@@ -329,6 +337,9 @@ impl World {
                 serde_json::to_value(self.scene.lighting).unwrap_or(serde_json::Value::Null);
             map.insert("lighting".into(), lighting);
             map.insert("collisions".into(), grasp.collisions.into());
+            // Where it happened, for the report's top view of the table (docs/report.md).
+            map.insert("object_pose".into(), plane_pose(&grasp.before).into());
+            map.insert("tcp_pose".into(), plane_pose(&grasp.tcp).into());
         }
         out.records.push(Record::new(json));
         self.grasps.push(metrics);

@@ -23,6 +23,9 @@ const KINDS: [&str; 8] = [
 pub struct Account {
     results: Results,
     events: Vec<Value>,
+    /// Every phase change and grasp attempt (with the estimate grasped), for the report page.
+    phases: Vec<Value>,
+    attempts: Vec<Value>,
     done: Option<Value>,
     /// Objects started and placed so far.
     counts: (u32, u32),
@@ -35,6 +38,8 @@ impl Account {
         let account = Account {
             results,
             events: Vec::new(),
+            phases: Vec::new(),
+            attempts: Vec::new(),
             done: None,
             counts: (0, 0),
         };
@@ -49,6 +54,20 @@ impl Account {
         self.counts = counts;
         for r in records {
             let kind = r.0["type"].as_str().unwrap_or_default();
+            let timeline = match kind {
+                "phase" => Some(&mut self.phases),
+                "attempt" => Some(&mut self.attempts),
+                _ => None,
+            };
+            if let Some(list) = timeline {
+                let mut entry = r.0.clone();
+                if let Some(map) = entry.as_object_mut() {
+                    map.shift_remove("type");
+                }
+                list.push(entry);
+                changed = true;
+                continue;
+            }
             if !KINDS.contains(&kind) {
                 continue;
             }
@@ -69,7 +88,8 @@ impl Account {
         let (objects, placed) = self.counts;
         self.results.section(
             "sequence",
-            json!({"reason": reason, "objects": objects, "placed": placed, "events": self.events}),
+            json!({"reason": reason, "objects": objects, "placed": placed, "events": self.events,
+                "phases": self.phases, "attempts": self.attempts}),
         );
         let ended = reason
             .as_ref()
@@ -136,7 +156,7 @@ mod tests {
                 _ => None,
             })
         };
-        let empty = json!({"reason": null, "objects": 0, "placed": 0, "events": []});
+        let empty = json!({"reason": null, "objects": 0, "placed": 0, "events": [], "phases": [], "attempts": []});
         assert_eq!(section(), Some(empty));
         account.note(
             &[
@@ -148,6 +168,7 @@ mod tests {
         account.note(
             &[
                 rec(json!({"type": "servo", "stage": "Translate"})),
+                rec(json!({"type": "attempt", "t": 9, "object": 2, "held": true, "xy": [0.7, 0.1], "axis_deg": 90.0, "size_cm": [15.0, 10.0]})),
                 rec(json!({"type": "search", "reason": "nothing new in view", "search": 1})),
             ],
             (2, 1),
@@ -173,6 +194,12 @@ mod tests {
             .filter_map(|e| e["type"].as_str())
             .collect();
         assert_eq!(kinds, ["lift_lowered", "search", "carry_failed"]);
+        // Phases and attempts go to their own lists, in order, without their type.
+        assert_eq!(section["phases"], json!([{"phase": "lift", "object": 2}]));
+        assert_eq!(
+            section["attempts"],
+            json!([{"t": 9, "object": 2, "held": true, "xy": [0.7, 0.1], "axis_deg": 90.0, "size_cm": [15.0, 10.0]}])
+        );
         let text = published.iter().find_map(|c| match &c.content {
             Content::Text(t) if c.name == "sequence" => Some(t.clone()),
             _ => None,

@@ -97,6 +97,8 @@ struct Target {
     xy: [f64; 2],
     top: f64,
     short_m: f64,
+    /// The long side as first seen (model-free) or registered (model-based), for the report.
+    long_m: f64,
     plan: Option<GraspPlan>,
     holding: bool,
     /// The registered object (model-based), to queue it again for a retry.
@@ -474,12 +476,14 @@ impl Sequencer {
             let top = self.top_at(xy);
             let depth = (cam.translation.z - top).max(0.05);
             let short_m = minor * depth / camera.intrinsics.fx;
+            let long_m = major * depth / camera.intrinsics.fx;
             self.started += 1;
             self.target = Some(Target {
                 number: self.started,
                 xy,
                 top,
                 short_m,
+                long_m,
                 plan: None,
                 holding: false,
                 estimate: None,
@@ -492,7 +496,7 @@ impl Sequencer {
                 continue;
             }
             self.empty_views = 0;
-            self.record(serde_json::json!({"type": "target", "t": self.now, "object": self.started, "pixel": centroid, "xy": xy, "top": top, "short_cm": short_m * 100.0, "long_cm": major * depth / camera.intrinsics.fx * 100.0}));
+            self.record(serde_json::json!({"type": "target", "t": self.now, "object": self.started, "pixel": centroid, "xy": xy, "top": top, "short_cm": short_m * 100.0, "long_cm": long_m * 100.0}));
             // The target's reach in the image, never under the gate.
             let radius = (REACH * major.hypot(minor)).max(self.p.gate_px);
             self.track =
@@ -545,13 +549,14 @@ impl Sequencer {
             match barrett::plan_object(&self.hand, &o, tool_x_yaw(&state.tcp_pose)) {
                 Ok(mut plan) => {
                     plan.object = number;
-                    let (_, _, short) = barrett::object_axes(&o);
+                    let (_, long, short) = barrett::object_axes(&o);
                     let top = o.pose.translation.z + o.size[2] / 2.0;
                     self.target = Some(Target {
                         number,
                         xy,
                         top,
                         short_m: short,
+                        long_m: long,
                         plan: Some(plan.clone()),
                         holding: false,
                         estimate: Some(o.clone()),
@@ -762,7 +767,11 @@ impl Sequencer {
                 };
                 target.holding = held;
                 let (number, xy) = (target.number, target.xy);
-                self.record(serde_json::json!({"type": "attempt", "t": self.now, "object": number, "held": held}));
+                // What the sequencer believed it grasped (the report's top view): the
+                // object's centre, its short axis (the planned closing axis) and sides.
+                let axis = target.plan.as_ref().map(|p| tool_x_yaw(&p.pose).to_degrees());
+                let size_cm = [target.long_m * 100.0, target.short_m * 100.0];
+                self.record(serde_json::json!({"type": "attempt", "t": self.now, "object": number, "held": held, "xy": xy, "axis_deg": axis, "size_cm": size_cm}));
                 if !held {
                     self.gripper(GripperCommand::Open);
                     let fails = match self.failures.iter_mut().find(|(f, _)| near(*f, xy, 0.05)) {

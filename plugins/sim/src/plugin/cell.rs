@@ -122,7 +122,7 @@ impl Device for CellDevice {
         let slice = self.world.step(self.slice_us);
         records.extend(slice.records);
         self.log.observe(&mut records);
-        self.log.slice(slice.events.len());
+        self.log.slice(&slice.events, &slice.states);
         let emit = |out: &mut SourceOutput, port, payload: Payload| {
             if !payload.is_empty() {
                 out.emit(port, t, payload);

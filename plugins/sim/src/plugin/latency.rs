@@ -58,7 +58,7 @@ pub struct Latency {
 }
 
 /// Percentiles of the samples, microseconds (nearest rank).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct LatencyStats {
     pub samples: usize,
     pub p50_us: f64,
@@ -67,6 +67,37 @@ pub struct LatencyStats {
     /// p50 and p99 of the thread CPU time, when every sample had one (one worker).
     pub cpu_p50_us: Option<f64>,
     pub cpu_p99_us: Option<f64>,
+    pub histogram: Histogram,
+}
+
+/// The samples in bins of `bin_us` from 0: counts[k] holds those in [k bin, (k + 1) bin).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Histogram {
+    pub bin_us: f64,
+    pub counts: Vec<u64>,
+}
+
+/// At most this many bins up to the largest sample.
+const MAX_BINS: f64 = 40.0;
+
+impl Histogram {
+    /// Bins of a round width (1, 2 or 5 times a power of ten µs) that the largest sample
+    /// fills in at most `MAX_BINS`.
+    fn of(samples: &[f64], max_us: f64) -> Self {
+        let raw = (max_us / MAX_BINS).max(1.0);
+        let decade = 10f64.powf(raw.log10().floor());
+        let bin_us = [1.0, 2.0, 5.0, 10.0]
+            .iter()
+            .map(|m| m * decade)
+            .find(|w| *w >= raw)
+            .unwrap_or(10.0 * decade);
+        let mut counts = vec![0; (max_us / bin_us) as usize + 1];
+        for s in samples {
+            let k = ((s / bin_us) as usize).min(counts.len() - 1);
+            counts[k] += 1;
+        }
+        Histogram { bin_us, counts }
+    }
 }
 
 impl Latency {
@@ -111,6 +142,7 @@ impl Latency {
             max_us: sorted[sorted.len() - 1],
             cpu_p50_us: cpu.as_ref().map(|c| rank(c, 0.50)),
             cpu_p99_us: cpu.as_ref().map(|c| rank(c, 0.99)),
+            histogram: Histogram::of(&sorted, sorted[sorted.len() - 1]),
         })
     }
 }
@@ -176,5 +208,17 @@ mod tests {
         assert!((s.p50_us - 50.0).abs() < 0.5, "{s:?}");
         assert!((s.p99_us - 99.0).abs() < 0.5, "{s:?}");
         assert!((s.max_us - 100.0).abs() < 0.5, "{s:?}");
+    }
+
+    #[test]
+    fn histogram_bins_are_round_and_hold_every_sample() {
+        let h = Histogram::of(&[0.0, 49.0, 50.0, 99.0, 420.0, 950.0, 2300.0], 2300.0);
+        // 2300 / 40 = 57.5 -> bins of 100 us, 24 of them up to 2300.
+        assert_eq!(h.bin_us, 100.0);
+        assert_eq!(h.counts.len(), 24);
+        assert_eq!(h.counts.iter().sum::<u64>(), 7);
+        assert_eq!((h.counts[0], h.counts[4], h.counts[9], h.counts[23]), (4, 1, 1, 1));
+        let small = Histogram::of(&[3.0, 7.0], 7.0);
+        assert_eq!((small.bin_us, small.counts), (1.0, vec![0, 0, 0, 1, 0, 0, 0, 1]));
     }
 }

@@ -5,6 +5,7 @@ pub mod cell;
 mod latency;
 mod params;
 pub(crate) mod results;
+mod trace;
 
 pub use cell::{CellDevice, cell_spec};
 pub use params::CellParams;

@@ -5,6 +5,7 @@
 //! the timing for the end of `run`.
 
 use super::latency::LatencyStats;
+use super::trace::Trace;
 use crate::metrics::{L_P_M, L_R_DEG};
 use crate::scene::ObjectState;
 use crate::table::{object_label, paper_table, record_label, rows};
@@ -20,6 +21,7 @@ pub(crate) struct Sections {
     pub grasps: Value,
     pub summary: Value,
     pub timing: Value,
+    pub trace: Value,
 }
 
 /// What the cell saw during the run.
@@ -32,6 +34,7 @@ pub struct RunLog {
     events: u64,
     slices: u64,
     started: Option<Instant>,
+    trace: Trace,
 }
 
 /// Why an attempt did not count as a success (the paper's limits L_P, L_R).
@@ -63,10 +66,11 @@ impl RunLog {
         self.started.get_or_insert_with(Instant::now);
     }
 
-    /// A slice went out with `events` events.
-    pub fn slice(&mut self, events: usize) {
+    /// A slice went out with these events and robot states.
+    pub fn slice(&mut self, events: &[flowgrasp_engine::Event], states: &[flowgrasp_engine::payload::RobotState]) {
         self.slices += 1;
-        self.events += events as u64;
+        self.events += events.len() as u64;
+        self.trace.observe(events, states);
     }
 
     /// Counts refusals and protective stops and annotates grasp records with the object's
@@ -223,6 +227,7 @@ impl RunLog {
                 "max_us": l.max_us,
                 "cpu_p50_us": l.cpu_p50_us,
                 "cpu_p99_us": l.cpu_p99_us,
+                "histogram": {"bin_us": l.histogram.bin_us, "counts": l.histogram.counts},
             })),
         })
     }
@@ -303,6 +308,7 @@ impl RunLog {
             grasps: self.grasps_section(),
             summary,
             timing,
+            trace: self.trace.to_json(),
         }
     }
 
@@ -313,6 +319,7 @@ impl RunLog {
         results.section("grasps", s.grasps);
         results.section("summary", s.summary);
         results.section("timing", s.timing);
+        results.section("trace", s.trace);
     }
 }
 
