@@ -7,6 +7,7 @@ mod child_run;
 pub mod closed_pipe;
 mod experiments;
 mod files;
+mod html;
 pub mod logging;
 mod progress;
 mod report;

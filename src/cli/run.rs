@@ -1,6 +1,6 @@
 //! `flowgrasp run` and `flowgrasp check`.
 
-use super::{Failure, experiments, progress, report};
+use super::{Failure, experiments, html, progress, report};
 use clap::Args;
 use flowgrasp_engine::graph;
 use flowgrasp_engine::runtime::{self, Cluster, RunError, RunOptions};
@@ -21,6 +21,9 @@ pub struct RunArgs {
     /// Write a JSON report of the run.
     #[arg(long, value_name = "FILE.json")]
     report: Option<PathBuf>,
+    /// With --report FILE.json: also write the report page FILE.html (docs/report.md).
+    #[arg(long, requires = "report")]
+    html: bool,
     /// Print per-node statistics at the end.
     #[arg(long)]
     stats: bool,
@@ -141,6 +144,10 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
         let text = text + "\n";
         flowgrasp_engine::output::write_file(path, text.as_bytes())
             .map_err(|e| Failure::runtime(format!("error: cannot write the report: {e}")))?;
+        if args.html {
+            html::write(&html::run_page_path(path), &html::run_page(&json))
+                .map_err(|e| Failure::runtime(format!("error: cannot write the report page: {e}")))?;
+        }
     }
     if summary.ok() {
         Ok(())

@@ -5,7 +5,7 @@
 //! Written as summary.csv, summary.md (with the per-object table of each experiment) and
 //! runs.csv (one row per run).
 
-use super::Failure;
+use super::{Failure, html};
 use flowgrasp::sim::table::{paper_table, rows};
 use serde_json::Value;
 use std::path::Path;
@@ -246,7 +246,32 @@ fn markdown(
     md
 }
 
-/// Writes summary.csv, summary.md and runs.csv into `dir`; returns what it wrote, for the
+/// summary.html: the same rows as the CSV files, drawn.
+fn html_page(
+    experiments: &[(String, String)],
+    outcomes: &[RunOutcome],
+    rows: &[Vec<String>],
+    runs: &[Vec<String>],
+) -> String {
+    let described: Vec<html::Described> = experiments
+        .iter()
+        .map(|(name, _)| html::Described {
+            name,
+            report: outcomes
+                .iter()
+                .find(|o| &o.experiment == name && o.report.is_some())
+                .and_then(|o| o.report.as_ref()),
+        })
+        .collect();
+    let csv_rows = |file, header, rows| html::Csv { file, header, rows };
+    html::summary_page(
+        &described,
+        &csv_rows("summary.csv", SUMMARY_HEADER, rows),
+        &csv_rows("runs.csv", RUNS_HEADER, runs),
+    )
+}
+
+/// Writes summary.csv, summary.md, runs.csv and summary.html into `dir`; returns what it wrote, for the
 /// closing message.
 pub fn write(
     dir: &Path,
@@ -254,10 +279,12 @@ pub fn write(
     outcomes: &[RunOutcome],
 ) -> Result<String, Failure> {
     let rows = summary_rows(experiments, outcomes);
+    let runs = run_rows(outcomes);
     let files = [
         ("summary.csv", csv(SUMMARY_HEADER, &rows)),
         ("summary.md", markdown(experiments, outcomes, &rows)),
-        ("runs.csv", csv(RUNS_HEADER, &run_rows(outcomes))),
+        ("runs.csv", csv(RUNS_HEADER, &runs)),
+        ("summary.html", html_page(experiments, outcomes, &rows, &runs)),
     ];
     for (name, text) in &files {
         let path = dir.join(name);

@@ -70,33 +70,38 @@ pub struct LatencyStats {
     pub histogram: Histogram,
 }
 
-/// The samples in bins of `bin_us` from 0: counts[k] holds those in [k bin, (k + 1) bin).
+/// The samples in bins of equal width on a log scale (the latencies span decades: a
+/// slice handled at once and one that waited for a core): `counts[k]` holds those in
+/// [`edges_us[k]`, `edges_us[k + 1]`), ten bins per decade from the power of ten at or
+/// below the smallest sample to the first edge above the largest.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Histogram {
-    pub bin_us: f64,
+    pub edges_us: Vec<f64>,
     pub counts: Vec<u64>,
 }
 
-/// At most this many bins up to the largest sample.
-const MAX_BINS: f64 = 40.0;
+const BINS_PER_DECADE: f64 = 10.0;
 
 impl Histogram {
-    /// Bins of a round width (1, 2 or 5 times a power of ten µs) that the largest sample
-    /// fills in at most `MAX_BINS`.
-    fn of(samples: &[f64], max_us: f64) -> Self {
-        let raw = (max_us / MAX_BINS).max(1.0);
-        let decade = 10f64.powf(raw.log10().floor());
-        let bin_us = [1.0, 2.0, 5.0, 10.0]
-            .iter()
-            .map(|m| m * decade)
-            .find(|w| *w >= raw)
-            .unwrap_or(10.0 * decade);
-        let mut counts = vec![0; (max_us / bin_us) as usize + 1];
-        for s in samples {
-            let k = ((s / bin_us) as usize).min(counts.len() - 1);
+    /// Of sorted, non-empty samples; samples below 1 µs count in the first bin.
+    fn of(sorted: &[f64]) -> Self {
+        let position = |v: f64| v.max(1.0).log10() * BINS_PER_DECADE;
+        let first = (position(sorted[0]) / BINS_PER_DECADE).floor() * BINS_PER_DECADE;
+        let last = sorted[sorted.len() - 1];
+        let bins = (position(last) - first).floor() as usize + 1;
+        let edge = |k: usize| {
+            let e = 10f64.powf((first + k as f64) / BINS_PER_DECADE);
+            // Round edges to 3 significant digits: readable in the report.
+            let scale = 10f64.powf(e.log10().floor() - 2.0);
+            (e / scale).round() * scale
+        };
+        let edges_us: Vec<f64> = (0..=bins).map(edge).collect();
+        let mut counts = vec![0; bins];
+        for s in sorted {
+            let k = edges_us[1..].partition_point(|e| e <= s).min(bins - 1);
             counts[k] += 1;
         }
-        Histogram { bin_us, counts }
+        Histogram { edges_us, counts }
     }
 }
 
@@ -142,7 +147,7 @@ impl Latency {
             max_us: sorted[sorted.len() - 1],
             cpu_p50_us: cpu.as_ref().map(|c| rank(c, 0.50)),
             cpu_p99_us: cpu.as_ref().map(|c| rank(c, 0.99)),
-            histogram: Histogram::of(&sorted, sorted[sorted.len() - 1]),
+            histogram: Histogram::of(&sorted),
         })
     }
 }
@@ -211,14 +216,18 @@ mod tests {
     }
 
     #[test]
-    fn histogram_bins_are_round_and_hold_every_sample() {
-        let h = Histogram::of(&[0.0, 49.0, 50.0, 99.0, 420.0, 950.0, 2300.0], 2300.0);
-        // 2300 / 40 = 57.5 -> bins of 100 us, 24 of them up to 2300.
-        assert_eq!(h.bin_us, 100.0);
-        assert_eq!(h.counts.len(), 24);
-        assert_eq!(h.counts.iter().sum::<u64>(), 7);
-        assert_eq!((h.counts[0], h.counts[4], h.counts[9], h.counts[23]), (4, 1, 1, 1));
-        let small = Histogram::of(&[3.0, 7.0], 7.0);
-        assert_eq!((small.bin_us, small.counts), (1.0, vec![0, 0, 0, 1, 0, 0, 0, 1]));
+    fn histogram_bins_are_ten_per_decade_and_hold_every_sample() {
+        let h = Histogram::of(&[420.0, 449.0, 950.0, 2300.0, 282_014.0]);
+        // From 100 us (the decade of 420) to the edge above 282 ms: 35 bins.
+        assert_eq!(h.counts.len(), 35);
+        assert_eq!(h.edges_us.len(), 36);
+        assert_eq!(&h.edges_us[..4], &[100.0, 126.0, 158.0, 200.0]);
+        assert_eq!(h.edges_us[10], 1000.0);
+        assert_eq!(h.counts.iter().sum::<u64>(), 5);
+        // 420 and 449 in [398, 501), 950 in [794, 1000), 2300 in [2000, 2510).
+        assert_eq!((h.counts[6], h.counts[9], h.counts[13], h.counts[34]), (2, 1, 1, 1));
+        assert_eq!((h.edges_us[6], h.edges_us[13]), (398.0, 2000.0));
+        let one = Histogram::of(&[0.0]);
+        assert_eq!((one.edges_us, one.counts), (vec![1.0, 1.26], vec![1]));
     }
 }

@@ -227,7 +227,7 @@ impl RunLog {
                 "max_us": l.max_us,
                 "cpu_p50_us": l.cpu_p50_us,
                 "cpu_p99_us": l.cpu_p99_us,
-                "histogram": {"bin_us": l.histogram.bin_us, "counts": l.histogram.counts},
+                "histogram": {"edges_us": l.histogram.edges_us, "counts": l.histogram.counts},
             })),
         })
     }
