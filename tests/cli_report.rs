@@ -133,7 +133,9 @@ fn report_grasps_agree_with_the_metrics_records() {
     // object was placed, before the sequence looked for another.
     let sequence = &report["sequence"];
     let expected = serde_json::json!({"reason": null, "objects": 1, "placed": 1, "events": []});
-    assert_eq!(sequence, &expected);
+    for key in ["reason", "objects", "placed", "events"] {
+        assert_eq!(sequence[key], expected[key], "{key}: {sequence}");
+    }
     assert!(
         tail.contains("\nsequence: the run ended first (1 object(s) started, 1 placed)\n"),
         "{err}"
@@ -158,10 +160,77 @@ fn an_empty_scene_finishes_cleanly_with_zero_grasps() {
     assert!(summary["overall"].is_null(), "{summary}");
     assert!(report["timing"]["latency"].is_null());
     // The cell ends an empty scene's run at once: the sequencer started nothing.
-    let nothing = serde_json::json!({"reason": null, "objects": 0, "placed": 0, "events": []});
+    let nothing = serde_json::json!({"reason": null, "objects": 0, "placed": 0, "events": [],
+                                     "phases": [], "attempts": []});
     assert_eq!(report["sequence"], nothing);
     assert!(
         err.contains("0 attempt(s), 0 of 0 object(s) placed"),
         "{err}"
     );
+}
+
+/// What the report page draws: the grasp's poses agree with its metrics, the trace counts
+/// every event and samples the TCP once per period, the latency histogram holds every
+/// sample, and the sequencer's phases and attempts are listed.
+#[test]
+fn report_has_the_poses_trace_histogram_and_phases_the_page_draws() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (report, _) = run_report(dir.path(), &ground_truth_graph("single"), &[]);
+    let nums = |v: &Value| -> Vec<f64> {
+        v.as_array()
+            .map(|a| a.iter().filter_map(Value::as_f64).collect())
+            .unwrap_or_default()
+    };
+    let g = &report["grasps"][0];
+    let (object, tcp) = (nums(&g["object_pose"]), nums(&g["tcp_pose"]));
+    assert_eq!((object.len(), tcp.len()), (4, 4), "{g}");
+    // e_gp is the planar distance of the two; e_gr the closing axis against the short side
+    // (the box's y edge: its first edge is the long one), folded to 0..90 degrees.
+    let e_gp = (tcp[0] - object[0]).hypot(tcp[1] - object[1]) * 100.0;
+    assert!((e_gp - g["e_gp_cm"].as_f64().unwrap_or(f64::NAN)).abs() < 1e-9, "{g}");
+    let d = (tcp[3] - (object[3] + 90.0)).rem_euclid(180.0);
+    let e_gr = if d > 90.0 { 180.0 - d } else { d };
+    assert!((e_gr - g["e_gr_deg"].as_f64().unwrap_or(f64::NAN)).abs() < 1e-6, "{g}");
+
+    let trace = &report["trace"];
+    assert_eq!(trace["period_us"], 50_000);
+    let events = nums(&trace["events"]);
+    assert_eq!(events.iter().sum::<f64>(), report["events"].as_f64().unwrap_or(-1.0));
+    let points = trace["tcp"].as_array().expect("tcp path");
+    let simulated_us = report["timing"]["simulated_s"].as_f64().unwrap_or(0.0) * 1e6;
+    assert_eq!(points.len(), (simulated_us / 50_000.0).ceil() as usize);
+    // Robot states every 2 ms from 0: each period's first one is at its start.
+    for (k, p) in points.iter().enumerate() {
+        assert_eq!(p[0].as_f64(), Some(k as f64 * 50_000.0), "{p}");
+    }
+
+    let latency = &report["timing"]["latency"];
+    let (edges, counts) = (
+        nums(&latency["histogram"]["edges_us"]),
+        nums(&latency["histogram"]["counts"]),
+    );
+    assert_eq!(edges.len(), counts.len() + 1);
+    assert!(edges.windows(2).all(|w| w[0] < w[1]), "{edges:?}");
+    assert_eq!(counts.iter().sum::<f64>(), latency["samples"].as_f64().unwrap_or(-1.0));
+    let max = latency["max_us"].as_f64().unwrap_or(f64::NAN);
+    assert!(edges[0] <= max && max < edges[edges.len() - 1], "{latency}");
+
+    let sequence = &report["sequence"];
+    let phases: Vec<&str> = sequence["phases"]
+        .as_array()
+        .expect("phases")
+        .iter()
+        .filter_map(|p| p["phase"].as_str())
+        .collect();
+    assert_eq!(phases.first(), Some(&"explore"), "{phases:?}");
+    assert!(phases.contains(&"grasp"), "{phases:?}");
+    let attempts = sequence["attempts"].as_array().expect("attempts");
+    assert_eq!(attempts.len(), 1, "{sequence}");
+    let a = &attempts[0];
+    assert_eq!(a["held"], true);
+    assert!(a["t"].as_f64() >= g["t"].as_f64(), "judged after the fingers stopped: {a}");
+    // From ground truth: the estimate grasped is the object, within a millimetre.
+    let xy = nums(&a["xy"]);
+    assert!((xy[0] - object[0]).hypot(xy[1] - object[1]) < 1e-3, "{a} vs {object:?}");
+    assert_eq!(nums(&a["size_cm"]).len(), 2);
 }
