@@ -187,15 +187,24 @@ fn report_has_the_poses_trace_histogram_and_phases_the_page_draws() {
     // e_gp is the planar distance of the two; e_gr the closing axis against the short side
     // (the box's y edge: its first edge is the long one), folded to 0..90 degrees.
     let e_gp = (tcp[0] - object[0]).hypot(tcp[1] - object[1]) * 100.0;
-    assert!((e_gp - g["e_gp_cm"].as_f64().unwrap_or(f64::NAN)).abs() < 1e-9, "{g}");
+    assert!(
+        (e_gp - g["e_gp_cm"].as_f64().unwrap_or(f64::NAN)).abs() < 1e-9,
+        "{g}"
+    );
     let d = (tcp[3] - (object[3] + 90.0)).rem_euclid(180.0);
     let e_gr = if d > 90.0 { 180.0 - d } else { d };
-    assert!((e_gr - g["e_gr_deg"].as_f64().unwrap_or(f64::NAN)).abs() < 1e-6, "{g}");
+    assert!(
+        (e_gr - g["e_gr_deg"].as_f64().unwrap_or(f64::NAN)).abs() < 1e-6,
+        "{g}"
+    );
 
     let trace = &report["trace"];
     assert_eq!(trace["period_us"], 50_000);
     let events = nums(&trace["events"]);
-    assert_eq!(events.iter().sum::<f64>(), report["events"].as_f64().unwrap_or(-1.0));
+    assert_eq!(
+        events.iter().sum::<f64>(),
+        report["events"].as_f64().unwrap_or(-1.0)
+    );
     let points = trace["tcp"].as_array().expect("tcp path");
     let simulated_us = report["timing"]["simulated_s"].as_f64().unwrap_or(0.0) * 1e6;
     assert_eq!(points.len(), (simulated_us / 50_000.0).ceil() as usize);
@@ -211,7 +220,10 @@ fn report_has_the_poses_trace_histogram_and_phases_the_page_draws() {
     );
     assert_eq!(edges.len(), counts.len() + 1);
     assert!(edges.windows(2).all(|w| w[0] < w[1]), "{edges:?}");
-    assert_eq!(counts.iter().sum::<f64>(), latency["samples"].as_f64().unwrap_or(-1.0));
+    assert_eq!(
+        counts.iter().sum::<f64>(),
+        latency["samples"].as_f64().unwrap_or(-1.0)
+    );
     let max = latency["max_us"].as_f64().unwrap_or(f64::NAN);
     assert!(edges[0] <= max && max < edges[edges.len() - 1], "{latency}");
 
@@ -228,9 +240,15 @@ fn report_has_the_poses_trace_histogram_and_phases_the_page_draws() {
     assert_eq!(attempts.len(), 1, "{sequence}");
     let a = &attempts[0];
     assert_eq!(a["held"], true);
-    assert!(a["t"].as_f64() >= g["t"].as_f64(), "judged after the fingers stopped: {a}");
+    assert!(
+        a["t"].as_f64() >= g["t"].as_f64(),
+        "judged after the fingers stopped: {a}"
+    );
     // From ground truth: the estimate grasped is the object, within a millimetre.
     let xy = nums(&a["xy"]);
-    assert!((xy[0] - object[0]).hypot(xy[1] - object[1]) < 1e-3, "{a} vs {object:?}");
+    assert!(
+        (xy[0] - object[0]).hypot(xy[1] - object[1]) < 1e-3,
+        "{a} vs {object:?}"
+    );
     assert_eq!(nums(&a["size_cm"]).len(), 2);
 }

@@ -22,18 +22,29 @@ fn chromium() -> PathBuf {
             .find(|p| p.exists())
     });
     found.unwrap_or_else(|| {
-        panic!("chromium not found on PATH: run .ci/browser (apt-get install chromium) to install it")
+        panic!(
+            "chromium not found on PATH: run .ci/browser (apt-get install chromium) to install it"
+        )
     })
 }
 
 fn browser(page: &Path, args: &[&str]) -> std::process::Output {
     let out = Command::new(chromium())
-        .args(["--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars"])
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--hide-scrollbars",
+        ])
         .args(args)
         .arg(format!("file://{}", page.display()))
         .output()
         .expect("start chromium");
-    assert!(out.status.success(), "chromium: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "chromium: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     out
 }
 
@@ -73,7 +84,10 @@ fn screenshot<const HEIGHT: u32>(page: &Path, name: &str) {
     for third in 0..3 {
         let rows = third * HEIGHT / 3..(third + 1) * HEIGHT / 3;
         let ink = inked(rows.clone());
-        assert!(ink > 0.02 && ink < 0.9, "{name}: rows {rows:?} {ink:.3} inked");
+        assert!(
+            ink > 0.02 && ink < 0.9,
+            "{name}: rows {rows:?} {ink:.3} inked"
+        );
     }
 }
 
@@ -111,9 +125,14 @@ fn check_json_numbers(dom: &Html, report: &Value) -> usize {
             assert_eq!(shown, s, "{pointer}");
             continue;
         }
-        let scale: f64 = e.value().attr("data-scale").map_or(1.0, |s| s.parse().expect("scale"));
+        let scale: f64 = e
+            .value()
+            .attr("data-scale")
+            .map_or(1.0, |s| s.parse().expect("scale"));
         let expected = value.as_f64().expect("a number") * scale;
-        let number: f64 = shown.parse().unwrap_or_else(|_| panic!("{pointer}: '{shown}'"));
+        let number: f64 = shown
+            .parse()
+            .unwrap_or_else(|_| panic!("{pointer}: '{shown}'"));
         let tolerance = 0.5 * 10f64.powi(-decimals(&shown)) * (1.0 + 1e-9);
         assert!(
             (number - expected).abs() <= tolerance,
@@ -147,7 +166,11 @@ fn check_paper_numbers(dom: &Html) -> usize {
             row => &table["rows"][row.parse::<usize>().expect("row")]["values"],
         };
         let column = columns.iter().position(|c| *c == parts[2]).expect("column");
-        assert_eq!(Some(text_of(e).as_str()), values[column].as_str(), "{source}");
+        assert_eq!(
+            Some(text_of(e).as_str()),
+            values[column].as_str(),
+            "{source}"
+        );
     }
     tagged.len()
 }
@@ -178,7 +201,9 @@ fn untagged_numbers(dom: &Html) -> Vec<String> {
     let body = select(dom, "body");
     let mut found = Vec::new();
     for node in body[0].descendants() {
-        let Node::Text(text) = node.value() else { continue };
+        let Node::Text(text) = node.value() else {
+            continue;
+        };
         let tagged_or_figure = node.ancestors().any(|a| {
             a.value().as_element().is_some_and(|e| {
                 e.name() == "svg"
@@ -211,7 +236,8 @@ fn the_run_page_renders_and_shows_the_reports_numbers() {
     let out = flowgrasp(&["run", arg(&graph), "--report", arg(&report_path), "--html"]);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let report: Value =
-        serde_json::from_str(&std::fs::read_to_string(&report_path).expect("report")).expect("JSON");
+        serde_json::from_str(&std::fs::read_to_string(&report_path).expect("report"))
+            .expect("JSON");
     let page = dir.path().join("run.html");
     let html = std::fs::read_to_string(&page).expect("run.html written");
     // Self-contained: nothing to fetch, no script.
@@ -230,7 +256,13 @@ fn the_run_page_renders_and_shows_the_reports_numbers() {
     assert_eq!(views.len(), 1);
     for v in &views {
         let svg = v.html();
-        assert_eq!((svg.matches("<polygon").count(), svg.matches("<circle").count()), (1, 2));
+        assert_eq!(
+            (
+                svg.matches("<polygon").count(),
+                svg.matches("<circle").count()
+            ),
+            (1, 2)
+        );
     }
     // The event rate, the latency histogram, the stage costs.
     assert_eq!(select(&dom, "svg").len(), 1 + 3);
@@ -239,7 +271,10 @@ fn the_run_page_renders_and_shows_the_reports_numbers() {
     let stages = report["timing"]["stages"].as_array().map_or(0, Vec::len);
     // Table: rows x (6 metrics + attempts); captions 6 each; stages 2 each; and the rest.
     let rows = report["summary"]["rows"].as_array().map_or(0, Vec::len) + 1;
-    assert!(checked >= rows * 8 + 7 + stages * 2 + 8, "{checked} numbers checked");
+    assert!(
+        checked >= rows * 8 + 7 + stages * 2 + 8,
+        "{checked} numbers checked"
+    );
     // The paper's model-based table: 3 objects and the overall row.
     assert_eq!(check_paper_numbers(&dom), 4 * 6);
     assert_eq!(untagged_numbers(&dom), Vec::<String>::new());
@@ -255,7 +290,16 @@ fn the_experiments_page_renders_and_shows_the_summarys_numbers() {
         "version: 1\nexperiments:\n  - { name: gt_single, graph: g.yaml }\n  - { name: gt_single_low_light, graph: g.yaml, set: [cell.lighting=low] }\n",
     );
     let out_dir = dir.path().join("out");
-    let out = flowgrasp(&["experiments", arg(&set), "--seeds", "2", "--out", arg(&out_dir), "-j", "2"]);
+    let out = flowgrasp(&[
+        "experiments",
+        arg(&set),
+        "--seeds",
+        "2",
+        "--out",
+        arg(&out_dir),
+        "-j",
+        "2",
+    ]);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let page = out_dir.join("summary.html");
     assert!(page.exists(), "summary.html beside summary.md");
@@ -266,7 +310,12 @@ fn the_experiments_page_renders_and_shows_the_summarys_numbers() {
     let charts = select(&dom, "figure svg");
     assert_eq!(charts.len(), 6);
     for chart in &charts {
-        assert_eq!(chart.html().matches("<circle").count(), 4 * 2, "{}", chart.html());
+        assert_eq!(
+            chart.html().matches("<circle").count(),
+            4 * 2,
+            "{}",
+            chart.html()
+        );
     }
     let checked = check_csv_fields(&dom, &out_dir);
     // Summary: 2 x (name + 13 fields); paper comparison 2 x (name + 6); runs 4 x (name + 11).

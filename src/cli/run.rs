@@ -145,8 +145,9 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
         flowgrasp_engine::output::write_file(path, text.as_bytes())
             .map_err(|e| Failure::runtime(format!("error: cannot write the report: {e}")))?;
         if args.html {
-            html::write(&html::run_page_path(path), &html::run_page(&json))
-                .map_err(|e| Failure::runtime(format!("error: cannot write the report page: {e}")))?;
+            html::write(&html::run_page_path(path), &html::run_page(&json)).map_err(|e| {
+                Failure::runtime(format!("error: cannot write the report page: {e}"))
+            })?;
         }
     }
     if summary.ok() {

@@ -284,7 +284,10 @@ pub fn write(
         ("summary.csv", csv(SUMMARY_HEADER, &rows)),
         ("summary.md", markdown(experiments, outcomes, &rows)),
         ("runs.csv", csv(RUNS_HEADER, &runs)),
-        ("summary.html", html_page(experiments, outcomes, &rows, &runs)),
+        (
+            "summary.html",
+            html_page(experiments, outcomes, &rows, &runs),
+        ),
     ];
     for (name, text) in &files {
         let path = dir.join(name);

@@ -47,12 +47,7 @@ pub fn figure(trace: &Value, phases: &[(f64, String)]) -> String {
         .into_iter()
         .flatten()
         .enumerate()
-        .map(|(k, n)| {
-            (
-                k as f64 * period_s,
-                n.as_f64().unwrap_or(0.0) / period_s,
-            )
-        })
+        .map(|(k, n)| (k as f64 * period_s, n.as_f64().unwrap_or(0.0) / period_s))
         .collect();
     let end_s = rates.len() as f64 * period_s;
     // Log scale: the rate spans decades (a still camera, a sweep over the boxes); periods

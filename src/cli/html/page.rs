@@ -101,5 +101,8 @@ pub fn json_text(report: &Value, pointer: &str) -> String {
 
 /// A string field of the report (empty when absent).
 pub fn text<'a>(report: &'a Value, pointer: &str) -> &'a str {
-    report.pointer(pointer).and_then(Value::as_str).unwrap_or("")
+    report
+        .pointer(pointer)
+        .and_then(Value::as_str)
+        .unwrap_or("")
 }

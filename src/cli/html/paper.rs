@@ -96,6 +96,11 @@ mod tests {
         assert!(table_for(Some("model_based"), "shapes", "normal").is_none());
         assert!(table_for(mode("replay"), "sizes", "normal").is_none());
         let page = html(&t);
-        assert!(page.contains("<td class=\"n\" data-paper=\"model_based_sizes_normal/overall/q_g\">0.690</td>"), "{page}");
+        assert!(
+            page.contains(
+                "<td class=\"n\" data-paper=\"model_based_sizes_normal/overall/q_g\">0.690</td>"
+            ),
+            "{page}"
+        );
     }
 }

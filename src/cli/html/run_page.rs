@@ -80,7 +80,9 @@ fn results(report: &Value) -> String {
             .to_owned(),
         |t| paper::html(&t),
     );
-    html.push_str(&format!("<div class=\"pair\"><div>{ours}</div><div>{theirs}</div></div>\n"));
+    html.push_str(&format!(
+        "<div class=\"pair\"><div>{ours}</div><div>{theirs}</div></div>\n"
+    ));
     html.push_str("<p class=\"note\">Means over the attempts per object kind; SS = successful attempts / attempts (held, e<sub>gp</sub> ≤ L<sub>P</sub> and e<sub>gr</sub> ≤ L<sub>R</sub>). The paper's figures: its real-robot tables, section Experiments (data/paper_results.json).</p>\n");
     html
 }
@@ -113,14 +115,27 @@ fn attempts(report: &Value) -> String {
         .collect();
     let mut html = String::from("<h2>Grasp attempts, top view</h2>\n");
     html.push_str(&page::legend(&[
-        (css(svg::TRUE_POSE), "object (true footprint before the grasp)".into()),
-        (css(svg::ESTIMATE), "estimate grasped (dashed; dot: centre)".into()),
+        (
+            css(svg::TRUE_POSE),
+            "object (true footprint before the grasp)".into(),
+        ),
+        (
+            css(svg::ESTIMATE),
+            "estimate grasped (dashed; dot: centre)".into(),
+        ),
         (css(svg::GRASP_AXIS), "closing axis of the hand".into()),
-        (css(svg::TCP_PATH), "TCP path since the attempt before".into()),
+        (
+            css(svg::TCP_PATH),
+            "TCP path since the attempt before".into(),
+        ),
     ]));
     html.push_str("<div class=\"grid views\">\n");
     let mut since = f64::NEG_INFINITY;
-    for (i, (g, attempt)) in grasps.iter().zip(pair_attempts(grasps, attempts)).enumerate() {
+    for (i, (g, attempt)) in grasps
+        .iter()
+        .zip(pair_attempts(grasps, attempts))
+        .enumerate()
+    {
         let t = g["t"].as_f64().unwrap_or(f64::INFINITY);
         let path: Vec<(f64, f64)> = tcp
             .iter()
@@ -149,7 +164,10 @@ fn attempts(report: &Value) -> String {
 /// A µs time of the report in seconds, tagged with its pointer (the test divides by 10⁶).
 fn event_seconds(report: &Value, pointer: &str) -> String {
     match report.pointer(pointer).and_then(Value::as_f64) {
-        Some(t) => format!("<span data-json=\"{pointer}\" data-scale=\"1e-6\">{:.3}</span>", t * 1e-6),
+        Some(t) => format!(
+            "<span data-json=\"{pointer}\" data-scale=\"1e-6\">{:.3}</span>",
+            t * 1e-6
+        ),
         None => "–".into(),
     }
 }

@@ -14,6 +14,7 @@ pub struct Experiment {
 
 pub fn figure(metric: &str, experiments: &[Experiment]) -> String {
     let n = experiments.len().max(1);
+    let names: Vec<String> = experiments.iter().map(|e| e.name.clone()).collect();
     let values = experiments
         .iter()
         .flat_map(|e| e.mean.iter().chain(&e.seeds).copied());
@@ -30,20 +31,16 @@ pub fn figure(metric: &str, experiments: &[Experiment]) -> String {
             .disable_y_mesh()
             .light_line_style(WHITE)
             .label_style(("sans-serif", 12))
-            .y_label_formatter(&|v| match v {
-                SegmentValue::CenterOf(i) => (n - 1)
-                    .checked_sub(*i)
-                    .and_then(|k| experiments.get(k))
-                    .map_or(String::new(), |e| e.name.clone()),
-                _ => String::new(),
-            })
+            .y_label_formatter(&|v| svg::row_label(&names, v))
             .draw()?;
-        // The first experiment on top, as in the tables.
-        let row = |k: usize| n - 1 - k;
+        let row = |k: usize| svg::row_of(n, k);
         chart.draw_series(experiments.iter().enumerate().filter_map(|(k, e)| {
             let i = row(k);
             let mut bar = Rectangle::new(
-                [(0.0, SegmentValue::Exact(i)), (e.mean?, SegmentValue::Exact(i + 1))],
+                [
+                    (0.0, SegmentValue::Exact(i)),
+                    (e.mean?, SegmentValue::Exact(i + 1)),
+                ],
                 lighting_colour(&e.lighting).mix(0.45).filled(),
             );
             bar.set_margin(5, 5, 0, 0);

@@ -12,6 +12,7 @@ const FLOOR: f64 = 0.1;
 /// One bar per stage, in graph order.
 pub fn figure(stages: &[Stage]) -> String {
     let n = stages.len().max(1);
+    let names: Vec<String> = stages.iter().map(|s| s.id.clone()).collect();
     // Log scale: the simulated cell's rendering costs a hundred times a filter's.
     let right = stages.iter().map(|s| s.ns_per_event).fold(10.0, f64::max) * 2.0;
     svg::figure(480, 40 + 26 * n as u32 + 34, |root| {
@@ -27,19 +28,15 @@ pub fn figure(stages: &[Stage]) -> String {
             .disable_y_mesh()
             .light_line_style(WHITE)
             .label_style(("sans-serif", 12))
-            .y_label_formatter(&|v| match v {
-                SegmentValue::CenterOf(i) => (n - 1)
-                    .checked_sub(*i)
-                    .and_then(|k| stages.get(k))
-                    .map_or(String::new(), |s| s.id.clone()),
-                _ => String::new(),
-            })
+            .y_label_formatter(&|v| svg::row_label(&names, v))
             .draw()?;
-        // The first stage on top, as in the table beside.
         chart.draw_series(stages.iter().enumerate().map(|(k, stage)| {
-            let (i, ns) = (n - 1 - k, stage.ns_per_event);
+            let (i, ns) = (svg::row_of(n, k), stage.ns_per_event);
             let mut bar = Rectangle::new(
-                [(FLOOR, SegmentValue::Exact(i)), (ns.max(FLOOR), SegmentValue::Exact(i + 1))],
+                [
+                    (FLOOR, SegmentValue::Exact(i)),
+                    (ns.max(FLOOR), SegmentValue::Exact(i + 1)),
+                ],
                 RGBColor(90, 130, 190).filled(),
             );
             bar.set_margin(4, 4, 0, 0);

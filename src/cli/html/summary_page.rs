@@ -2,9 +2,9 @@
 //! runs.csv (every number on it is a field of one of them, or the paper's).
 
 use super::page::{self, csv_cell, csv_text, escape};
+use super::paper;
 use super::seeds::{self, Experiment};
 use super::svg::{LOW_LIGHT, NORMAL_LIGHT, css};
-use super::paper;
 use serde_json::Value;
 
 /// The rows of one CSV file: its name, header and fields.
@@ -76,7 +76,10 @@ pub fn html(experiments: &[Described], summary: &Csv, runs: &Csv) -> String {
             })
             .collect();
         let plain = heading.replace("<sub>", "_").replace("</sub>", "");
-        body.push_str(&format!("<figure>{}</figure>\n", seeds::figure(&plain, &chart)));
+        body.push_str(&format!(
+            "<figure>{}</figure>\n",
+            seeds::figure(&plain, &chart)
+        ));
     }
     body.push_str("</div>\n");
     body.push_str(&paper_comparison(experiments, summary));
@@ -167,7 +170,9 @@ fn paper_comparison(experiments: &[Described], summary: &Csv) -> String {
 
 fn runs_table(runs: &Csv) -> String {
     let keys = ["seed", "placed", "objects", "grasps"];
-    let mut html = String::from("<h2>Runs</h2>\n<table><tr><th>experiment</th><th>seed</th><th>status</th><th>placed</th><th>objects</th><th>attempts</th>");
+    let mut html = String::from(
+        "<h2>Runs</h2>\n<table><tr><th>experiment</th><th>seed</th><th>status</th><th>placed</th><th>objects</th><th>attempts</th>",
+    );
     for (_, h, _) in &paper::COLUMNS {
         html.push_str(&format!("<th>{h}</th>"));
     }
@@ -179,7 +184,12 @@ fn runs_table(runs: &Csv) -> String {
         ));
         html.push_str(&runs.cell(r, keys[0]));
         html.push_str(&format!("<td>{}</td>", escape(runs.field(r, "status"))));
-        for key in keys[1..].iter().copied().chain(METRIC_COLUMNS).chain(["wall_s"]) {
+        for key in keys[1..]
+            .iter()
+            .copied()
+            .chain(METRIC_COLUMNS)
+            .chain(["wall_s"])
+        {
             html.push_str(&runs.cell(r, key));
         }
         html.push_str("</tr>\n");

@@ -35,6 +35,25 @@ pub fn span(lo: f64, hi: f64) -> std::ops::Range<f64> {
     }
 }
 
+/// A horizontal bar chart on a segmented y axis lists its items from the top (as the
+/// tables beside it): the segment of item `k` of `n`.
+pub fn row_of(n: usize, k: usize) -> usize {
+    n - 1 - k
+}
+
+/// The y label of such a chart at `v`: the name of the item drawn there.
+pub fn row_label(names: &[String], v: &SegmentValue<usize>) -> String {
+    match v {
+        SegmentValue::CenterOf(i) => names
+            .len()
+            .checked_sub(1 + *i)
+            .and_then(|k| names.get(k))
+            .cloned()
+            .unwrap_or_default(),
+        _ => String::new(),
+    }
+}
+
 pub const NORMAL_LIGHT: RGBColor = RGBColor(230, 140, 40);
 pub const LOW_LIGHT: RGBColor = RGBColor(40, 60, 150);
 pub const TRUE_POSE: RGBColor = RGBColor(90, 90, 90);

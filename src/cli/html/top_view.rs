@@ -26,16 +26,22 @@ fn rectangle(
     (long, short): (f64, f64),
 ) -> Vec<(f64, f64)> {
     let (s, c) = yaw_deg.to_radians().sin_cos();
-    [(1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0), (1.0, 1.0)]
-        .iter()
-        .map(|(a, b)| {
-            let (u, v) = (a * long / 2.0, b * short / 2.0);
-            (
-                (x + c * u - s * v - origin.0) * 100.0,
-                (y + s * u + c * v - origin.1) * 100.0,
-            )
-        })
-        .collect()
+    [
+        (1.0, 1.0),
+        (-1.0, 1.0),
+        (-1.0, -1.0),
+        (1.0, -1.0),
+        (1.0, 1.0),
+    ]
+    .iter()
+    .map(|(a, b)| {
+        let (u, v) = (a * long / 2.0, b * short / 2.0);
+        (
+            (x + c * u - s * v - origin.0) * 100.0,
+            (y + s * u + c * v - origin.1) * 100.0,
+        )
+    })
+    .collect()
 }
 
 /// The picture of `grasp` (a record of the report's `grasps`), with the sequencer's
@@ -79,7 +85,11 @@ pub fn figure(grasp: &Value, attempt: Option<&Value>, path: &[(f64, f64)]) -> St
             truth,
             TRUE_POSE.stroke_width(2),
         )))?;
-        chart.draw_series(std::iter::once(Cross::new((0.0, 0.0), 4, TRUE_POSE.stroke_width(2))))?;
+        chart.draw_series(std::iter::once(Cross::new(
+            (0.0, 0.0),
+            4,
+            TRUE_POSE.stroke_width(2),
+        )))?;
         // The TCP path: the segments whose both ends are in view.
         let local: Vec<(f64, f64)> = path
             .iter()
@@ -138,7 +148,10 @@ mod tests {
     fn a_rectangle_turned_a_quarter_swaps_its_sides() {
         let r = rectangle((0.7, 0.0), (0.7, 0.0), 90.0, (0.15, 0.10));
         // First corner: +long along y, +short along -x.
-        assert!((r[0].0 + 5.0).abs() < 1e-9 && (r[0].1 - 7.5).abs() < 1e-9, "{r:?}");
+        assert!(
+            (r[0].0 + 5.0).abs() < 1e-9 && (r[0].1 - 7.5).abs() < 1e-9,
+            "{r:?}"
+        );
         assert_eq!(r.first(), r.last());
     }
 }

@@ -769,7 +769,10 @@ impl Sequencer {
                 let (number, xy) = (target.number, target.xy);
                 // What the sequencer believed it grasped (the report's top view): the
                 // object's centre, its short axis (the planned closing axis) and sides.
-                let axis = target.plan.as_ref().map(|p| tool_x_yaw(&p.pose).to_degrees());
+                let axis = target
+                    .plan
+                    .as_ref()
+                    .map(|p| tool_x_yaw(&p.pose).to_degrees());
                 let size_cm = [target.long_m * 100.0, target.short_m * 100.0];
                 self.record(serde_json::json!({"type": "attempt", "t": self.now, "object": number, "held": held, "xy": xy, "axis_deg": axis, "size_cm": size_cm}));
                 if !held {

@@ -225,7 +225,10 @@ mod tests {
         assert_eq!(h.edges_us[10], 1000.0);
         assert_eq!(h.counts.iter().sum::<u64>(), 5);
         // 420 and 449 in [398, 501), 950 in [794, 1000), 2300 in [2000, 2510).
-        assert_eq!((h.counts[6], h.counts[9], h.counts[13], h.counts[34]), (2, 1, 1, 1));
+        assert_eq!(
+            (h.counts[6], h.counts[9], h.counts[13], h.counts[34]),
+            (2, 1, 1, 1)
+        );
         assert_eq!((h.edges_us[6], h.edges_us[13]), (398.0, 2000.0));
         let one = Histogram::of(&[0.0]);
         assert_eq!((one.edges_us, one.counts), (vec![1.0, 1.26], vec![1]));

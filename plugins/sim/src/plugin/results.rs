@@ -67,7 +67,11 @@ impl RunLog {
     }
 
     /// A slice went out with these events and robot states.
-    pub fn slice(&mut self, events: &[flowgrasp_engine::Event], states: &[flowgrasp_engine::payload::RobotState]) {
+    pub fn slice(
+        &mut self,
+        events: &[flowgrasp_engine::Event],
+        states: &[flowgrasp_engine::payload::RobotState],
+    ) {
         self.slices += 1;
         self.events += events.len() as u64;
         self.trace.observe(events, states);
