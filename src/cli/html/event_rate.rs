@@ -17,8 +17,8 @@ pub fn phase_colour(phase: &str) -> RGBColor {
         "descend" | "pbvs_grasp" => RGBColor(240, 180, 220),
         "grasp" => RGBColor(245, 140, 130),
         "lift" => RGBColor(150, 220, 220),
-        "place" => RGBColor(150, 190, 230),
-        "release" | "drop" => RGBColor(230, 200, 170),
+        "place" => RGBColor(255, 200, 120),
+        "release" | "drop" => RGBColor(205, 185, 150),
         "return" => RGBColor(210, 210, 210),
         _ => RGBColor(235, 235, 235),
     }
@@ -52,7 +52,9 @@ pub fn figure(trace: &Value, phases: &[(f64, String)]) -> String {
     let end_s = rates.len() as f64 * period_s;
     // Log scale: the rate spans decades (a still camera, a sweep over the boxes); periods
     // without events sit on the floor.
-    let top = rates.iter().map(|r| r.1).fold(FLOOR * 10.0, f64::max) * 1.5;
+    // Whole decades: plotters' log axis then ticks at the powers of ten only.
+    let highest = rates.iter().map(|r| r.1).fold(FLOOR * 10.0, f64::max);
+    let top = 10f64.powf((highest * 1.2).log10().ceil());
     let rates: Vec<(f64, f64)> = rates.into_iter().map(|(t, r)| (t, r.max(FLOOR))).collect();
     svg::figure(1000, 260, |root| {
         let mut chart = ChartBuilder::on(root)
@@ -65,6 +67,7 @@ pub fn figure(trace: &Value, phases: &[(f64, String)]) -> String {
             .x_desc("event time (s)")
             .x_label_formatter(&|v| format!("{v:.0}"))
             .y_desc("events/s (log scale)")
+            .y_labels(5)
             .y_label_formatter(&|v| format!("{v:.0e}"))
             .light_line_style(WHITE)
             .label_style(("sans-serif", 12))
