@@ -8,6 +8,7 @@ pub mod closed_pipe;
 mod experiment_progress;
 mod experiments;
 mod files;
+mod html;
 pub mod logging;
 mod progress;
 mod report;

@@ -58,7 +58,7 @@ pub struct Latency {
 }
 
 /// Percentiles of the samples, microseconds (nearest rank).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct LatencyStats {
     pub samples: usize,
     pub p50_us: f64,
@@ -67,6 +67,42 @@ pub struct LatencyStats {
     /// p50 and p99 of the thread CPU time, when every sample had one (one worker).
     pub cpu_p50_us: Option<f64>,
     pub cpu_p99_us: Option<f64>,
+    pub histogram: Histogram,
+}
+
+/// The samples in bins of equal width on a log scale (the latencies span decades: a
+/// slice handled at once and one that waited for a core): `counts[k]` holds those in
+/// [`edges_us[k]`, `edges_us[k + 1]`), ten bins per decade from the power of ten at or
+/// below the smallest sample to the first edge above the largest.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Histogram {
+    pub edges_us: Vec<f64>,
+    pub counts: Vec<u64>,
+}
+
+const BINS_PER_DECADE: f64 = 10.0;
+
+impl Histogram {
+    /// Of sorted, non-empty samples; samples below 1 µs count in the first bin.
+    fn of(sorted: &[f64]) -> Self {
+        let position = |v: f64| v.max(1.0).log10() * BINS_PER_DECADE;
+        let first = (position(sorted[0]) / BINS_PER_DECADE).floor() * BINS_PER_DECADE;
+        let last = sorted[sorted.len() - 1];
+        let bins = (position(last) - first).floor() as usize + 1;
+        let edge = |k: usize| {
+            let e = 10f64.powf((first + k as f64) / BINS_PER_DECADE);
+            // Round edges to 3 significant digits: readable in the report.
+            let scale = 10f64.powf(e.log10().floor() - 2.0);
+            (e / scale).round() * scale
+        };
+        let edges_us: Vec<f64> = (0..=bins).map(edge).collect();
+        let mut counts = vec![0; bins];
+        for s in sorted {
+            let k = edges_us[1..].partition_point(|e| e <= s).min(bins - 1);
+            counts[k] += 1;
+        }
+        Histogram { edges_us, counts }
+    }
 }
 
 impl Latency {
@@ -111,6 +147,7 @@ impl Latency {
             max_us: sorted[sorted.len() - 1],
             cpu_p50_us: cpu.as_ref().map(|c| rank(c, 0.50)),
             cpu_p99_us: cpu.as_ref().map(|c| rank(c, 0.99)),
+            histogram: Histogram::of(&sorted),
         })
     }
 }
@@ -176,5 +213,24 @@ mod tests {
         assert!((s.p50_us - 50.0).abs() < 0.5, "{s:?}");
         assert!((s.p99_us - 99.0).abs() < 0.5, "{s:?}");
         assert!((s.max_us - 100.0).abs() < 0.5, "{s:?}");
+    }
+
+    #[test]
+    fn histogram_bins_are_ten_per_decade_and_hold_every_sample() {
+        let h = Histogram::of(&[420.0, 449.0, 950.0, 2300.0, 282_014.0]);
+        // From 100 us (the decade of 420) to the edge above 282 ms: 35 bins.
+        assert_eq!(h.counts.len(), 35);
+        assert_eq!(h.edges_us.len(), 36);
+        assert_eq!(&h.edges_us[..4], &[100.0, 126.0, 158.0, 200.0]);
+        assert_eq!(h.edges_us[10], 1000.0);
+        assert_eq!(h.counts.iter().sum::<u64>(), 5);
+        // 420 and 449 in [398, 501), 950 in [794, 1000), 2300 in [2000, 2510).
+        assert_eq!(
+            (h.counts[6], h.counts[9], h.counts[13], h.counts[34]),
+            (2, 1, 1, 1)
+        );
+        assert_eq!((h.edges_us[6], h.edges_us[13]), (398.0, 2000.0));
+        let one = Histogram::of(&[0.0]);
+        assert_eq!((one.edges_us, one.counts), (vec![1.0, 1.26], vec![1]));
     }
 }
