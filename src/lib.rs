@@ -6,6 +6,8 @@ pub use flowgrasp_formats as formats;
 pub use flowgrasp_operators as operators;
 pub use flowgrasp_sim as sim;
 
+pub mod cli;
+
 use flowgrasp_engine::Registry;
 use flowgrasp_engine::graph::{self, Diagnostics, ValidatedGraph};
 pub use flowgrasp_engine::runtime::{RunError, RunOptions, RunSummary};

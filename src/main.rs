@@ -1,19 +1,5 @@
-//! The `flowgrasp` command line.
+//! The `flowgrasp` command line: the library's entry point with no operator added.
 
-mod cli;
-
-use clap::Parser;
-use std::process::ExitCode;
-
-fn main() -> ExitCode {
-    cli::closed_pipe::exit_quietly_on_broken_pipe();
-    cli::logging::init();
-    let args = cli::Cli::parse();
-    match cli::dispatch(args) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(failure) => {
-            eprintln!("{}", failure.message.trim_end());
-            ExitCode::from(failure.code)
-        }
-    }
+fn main() -> std::process::ExitCode {
+    flowgrasp::cli::main_with(|_| {})
 }

@@ -1,6 +1,7 @@
 //! `flowgrasp operators` and `flowgrasp describe`.
 
 use super::Failure;
+use flowgrasp_engine::Registry;
 use flowgrasp_engine::spec::{Delivery, Exchange, OperatorSpec, ParamDefault};
 
 fn role(spec: &OperatorSpec) -> &'static str {
@@ -15,8 +16,7 @@ fn role(spec: &OperatorSpec) -> &'static str {
     }
 }
 
-pub fn list() -> Result<(), Failure> {
-    let registry = flowgrasp::registry();
+pub fn list(registry: &Registry) -> Result<(), Failure> {
     let width = registry.iter().map(|s| s.name.len()).max().unwrap_or(0);
     for spec in registry.iter() {
         println!("{:width$}  {:8}  {}", spec.name, role(spec), spec.doc);
@@ -24,8 +24,7 @@ pub fn list() -> Result<(), Failure> {
     Ok(())
 }
 
-pub fn describe(name: &str) -> Result<(), Failure> {
-    let registry = flowgrasp::registry();
+pub fn describe(name: &str, registry: &Registry) -> Result<(), Failure> {
     let Some(spec) = registry.get(name) else {
         let hint = registry
             .nearest(name)

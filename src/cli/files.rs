@@ -1,7 +1,7 @@
 //! `flowgrasp info` and `flowgrasp convert`.
 
 use super::Failure;
-use flowgrasp::formats::format::Options;
+use crate::formats::format::Options;
 use std::path::Path;
 
 /// `KEY=VALUE` reader options; values that read as numbers or booleans become those.
@@ -24,7 +24,7 @@ fn reader_options(options: &[String]) -> Result<Options, Failure> {
 
 pub fn info(file: &Path, format: &str, options: &[String]) -> Result<(), Failure> {
     let options = reader_options(options)?;
-    let info = flowgrasp::formats::tools::info(file, format, &options)
+    let info = crate::formats::tools::info(file, format, &options)
         .map_err(|e| Failure::runtime(format!("error: {e}")))?;
     println!(
         "{}",
@@ -40,7 +40,7 @@ pub fn convert(
     options: &[String],
 ) -> Result<(), Failure> {
     let options = reader_options(options)?;
-    match flowgrasp::formats::tools::convert(input, format, &options, output) {
+    match crate::formats::tools::convert(input, format, &options, output) {
         Ok(done) => {
             eprintln!(
                 "converted {} events: {} -> {}",
@@ -51,7 +51,7 @@ pub fn convert(
             Ok(())
         }
         Err((done, e)) => {
-            let partial = flowgrasp::engine::output::partial_path(output);
+            let partial = crate::engine::output::partial_path(output);
             let kept = if partial.exists() {
                 format!(
                     "\nwrote the {} events read before the error to {}; {} is left as it was",

@@ -1,21 +1,27 @@
 //! Subcommands of `flowgrasp`. Exit status: 0 success, 1 runtime failure, 2 bad usage or a
 //! bad graph.
+//!
+//! [`main_with`] is the whole command line as a library call: a program of its own that
+//! registers its operators gets every subcommand with them (the `flowgrasp` binary is that
+//! call with nothing added; examples/plugin-crate/ is a program that adds one).
 
 mod calibrate;
 mod catalogue;
 mod child_run;
-pub mod closed_pipe;
+mod closed_pipe;
 mod experiments;
 mod files;
-pub mod logging;
+mod logging;
 mod progress;
 mod report;
 mod run;
 mod sim;
 mod summary_table;
 
+use crate::engine::Registry;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
+use std::process::ExitCode;
 
 /// Exit codes.
 pub const RUNTIME_FAILURE: u8 = 1;
@@ -104,14 +110,43 @@ enum Command {
     },
 }
 
-pub fn dispatch(cli: Cli) -> Result<(), Failure> {
+/// Runs the `flowgrasp` command line on this process's arguments with every built-in
+/// operator, source and sink plus those `register` adds (a name already taken replaces the
+/// built-in one), and returns the exit status: `run`, `check`, `describe`, `operators`,
+/// `experiments` and `calibrate` (which run graphs as subprocesses of this same program)
+/// all know the added operators.
+///
+/// ```no_run
+/// fn main() -> std::process::ExitCode {
+///     flowgrasp::cli::main_with(|_registry| {
+///         // registry.register(my_operator_spec());
+///     })
+/// }
+/// ```
+pub fn main_with(register: impl FnOnce(&mut Registry)) -> ExitCode {
+    closed_pipe::exit_quietly_on_broken_pipe();
+    logging::init();
+    let args = Cli::parse();
+    let mut registry = crate::registry();
+    register(&mut registry);
+    match dispatch(args, registry) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(failure) => {
+            eprintln!("{}", failure.message.trim_end());
+            ExitCode::from(failure.code)
+        }
+    }
+}
+
+/// Runs one parsed command line against `registry`.
+pub fn dispatch(cli: Cli, registry: Registry) -> Result<(), Failure> {
     match cli.command {
-        Command::Run(args) => run::run(args),
+        Command::Run(args) => run::run(args, registry),
         Command::Experiments(args) => experiments::run(args),
         Command::Calibrate(args) => calibrate::run(args),
-        Command::Check { graphs, set } => run::check(&graphs, &set),
-        Command::Operators => catalogue::list(),
-        Command::Describe { name } => catalogue::describe(&name),
+        Command::Check { graphs, set } => run::check(&graphs, &set, &registry),
+        Command::Operators => catalogue::list(&registry),
+        Command::Describe { name } => catalogue::describe(&name, &registry),
         Command::Info {
             file,
             format,

@@ -2,7 +2,7 @@
 
 use super::{Failure, experiments, progress, report};
 use clap::Args;
-use flowgrasp_engine::graph;
+use flowgrasp_engine::{Registry, graph};
 use flowgrasp_engine::runtime::{self, Cluster, RunError, RunOptions};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -49,24 +49,23 @@ fn positive_seconds(text: &str) -> Result<Duration, String> {
 fn load(
     path: &Path,
     set: &[String],
-    registry: &flowgrasp_engine::Registry,
+    registry: &Registry,
 ) -> Result<graph::ValidatedGraph, Failure> {
     graph::load(path, registry, set).map_err(|diags| Failure::usage(diags.to_string()))
 }
 
 /// Checks graph files, and experiment sets (every experiment's graph with its overrides).
-pub fn check(graphs: &[PathBuf], set: &[String]) -> Result<(), Failure> {
-    let registry = flowgrasp::registry();
+pub fn check(graphs: &[PathBuf], set: &[String], registry: &Registry) -> Result<(), Failure> {
     let mut problems = String::new();
     for path in graphs {
         if experiments::is_set_file(path) {
-            match experiments::check_set(path, &registry, set) {
+            match experiments::check_set(path, registry, set) {
                 Ok(n) => println!("{}: ok ({n} experiments)", path.display()),
                 Err(e) => problems.push_str(&e.message),
             }
             continue;
         }
-        match graph::load(path, &registry, set) {
+        match graph::load(path, registry, set) {
             Ok(g) => println!("{}: ok ({} nodes)", path.display(), g.nodes.len()),
             Err(diags) => problems.push_str(&diags.to_string()),
         }
@@ -115,8 +114,7 @@ fn cluster(args: &RunArgs) -> Result<Option<Cluster>, Failure> {
     }))
 }
 
-pub fn run(args: RunArgs) -> Result<(), Failure> {
-    let registry = flowgrasp::registry();
+pub fn run(args: RunArgs, registry: Registry) -> Result<(), Failure> {
     let graph = load(&args.graph, &args.set, &registry)?;
     let options = RunOptions {
         workers: args.workers as usize,

@@ -3,9 +3,9 @@
 
 use super::Failure;
 use clap::{Args, Subcommand};
-use flowgrasp::engine::recording::FlushPolicy;
-use flowgrasp::sim::cli::{self, RecordArgs, RenderArgs};
-use flowgrasp::sim::serve::{self, ServeArgs};
+use crate::engine::recording::FlushPolicy;
+use crate::sim::cli::{self, RecordArgs, RenderArgs};
+use crate::sim::serve::{self, ServeArgs};
 use std::path::PathBuf;
 
 #[derive(Subcommand)]

@@ -6,7 +6,7 @@
 //! runs.csv (one row per run).
 
 use super::Failure;
-use flowgrasp::sim::table::{paper_table, rows};
+use crate::sim::table::{paper_table, rows};
 use serde_json::Value;
 use std::path::Path;
 
