@@ -21,6 +21,8 @@ pub fn registry() -> Registry {
     flowgrasp_operators::register(&mut registry);
     flowgrasp_formats::register(&mut registry);
     flowgrasp_sim::register(&mut registry);
+    #[cfg(feature = "python")]
+    flowgrasp_python::register(&mut registry);
     registry
 }
 

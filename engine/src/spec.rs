@@ -47,6 +47,9 @@ pub enum ParamType {
     Choice(&'static [&'static str]),
     /// A list of numbers.
     FloatList,
+    /// A mapping of free values, passed to the operator unchecked (a Python operator's
+    /// `params`).
+    Map,
 }
 
 impl ParamType {
@@ -59,6 +62,7 @@ impl ParamType {
             ParamType::Path => "path".into(),
             ParamType::Choice(options) => options.join("|"),
             ParamType::FloatList => "list of numbers".into(),
+            ParamType::Map => "mapping".into(),
         }
     }
 }
@@ -75,6 +79,8 @@ pub enum ParamDefault {
     Float(f64),
     Str(&'static str),
     FloatList(&'static [f64]),
+    /// An empty mapping.
+    EmptyMap,
 }
 
 impl ParamDefault {
@@ -88,6 +94,7 @@ impl ParamDefault {
             ParamDefault::Float(f) => Some(Value::from(*f)),
             ParamDefault::Str(s) => Some(Value::from(*s)),
             ParamDefault::FloatList(v) => Some(Value::from(v.to_vec())),
+            ParamDefault::EmptyMap => Some(Value::Object(serde_json::Map::new())),
         }
     }
 }
@@ -146,6 +153,10 @@ impl ParamSpec {
             ParamDefault::Str(default),
             doc,
         )
+    }
+    /// A mapping of free values, empty by default.
+    pub const fn map(name: &'static str, doc: &'static str) -> Self {
+        Self::new(name, ParamType::Map, ParamDefault::EmptyMap, doc)
     }
     /// A required path; the checker tests that it fits `role`.
     pub const fn path(name: &'static str, role: PathRole, doc: &'static str) -> Self {

@@ -224,6 +224,7 @@ fn check_value(param: &ParamSpec, value: &Value) -> Result<(), String> {
         (ParamType::Int, Value::Number(n)) if n.is_i64() || n.is_u64() => n.as_f64(),
         (ParamType::Float, Value::Number(n)) => n.as_f64(),
         (ParamType::Str | ParamType::Path, Value::String(_)) => None,
+        (ParamType::Map, Value::Object(_)) => None,
         (ParamType::Choice(options), Value::String(s)) => {
             if options.contains(&s.as_str()) {
                 None
