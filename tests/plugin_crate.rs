@@ -26,6 +26,12 @@ fn the_plugin_template_builds_and_its_tests_pass() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stdout}\n{stderr}");
     // The two unit tests of src/rotate180.rs, the four of tests/cli.rs.
-    assert!(stdout.contains("test result: ok. 2 passed; 0 failed"), "{stdout}");
-    assert!(stdout.contains("test result: ok. 4 passed; 0 failed"), "{stdout}");
+    assert!(
+        stdout.contains("test result: ok. 2 passed; 0 failed"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("test result: ok. 4 passed; 0 failed"),
+        "{stdout}"
+    );
 }

@@ -2,8 +2,8 @@
 
 use super::{Failure, experiments, progress, report};
 use clap::Args;
-use flowgrasp_engine::{Registry, graph};
 use flowgrasp_engine::runtime::{self, Cluster, RunError, RunOptions};
+use flowgrasp_engine::{Registry, graph};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Duration;

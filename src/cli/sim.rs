@@ -2,10 +2,10 @@
 //! its streams for replay and tests.
 
 use super::Failure;
-use clap::{Args, Subcommand};
 use crate::engine::recording::FlushPolicy;
 use crate::sim::cli::{self, RecordArgs, RenderArgs};
 use crate::sim::serve::{self, ServeArgs};
+use clap::{Args, Subcommand};
 use std::path::PathBuf;
 
 #[derive(Subcommand)]

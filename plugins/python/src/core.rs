@@ -35,61 +35,62 @@ impl PythonCore {
         }
         attach(|py| {
             let host = interpreter::host(py)?;
-            let node = host
-                .getattr("Node")
-                .and_then(|n| n.call1(params.host_args(base)))
-                .map_err(|e| build_error(py, host, &e))?;
-            core.input_kind = node.getattr("input_kind").and_then(|k| k.extract()).ok().flatten();
-            core.hooks = node.getattr("has_hooks").and_then(|h| h.extract()).unwrap_or(false);
+            let made = host
+                .call_method1("make_node", params.host_args(base))
+                .and_then(|r| r.extract::<(Bound<PyAny>, Option<String>, Option<String>)>())
+                .map_err(|e| OpError::new(interpreter::message(py, &e)))?;
+            let node = match made {
+                (_, Some(param), Some(problem)) => {
+                    return Err(OpError::new(format!("parameter '{param}' {problem}")));
+                }
+                (_, None, Some(error)) => return Err(OpError::new(error)),
+                (node, _, _) => node,
+            };
+            core.input_kind = node
+                .getattr("input_kind")
+                .and_then(|k| k.extract())
+                .ok()
+                .flatten();
+            core.hooks = node
+                .getattr("has_hooks")
+                .and_then(|h| h.extract())
+                .unwrap_or(false);
             core.node = Some(node.unbind());
             Ok(core)
         })
     }
-
-    /// Calls `method` of the node and emits what it returns at `time`.
-    fn call(
-        &self,
-        py: Python<'_>,
-        result: PyResult<Bound<'_, PyAny>>,
-        time: u64,
-        out: &mut Output,
-    ) -> Result<(), OpError> {
-        let Some(node) = &self.node else {
-            return Ok(());
-        };
-        let node = node.bind(py);
-        let returned = result.and_then(|r| r.extract::<(Option<Bound<PyBytes>>, Option<String>)>());
-        let (events, records) = returned.map_err(|e| {
-            let described = node
-                .call_method1("error", (e.value(py),))
-                .and_then(|m| m.extract::<String>());
-            OpError::new(described.unwrap_or_else(|_| interpreter::message(py, &e)))
-        })?;
-        if let Some(bytes) = events {
-            let events = events::read(bytes.as_bytes())?;
-            if !events.is_empty() {
-                out.emit(0, time, Payload::Events(events));
-            }
-        }
-        if let Some(text) = records {
-            let values: Vec<serde_json::Value> = serde_json::from_str(&text)
-                .map_err(|e| OpError::new(format!("returned records that are not JSON: {e}")))?;
-            out.emit(1, time, Payload::Records(values.into_iter().map(Record).collect()));
-        }
-        Ok(())
-    }
 }
 
-/// Why the node could not be built: a parameter's problem, or the Python error.
-fn build_error(py: Python<'_>, host: &Bound<'_, pyo3::types::PyModule>, e: &PyErr) -> OpError {
-    let value = e.value(py);
-    if let (Ok(param), Ok(message)) = (value.getattr("param"), value.getattr("message")) {
-        return OpError::new(format!("parameter '{param}' {message}"));
+/// Emits at `time` what a call of host.Node returned, or its error.
+fn emit_returned(
+    py: Python<'_>,
+    result: PyResult<Bound<'_, PyAny>>,
+    time: u64,
+    out: &mut Output,
+) -> Result<(), OpError> {
+    let returned = result
+        .and_then(|r| r.extract::<(Option<Bound<PyBytes>>, Option<String>, Option<String>)>());
+    let (events, records, error) =
+        returned.map_err(|e| OpError::new(interpreter::message(py, &e)))?;
+    if let Some(error) = error {
+        return Err(OpError::new(error));
     }
-    let described = host
-        .call_method1("describe_error", (value, py.None()))
-        .and_then(|m| m.extract::<String>());
-    OpError::new(described.unwrap_or_else(|_| interpreter::message(py, e)))
+    if let Some(bytes) = events {
+        let events = events::read(bytes.as_bytes())?;
+        if !events.is_empty() {
+            out.emit(0, time, Payload::Events(events));
+        }
+    }
+    if let Some(text) = records {
+        let values: Vec<serde_json::Value> = serde_json::from_str(&text)
+            .map_err(|e| OpError::new(format!("returned records that are not JSON: {e}")))?;
+        out.emit(
+            1,
+            time,
+            Payload::Records(values.into_iter().map(Record).collect()),
+        );
+    }
+    Ok(())
 }
 
 impl Operator for PythonCore {
@@ -137,7 +138,7 @@ impl Operator for PythonCore {
                     node.call_method1("value", (text,))
                 }
             };
-            self.call(py, result, time, out)
+            emit_returned(py, result, time, out)
         })
     }
 
@@ -154,13 +155,13 @@ impl Operator for PythonCore {
                 // Before any input there is no time to emit at: the hook waits for data.
                 (Some(_), None) => Ok(()),
                 (Some(f), Some(_)) => {
-                    self.call(py, node.call_method1("frontier", (f,)), f, out)?;
+                    emit_returned(py, node.call_method1("frontier", (f,)), f, out)?;
                     self.held = Some(f);
                     Ok(())
                 }
                 (None, held) => {
                     let mut ended = Output::default();
-                    self.call(py, node.call_method0("end"), held.unwrap_or(0), &mut ended)?;
+                    emit_returned(py, node.call_method0("end"), held.unwrap_or(0), &mut ended)?;
                     if held.is_none() && !ended.is_empty() {
                         return Err(OpError::new(
                             "on_end returned output, but no input arrived to stamp it with",

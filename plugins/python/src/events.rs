@@ -45,7 +45,9 @@ pub fn read(bytes: &[u8]) -> Result<Vec<Event>, OpError> {
         let y = i16::from_le_bytes([r[10], r[11]]);
         let bad = |what: String| OpError::new(format!("returned event {i}: {what}"));
         let (Ok(t), Ok(x), Ok(y)) = (u64::try_from(t), u16::try_from(x), u16::try_from(y)) else {
-            return Err(bad(format!("timestamp {t}, x {x}, y {y}: none may be negative")));
+            return Err(bad(format!(
+                "timestamp {t}, x {x}, y {y}: none may be negative"
+            )));
         };
         if let Some(last) = events.last().map(|e: &Event| e.t)
             && t < last
@@ -65,17 +67,27 @@ mod tests {
 
     #[test]
     fn events_survive_the_round_trip_with_dv_processing_offsets() {
-        let events = vec![Event::new(5, 1, 2, true), Event::new(70_000, 345, 259, false)];
+        let events = vec![
+            Event::new(5, 1, 2, true),
+            Event::new(70_000, 345, 259, false),
+        ];
         let mut buffer = vec![0xAA; events.len() * RECORD];
         write(&events, &mut buffer).unwrap();
-        assert_eq!(&buffer[..16], &[5, 0, 0, 0, 0, 0, 0, 0, 1, 0, 2, 0, 1, 0, 0, 0]);
+        assert_eq!(
+            &buffer[..16],
+            &[5, 0, 0, 0, 0, 0, 0, 0, 1, 0, 2, 0, 1, 0, 0, 0]
+        );
         assert_eq!(read(&buffer).unwrap(), events);
     }
 
     #[test]
     fn bad_records_are_errors_naming_the_record() {
         let mut buffer = vec![0; 2 * RECORD];
-        write(&[Event::new(9, 0, 0, true), Event::new(3, 0, 0, true)], &mut buffer).unwrap();
+        write(
+            &[Event::new(9, 0, 0, true), Event::new(3, 0, 0, true)],
+            &mut buffer,
+        )
+        .unwrap();
         assert_eq!(
             read(&buffer).unwrap_err().to_string(),
             "returned event 1: timestamp 3 is earlier than the one before (9): events go in time order"
@@ -90,7 +102,9 @@ mod tests {
             "20 bytes of events is not a whole number of 16-byte records"
         );
         assert_eq!(
-            write(&[Event::new(0, 40_000, 0, true)], &mut buffer).unwrap_err().to_string(),
+            write(&[Event::new(0, 40_000, 0, true)], &mut buffer)
+                .unwrap_err()
+                .to_string(),
             "event at (40000, 0) exceeds dv-processing's int16 coordinates"
         );
     }

@@ -135,7 +135,7 @@ def _check_params(param, name, target, params):
         else:
             signature.bind(None, **params)
     except TypeError as e:
-        raise Problem("params", f"do not fit {name}{signature}: {e}")
+        raise Problem("params", f"does not fit {name}{signature}: {e}")
 
 
 def check(module, base_dir, cls, function, params_json, kinds):
@@ -190,6 +190,16 @@ def _event_bytes(array):
     return out.tobytes()
 
 
+def make_node(*args):
+    """(Node, None, None), or (None, param, problem), or (None, None, error)."""
+    try:
+        return Node(*args), None, None
+    except Problem as p:
+        return None, p.param, p.message
+    except Exception as e:
+        return None, None, describe_error(e, None)
+
+
 class Node:
     """One node: the user's object and how to call it."""
 
@@ -212,26 +222,33 @@ class Node:
             self.process = lambda batch: target(batch, **params)
         self.has_hooks = self.on_frontier_hook is not None or self.on_end_hook is not None
 
-    def error(self, exc):
-        return describe_error(exc, self.file)
+    # Each call returns (event bytes or None, JSON text of a list of records or None, the
+    # error as FILE:LINE: in FUNCTION: TYPE: MESSAGE or None); the error is formatted here,
+    # where the traceback is at hand.
 
     def events(self, buffer):
         """A batch of events, as dv-processing's structured array (writable)."""
-        return self._outputs(self.process(np.frombuffer(buffer, EVENT_DTYPE)), buffer)
+        return self._guarded(lambda: self.process(np.frombuffer(buffer, EVENT_DTYPE)), buffer)
 
     def value(self, text):
         """Any other payload, as plain Python objects."""
-        return self._outputs(self.process(json.loads(text)), None)
+        return self._guarded(lambda: self.process(json.loads(text)), None)
 
     def frontier(self, frontier):
         if self.on_frontier_hook is None:
-            return None, None
-        return self._outputs(self.on_frontier_hook(frontier), None)
+            return None, None, None
+        return self._guarded(lambda: self.on_frontier_hook(frontier), None)
 
     def end(self):
         if self.on_end_hook is None:
-            return None, None
-        return self._outputs(self.on_end_hook(), None)
+            return None, None, None
+        return self._guarded(self.on_end_hook, None)
+
+    def _guarded(self, call, buffer):
+        try:
+            return (*self._outputs(call(), buffer), None)
+        except Exception as e:
+            return None, None, describe_error(e, self.file)
 
     def _outputs(self, result, buffer):
         """(event bytes or None, JSON text of a list of records or None)."""

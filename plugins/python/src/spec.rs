@@ -20,7 +20,17 @@ pub struct PythonParams {
 
 impl PythonParams {
     /// The arguments of host.py's `check` and `Node`, after the interpreter.
-    pub fn host_args(&self, base: &Path) -> (String, String, Option<String>, Option<String>, String, Vec<&'static str>) {
+    pub fn host_args(
+        &self,
+        base: &Path,
+    ) -> (
+        String,
+        String,
+        Option<String>,
+        Option<String>,
+        String,
+        Vec<&'static str>,
+    ) {
         let kinds = PortKind::ALL
             .iter()
             .map(|k| k.name())
