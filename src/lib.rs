@@ -10,6 +10,8 @@ pub use flowgrasp_sim as sim;
 pub use flowgrasp_usbcam as usbcam;
 pub use flowgrasp_ur as ur;
 
+pub mod cli;
+
 use flowgrasp_engine::Registry;
 use flowgrasp_engine::graph::{self, Diagnostics, ValidatedGraph};
 pub use flowgrasp_engine::runtime::{RunError, RunOptions, RunSummary};
@@ -27,6 +29,8 @@ pub fn registry() -> Registry {
     flowgrasp_barrett::register(&mut registry);
     flowgrasp_usbcam::register(&mut registry);
     flowgrasp_ur::register(&mut registry);
+    #[cfg(feature = "python")]
+    flowgrasp_python::register(&mut registry);
     registry
 }
 

@@ -2,10 +2,10 @@
 //! its streams for replay and tests.
 
 use super::Failure;
+use crate::engine::recording::FlushPolicy;
+use crate::sim::cli::{self, RecordArgs, RenderArgs};
+use crate::sim::serve::{self, ServeArgs};
 use clap::{Args, Subcommand};
-use flowgrasp::engine::recording::FlushPolicy;
-use flowgrasp::sim::cli::{self, RecordArgs, RenderArgs};
-use flowgrasp::sim::serve::{self, ServeArgs};
 use std::path::PathBuf;
 
 #[derive(Subcommand)]
