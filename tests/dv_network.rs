@@ -285,7 +285,8 @@ fn no_server_fails_after_the_connect_timeout() {
 
 #[test]
 fn a_bad_packet_is_skipped_and_counted_with_on_error_skip() {
-    let (a, b, c) = (events(&[100, 110]), events(&[105]), events(&[120, 130]));
+    // The bad packet is skipped whole, its good first event too.
+    let (a, b, c) = (events(&[100, 110]), events(&[115, 105]), events(&[120, 130]));
     let (bytes, offsets) = stream(&[&a, &b, &c]);
     let dir = tempfile::tempdir().unwrap();
     let (port, server) = fake_server(bytes, Duration::ZERO);
@@ -299,7 +300,7 @@ fn a_bad_packet_is_skipped_and_counted_with_on_error_skip() {
     assert_eq!(
         section["first_skip"],
         format!(
-            "packet 1 at byte offset {}: event 0 of the packet at t = 105 µs goes back in time (the packet before ended at 110 µs)",
+            "packet 1 at byte offset {}: event 1 of the packet at t = 105 µs goes back in time (event 0 of the packet is at 115 µs)",
             offsets[1]
         )
     );
@@ -378,12 +379,12 @@ fn dv_processing_reads_the_served_cameras_events_while_the_arm_moves() {
 }
 
 #[test]
-fn check_wants_exactly_one_of_port_and_socket() {
+fn check_refuses_a_port_and_a_socket_together() {
     let dir = tempfile::tempdir().unwrap();
     let graph = write(
         dir.path(),
         "bad.yaml",
-        "version: 1\nname: bad\nnodes:\n  - id: cam\n    op: camera.dv\n    params: { port: 7777, socket: /tmp/x.sock }\n  - id: serve\n    op: sink.dv\n    inputs: { events: cam.events }\n",
+        "version: 1\nname: bad\nnodes:\n  - id: cam\n    op: camera.dv\n    params: { port: 7777, socket: /tmp/x.sock }\n  - id: serve\n    op: sink.dv\n    inputs: { events: cam.events }\n    params: { port: 5000, socket: /tmp/y.sock }\n",
     );
     let out = flowgrasp(&["check", arg(&graph)]);
     assert_eq!(out.status.code(), Some(2));
@@ -391,7 +392,7 @@ fn check_wants_exactly_one_of_port_and_socket() {
     assert_eq!(
         stderr(&out),
         format!(
-            "{g}:6:35: error: node 'cam': parameter 'socket' is given together with port: give one of them\n{g}:7:9: error: node 'serve': parameter 'port' is missing: give port (TCP, with host) or socket (a UNIX socket path)\n"
+            "{g}:6:35: error: node 'cam': parameter 'socket' is given together with port: give one of them\n{g}:10:35: error: node 'serve': parameter 'socket' is given together with port: give one of them\n"
         )
     );
 }

@@ -37,6 +37,7 @@ fn every_validated_spec_accepts_its_defaults() {
     assert_eq!(
         validated,
         [
+            "camera.dv",
             "emvs",
             "replay.bag_camera",
             "replay.bag_poses",
@@ -44,6 +45,7 @@ fn every_validated_spec_accepts_its_defaults() {
             "replay.file",
             "replay.rosbag2",
             "sim.cell",
+            "sink.dv",
             "task.sequencer",
         ]
     );

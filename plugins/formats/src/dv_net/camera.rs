@@ -30,7 +30,7 @@ pub fn spec() -> OperatorSpec {
         "events from a DV network stream (DV runtime / DV GUI output, dv-processing NetworkWriter, flowgrasp sim serve), with their sensor timestamps",
         |ctx| {
             let params: Params = ctx.params()?;
-            if let Some(p) = endpoint::problems(&params.endpoint).first() {
+            if let Some(p) = endpoint::problems(&params.endpoint, DEFAULT_PORT).first() {
                 return Err(OpError::new(format!("{}: {}", p.param, p.message)));
             }
             Ok(Box::new(CameraDv::new(params, ctx.results.clone())) as Box<dyn Source>)
@@ -47,8 +47,9 @@ pub fn spec() -> OperatorSpec {
         "the geometry: the description's sensor size, intrinsics from calib (once, at the first event)",
     ))
     .params(endpoint::params(
+        DEFAULT_PORT,
         "host of the DV stream (an IP address or name)",
-        "TCP port of the DV stream (or give socket)",
+        "TCP port of the DV stream (30009: flowgrasp sim serve --camera on the standard ports)",
     ))
     .param(ParamSpec::choice(
         "on_close",
@@ -81,8 +82,11 @@ pub fn spec() -> OperatorSpec {
         )
         .unset(),
     )
-    .validate(|p: &EndpointParams, _| endpoint::problems(p))
+    .validate(|p: &EndpointParams, _| endpoint::problems(p, DEFAULT_PORT))
 }
+
+/// The served cell's camera on the standard ports (`flowgrasp sim serve --camera`).
+const DEFAULT_PORT: i64 = 30009;
 
 /// How long the source waits before it looks at the channel again.
 const IDLE: Duration = Duration::from_millis(1);
@@ -222,11 +226,13 @@ impl CameraDv {
             }
             Message::Fault { error, events } => {
                 self.last_packet = Instant::now();
-                self.emit(events, out)?;
                 if self.params.on_error == "skip" && error.resync {
+                    // Skipped whole, as the AEDAT4 file reader skips a bad packet.
                     self.skipped += 1;
                     self.first_skip.get_or_insert_with(|| error.to_string());
                 } else {
+                    // Failing, the events before the fault still go downstream.
+                    self.emit(events, out)?;
                     return Err(self.error(format!(
                         "{error}; delivered before it: {} events",
                         self.events

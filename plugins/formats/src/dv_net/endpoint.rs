@@ -6,45 +6,46 @@ use flowgrasp_engine::spec::{ParamProblem, ParamSpec};
 #[derive(serde::Deserialize)]
 pub struct EndpointParams {
     pub host: String,
-    pub port: Option<i64>,
+    pub port: i64,
     pub socket: Option<String>,
 }
 
-pub fn params(host_doc: &'static str, port_doc: &'static str) -> Vec<ParamSpec> {
+/// `default_port` is what `port` is when not given.
+pub fn params(
+    default_port: i64,
+    host_doc: &'static str,
+    port_doc: &'static str,
+) -> Vec<ParamSpec> {
     vec![
         ParamSpec::string("host", "127.0.0.1", host_doc),
-        ParamSpec::int("port", 0, port_doc).range(0.0, 65535.0).unset(),
+        ParamSpec::int("port", default_port, port_doc).range(0.0, 65535.0),
         ParamSpec::string(
             "socket",
             "",
-            "UNIX socket path instead of host and port",
+            "a UNIX socket path, instead of host and port",
         )
         .unset(),
     ]
 }
 
-/// Exactly one of `port` and `socket`.
-pub fn problems(p: &EndpointParams) -> Vec<ParamProblem> {
-    match (&p.port, &p.socket) {
-        (Some(_), Some(_)) => vec![ParamProblem::new(
+/// A socket and a port other than the default: which one was meant?
+pub fn problems(p: &EndpointParams, default_port: i64) -> Vec<ParamProblem> {
+    if p.socket.is_some() && p.port != default_port {
+        return vec![ParamProblem::new(
             "socket",
             "is given together with port: give one of them",
-        )],
-        (None, None) => vec![ParamProblem::new(
-            "port",
-            "is missing: give port (TCP, with host) or socket (a UNIX socket path)",
-        )],
-        _ => Vec::new(),
+        )];
     }
+    Vec::new()
 }
 
 impl EndpointParams {
     pub fn endpoint(&self) -> Endpoint {
-        match (&self.socket, self.port) {
-            (Some(path), _) => Endpoint::Unix(path.into()),
-            (None, port) => Endpoint::Tcp {
+        match &self.socket {
+            Some(path) => Endpoint::Unix(path.into()),
+            None => Endpoint::Tcp {
                 host: self.host.clone(),
-                port: port.unwrap_or(0) as u16,
+                port: self.port as u16,
             },
         }
     }

@@ -31,7 +31,7 @@ pub fn spec() -> OperatorSpec {
         "serve an event stream as a DV network stream (TCP or UNIX socket, several clients): the DV GUI or dv-processing can watch it",
         |ctx| {
             let params: Params = ctx.params()?;
-            if let Some(p) = endpoint::problems(&params.endpoint).first() {
+            if let Some(p) = endpoint::problems(&params.endpoint, 0).first() {
                 return Err(OpError::new(format!("{}: {}", p.param, p.message)));
             }
             Ok(Box::new(SinkDv::new(params, ctx.results.clone())?) as Box<dyn Operator>)
@@ -39,6 +39,7 @@ pub fn spec() -> OperatorSpec {
     )
     .input(PortSpec::new("events", PortKind::Events, "the events to serve"))
     .params(endpoint::params(
+        0,
         "address to listen on (127.0.0.1: this machine only)",
         "TCP port to listen on (0: any free port, named in the log and the report)",
     ))
@@ -70,7 +71,7 @@ pub fn spec() -> OperatorSpec {
         )
         .range(0.0, 86_400_000.0),
     )
-    .validate(|p: &EndpointParams, _| endpoint::problems(p))
+    .validate(|p: &EndpointParams, _| endpoint::problems(p, 0))
     // One server, the packets in time order.
     .exchange(Exchange::Single)
     .ordered()
