@@ -55,6 +55,15 @@ fn at(port: Option<u16>, socket: Option<&Path>) -> String {
     }
 }
 
+/// The Python scripts' endpoint arguments: `--port P` or `--socket PATH`.
+fn script_endpoint(port: Option<u16>, socket: Option<&Path>) -> [String; 2] {
+    match (port, socket) {
+        (_, Some(path)) => ["--socket".into(), arg(path).to_owned()],
+        (Some(port), None) => ["--port".into(), port.to_string()],
+        (None, None) => unreachable!("an endpoint"),
+    }
+}
+
 /// A graph: `camera.dv` at `endpoint` (with more params) recorded to `out.fgr`.
 fn camera_graph(dir: &Path, endpoint: &str, extra: &str) -> PathBuf {
     write(
@@ -79,11 +88,7 @@ fn run_camera(dir: &Path, graph: &Path) -> std::process::Output {
 fn dv_writer_to_camera_dv(port: Option<u16>, socket: Option<&Path>) {
     let dir = tempfile::tempdir().unwrap();
     let mut args = vec![arg(&recording()).to_owned()];
-    match (port, socket) {
-        (_, Some(path)) => args.extend(["--socket".into(), arg(path).to_owned()]),
-        (Some(port), None) => args.extend(["--port".into(), port.to_string()]),
-        _ => unreachable!(),
-    }
+    args.extend(script_endpoint(port, socket));
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let server = Script::start("dv_serve_recording.py", &args, dir.path());
     let graph = camera_graph(dir.path(), &at(port, socket), ", connect_timeout_ms: 20000");
@@ -136,11 +141,7 @@ fn sink_dv_to_dv_reader(port: Option<u16>, socket: Option<&Path>) {
     );
     let events_out = dir.path().join("received.csv");
     let mut args = vec![arg(&events_out).to_owned(), "--count".into(), "20000".into()];
-    match (port, socket) {
-        (_, Some(path)) => args.extend(["--socket".into(), arg(path).to_owned()]),
-        (Some(port), None) => args.extend(["--port".into(), port.to_string()]),
-        _ => unreachable!(),
-    }
+    args.extend(script_endpoint(port, socket));
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let reader = Script::start("dv_read_stream.py", &args, dir.path());
     let report = dir.path().join("report.json");

@@ -3,7 +3,10 @@
 //! interfaces use the standard ports, so these tests take turns on 127.0.0.1. They fail,
 //! never skip, when the Python environment is missing.
 
+mod common;
 mod ur_server;
+
+use common::python::python;
 
 use serde_json::Value;
 use std::path::PathBuf;
@@ -14,18 +17,6 @@ use ur_server::{Finished, Server};
 
 /// The standard ports are one set: one served controller at a time.
 static STANDARD_PORTS: Mutex<()> = Mutex::new(());
-
-fn python() -> PathBuf {
-    let python = std::env::var_os("FLOWGRASP_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"));
-    assert!(
-        python.exists(),
-        "{} not found: run .ci/python-env to create the virtual environment with ur_rtde (or set FLOWGRASP_PYTHON)",
-        python.display()
-    );
-    python
-}
 
 /// Runs tests/python/SCRIPT with ARGS, at most `limit`, and parses its JSON output.
 fn run_python(script: &str, args: &[&str], limit: Duration) -> Value {
