@@ -55,6 +55,15 @@ fn at(port: Option<u16>, socket: Option<&Path>) -> String {
     }
 }
 
+/// The Python scripts' endpoint arguments: `--port P` or `--socket PATH`.
+fn script_endpoint(port: Option<u16>, socket: Option<&Path>) -> [String; 2] {
+    match (port, socket) {
+        (_, Some(path)) => ["--socket".into(), arg(path).to_owned()],
+        (Some(port), None) => ["--port".into(), port.to_string()],
+        (None, None) => unreachable!("an endpoint"),
+    }
+}
+
 /// A graph: `camera.dv` at `endpoint` (with more params) recorded to `out.fgr`.
 fn camera_graph(dir: &Path, endpoint: &str, extra: &str) -> PathBuf {
     write(
@@ -79,11 +88,7 @@ fn run_camera(dir: &Path, graph: &Path) -> std::process::Output {
 fn dv_writer_to_camera_dv(port: Option<u16>, socket: Option<&Path>) {
     let dir = tempfile::tempdir().unwrap();
     let mut args = vec![arg(&recording()).to_owned()];
-    match (port, socket) {
-        (_, Some(path)) => args.extend(["--socket".into(), arg(path).to_owned()]),
-        (Some(port), None) => args.extend(["--port".into(), port.to_string()]),
-        _ => unreachable!(),
-    }
+    args.extend(script_endpoint(port, socket));
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let server = Script::start("dv_serve_recording.py", &args, dir.path());
     let graph = camera_graph(dir.path(), &at(port, socket), ", connect_timeout_ms: 20000");
@@ -136,11 +141,7 @@ fn sink_dv_to_dv_reader(port: Option<u16>, socket: Option<&Path>) {
     );
     let events_out = dir.path().join("received.csv");
     let mut args = vec![arg(&events_out).to_owned(), "--count".into(), "20000".into()];
-    match (port, socket) {
-        (_, Some(path)) => args.extend(["--socket".into(), arg(path).to_owned()]),
-        (Some(port), None) => args.extend(["--port".into(), port.to_string()]),
-        _ => unreachable!(),
-    }
+    args.extend(script_endpoint(port, socket));
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let reader = Script::start("dv_read_stream.py", &args, dir.path());
     let report = dir.path().join("report.json");
@@ -285,7 +286,8 @@ fn no_server_fails_after_the_connect_timeout() {
 
 #[test]
 fn a_bad_packet_is_skipped_and_counted_with_on_error_skip() {
-    let (a, b, c) = (events(&[100, 110]), events(&[105]), events(&[120, 130]));
+    // The bad packet is skipped whole, its good first event too.
+    let (a, b, c) = (events(&[100, 110]), events(&[115, 105]), events(&[120, 130]));
     let (bytes, offsets) = stream(&[&a, &b, &c]);
     let dir = tempfile::tempdir().unwrap();
     let (port, server) = fake_server(bytes, Duration::ZERO);
@@ -299,7 +301,7 @@ fn a_bad_packet_is_skipped_and_counted_with_on_error_skip() {
     assert_eq!(
         section["first_skip"],
         format!(
-            "packet 1 at byte offset {}: event 0 of the packet at t = 105 µs goes back in time (the packet before ended at 110 µs)",
+            "packet 1 at byte offset {}: event 1 of the packet at t = 105 µs goes back in time (event 0 of the packet is at 115 µs)",
             offsets[1]
         )
     );
@@ -378,12 +380,12 @@ fn dv_processing_reads_the_served_cameras_events_while_the_arm_moves() {
 }
 
 #[test]
-fn check_wants_exactly_one_of_port_and_socket() {
+fn check_refuses_a_port_and_a_socket_together() {
     let dir = tempfile::tempdir().unwrap();
     let graph = write(
         dir.path(),
         "bad.yaml",
-        "version: 1\nname: bad\nnodes:\n  - id: cam\n    op: camera.dv\n    params: { port: 7777, socket: /tmp/x.sock }\n  - id: serve\n    op: sink.dv\n    inputs: { events: cam.events }\n",
+        "version: 1\nname: bad\nnodes:\n  - id: cam\n    op: camera.dv\n    params: { port: 7777, socket: /tmp/x.sock }\n  - id: serve\n    op: sink.dv\n    inputs: { events: cam.events }\n    params: { port: 5000, socket: /tmp/y.sock }\n",
     );
     let out = flowgrasp(&["check", arg(&graph)]);
     assert_eq!(out.status.code(), Some(2));
@@ -391,7 +393,7 @@ fn check_wants_exactly_one_of_port_and_socket() {
     assert_eq!(
         stderr(&out),
         format!(
-            "{g}:6:35: error: node 'cam': parameter 'socket' is given together with port: give one of them\n{g}:7:9: error: node 'serve': parameter 'port' is missing: give port (TCP, with host) or socket (a UNIX socket path)\n"
+            "{g}:6:35: error: node 'cam': parameter 'socket' is given together with port: give one of them\n{g}:10:35: error: node 'serve': parameter 'socket' is given together with port: give one of them\n"
         )
     );
 }

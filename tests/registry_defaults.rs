@@ -38,6 +38,7 @@ fn every_validated_spec_accepts_its_defaults() {
         validated,
         [
             "barrett.bh8",
+            "camera.dv",
             "camera.usb",
             "emvs",
             "replay.bag_camera",
@@ -46,6 +47,7 @@ fn every_validated_spec_accepts_its_defaults() {
             "replay.file",
             "replay.rosbag2",
             "sim.cell",
+            "sink.dv",
             "sink.rerun",
             "task.sequencer",
         ]

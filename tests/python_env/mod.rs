@@ -8,17 +8,10 @@ use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-pub fn python() -> PathBuf {
-    let python = std::env::var_os("FLOWGRASP_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"));
-    assert!(
-        python.exists(),
-        "{} not found: run .ci/python-env to create the virtual environment with the pinned clients (or set FLOWGRASP_PYTHON)",
-        python.display()
-    );
-    python
-}
+// One lookup of the venv for every test: tests/common/python.rs.
+#[path = "../common/python.rs"]
+mod venv;
+pub use venv::python;
 
 /// Runs tests/python/SCRIPT with ARGS, at most `limit`, and parses its JSON output.
 pub fn run_python(script: &str, args: &[&str], limit: Duration) -> Value {
