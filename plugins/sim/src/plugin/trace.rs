@@ -58,6 +58,7 @@ mod tests {
             tcp_pose: Default::default(),
             tcp_speed: [0.0; 6],
             gripper: Default::default(),
+            status: Default::default(),
         };
         s.tcp_pose.translation.vector.x = x;
         s
