@@ -243,3 +243,38 @@ fn check_reports_what_the_python_side_can_tell_before_a_run() {
         )
     );
 }
+
+/// A point cloud reaches Python as an (N, 3) float64 array of its points.
+#[test]
+fn a_point_cloud_arrives_as_an_n_by_3_float64_array() {
+    use flowgrasp::engine::payload::{Payload, PointCloud};
+    use flowgrasp::engine::recording::{Header, RecordingWriter};
+    let dir = tempfile::tempdir().unwrap();
+    let file = std::fs::File::create(dir.path().join("clouds.fgr")).unwrap();
+    let mut writer = RecordingWriter::new(file, "clouds", &Header::new("point_cloud", None, 0))
+        .expect("writer");
+    let points = vec![[0.5, -0.25, 0.125], [1.0, 2.0, 3.0]];
+    writer
+        .write_payload(7_000, &Payload::PointCloud(PointCloud { points }))
+        .expect("write");
+    writer.finish().expect("finish");
+    write(
+        dir.path(),
+        "cloud.py",
+        "def describe(cloud):\n    return {\"shape\": list(cloud.shape), \"dtype\": str(cloud.dtype), \"second\": cloud[1].tolist(), \"sum\": float(cloud.sum())}\n",
+    );
+    let graph = write(
+        dir.path(),
+        "g.yaml",
+        "version: 1\nname: t\nnodes:\n  - id: replay\n    op: replay.native\n    params: { path: clouds.fgr }\n  - id: py\n    op: python\n    inputs: { in: replay.out }\n    params: { module: cloud.py, function: describe }\n  - id: out\n    op: sink.jsonl\n    inputs: { in: py.records }\n    params: { path: out.jsonl }\n",
+    );
+    let out = flowgrasp_py(&["run", arg(&graph)]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = std::fs::read_to_string(dir.path().join("out.jsonl")).unwrap();
+    let record: Value = serde_json::from_str(text.trim()).unwrap();
+    assert_eq!(record["t"], 7_000, "{text}");
+    assert_eq!(
+        record["data"],
+        serde_json::json!({ "shape": [2, 3], "dtype": "float64", "second": [1.0, 2.0, 3.0], "sum": 6.375 })
+    );
+}

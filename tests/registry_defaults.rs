@@ -21,6 +21,8 @@ fn every_validated_spec_accepts_its_defaults() {
                 (ParamDefault::Required, ParamType::Int) => {
                     Value::from(p.min.unwrap_or(0.0) as i64)
                 }
+                // A required list: one x y z point (control.waypoints).
+                (ParamDefault::Required, ParamType::FloatList) => Value::from(vec![0.0; 3]),
                 (ParamDefault::Required, other) => panic!("{}: required {other:?}", spec.name),
                 (default, _) => match default.to_json() {
                     Some(v) => v,
@@ -28,6 +30,10 @@ fn every_validated_spec_accepts_its_defaults() {
                 },
             };
             params.insert(p.name.to_owned(), value);
+        }
+        if spec.name == "python" {
+            // Its validator imports the module: a real one, with .venv's NumPy.
+            python_params(&mut params);
         }
         let problems = validator(&params, Path::new("."));
         assert_eq!(problems, [], "{}", spec.name);
@@ -40,7 +46,9 @@ fn every_validated_spec_accepts_its_defaults() {
             "barrett.bh8",
             "camera.dv",
             "camera.usb",
+            "control.waypoints",
             "emvs",
+            "python",
             "replay.bag_camera",
             "replay.bag_poses",
             "replay.camera",
@@ -50,6 +58,19 @@ fn every_validated_spec_accepts_its_defaults() {
             "sink.dv",
             "sink.rerun",
             "task.sequencer",
+            "ur.rtde",
         ]
     );
 }
+
+/// The python operator's params naming examples/python/passthrough.py; VIRTUAL_ENV names
+/// the repository's .venv (this file's only test, so setting it races nothing).
+fn python_params(params: &mut Map<String, Value>) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    // SAFETY: no other thread of this test binary reads the environment.
+    unsafe { std::env::set_var("VIRTUAL_ENV", root.join(".venv")) };
+    let module = root.join("examples/python/passthrough.py");
+    params.insert("module".into(), Value::from(module.to_string_lossy().into_owned()));
+    params.insert("function".into(), Value::from("passthrough"));
+}
+

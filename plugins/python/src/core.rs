@@ -135,7 +135,7 @@ impl Operator for PythonCore {
                 other => {
                     let json = other.to_json();
                     let text = json.get("data").map(|d| d.to_string()).unwrap_or_default();
-                    node.call_method1("value", (text,))
+                    node.call_method1("value", (text, other.kind().to_string()))
                 }
             };
             emit_returned(py, result, time, out)

@@ -47,6 +47,12 @@ RETURNS = (
 )
 
 
+
+def _as_python(data, kind):
+    if kind == "point_cloud":
+        return np.asarray(data["points"], dtype=np.float64).reshape(-1, 3)
+    return data
+
 class Problem(Exception):
     """A problem with one parameter of the node: (param, rest of the sentence)."""
 
@@ -230,9 +236,10 @@ class Node:
         """A batch of events, as dv-processing's structured array (writable)."""
         return self._guarded(lambda: self.process(np.frombuffer(buffer, EVENT_DTYPE)), buffer)
 
-    def value(self, text):
-        """Any other payload, as plain Python objects."""
-        return self._guarded(lambda: self.process(json.loads(text)), None)
+    def value(self, text, kind):
+        """Any other payload, as plain Python objects; a point cloud as an (N, 3) float64
+        array of its points (metres), as NumPy code for clouds expects."""
+        return self._guarded(lambda: self.process(_as_python(json.loads(text), kind)), None)
 
     def frontier(self, frontier):
         if self.on_frontier_hook is None:
