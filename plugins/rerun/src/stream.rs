@@ -10,7 +10,7 @@ use flowgrasp_engine::operator::{Operator, Output};
 use flowgrasp_engine::output::AtomicOutput;
 use flowgrasp_engine::plugin::BuildContext;
 use flowgrasp_engine::{OpError, Payload};
-use re_sdk::{AsComponents, RecordingStream, RecordingStreamBuilder, TimeCell};
+use re_sdk::{ApplicationId, AsComponents, RecordingStream, RecordingStreamBuilder, TimeCell};
 use re_sdk_types::archetypes::{Image, Points2D, Transform3D};
 use std::time::Duration;
 
@@ -54,16 +54,16 @@ pub struct RerunSink {
     events: Frames,
     corners: Frames,
     pub(crate) scene: crate::scene::SceneState,
-    pub(crate) frame_us: u64,
 }
 
 impl RerunSink {
     pub fn open(ctx: &mut BuildContext, p: Params) -> Result<Self, OpError> {
         let node = format!("sink.rerun '{}'", ctx.node);
-        let builder = RecordingStreamBuilder::new(p.app.as_str());
         let sdk_error = |what: &str, err: &dyn std::fmt::Display| {
             OpError::new(format!("{node}: {what}: {err}"))
         };
+        let app = ApplicationId::try_from(p.app.clone()).map_err(|err| sdk_error("app", &err))?;
+        let builder = RecordingStreamBuilder::new(app);
         let (rec, file, target) = match &p.path {
             Some(path) => {
                 let file = ctx.outputs.create(std::path::Path::new(path))?;
@@ -96,7 +96,6 @@ impl RerunSink {
             events: Frames::new(p.frame_us),
             corners: Frames::new(p.frame_us),
             scene: Default::default(),
-            frame_us: p.frame_us,
         })
     }
 
