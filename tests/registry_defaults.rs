@@ -21,6 +21,8 @@ fn every_validated_spec_accepts_its_defaults() {
                 (ParamDefault::Required, ParamType::Int) => {
                     Value::from(p.min.unwrap_or(0.0) as i64)
                 }
+                // A required list: one x y z point (control.waypoints).
+                (ParamDefault::Required, ParamType::FloatList) => Value::from(vec![0.0; 3]),
                 (ParamDefault::Required, other) => panic!("{}: required {other:?}", spec.name),
                 (default, _) => match default.to_json() {
                     Some(v) => v,
@@ -37,6 +39,7 @@ fn every_validated_spec_accepts_its_defaults() {
     assert_eq!(
         validated,
         [
+            "control.waypoints",
             "emvs",
             "replay.bag_camera",
             "replay.bag_poses",
@@ -45,6 +48,7 @@ fn every_validated_spec_accepts_its_defaults() {
             "replay.rosbag2",
             "sim.cell",
             "task.sequencer",
+            "ur.rtde",
         ]
     );
 }
