@@ -29,6 +29,10 @@ fn every_validated_spec_accepts_its_defaults() {
             };
             params.insert(p.name.to_owned(), value);
         }
+        if spec.name == "python" {
+            // Its validator imports the module: a real one, with .venv's NumPy.
+            python_params(&mut params);
+        }
         let problems = validator(&params, Path::new("."));
         assert_eq!(problems, [], "{}", spec.name);
         validated.push(spec.name);
@@ -38,6 +42,7 @@ fn every_validated_spec_accepts_its_defaults() {
         validated,
         [
             "emvs",
+            "python",
             "replay.bag_camera",
             "replay.bag_poses",
             "replay.camera",
@@ -48,3 +53,15 @@ fn every_validated_spec_accepts_its_defaults() {
         ]
     );
 }
+
+/// The python operator's params naming examples/python/passthrough.py; VIRTUAL_ENV names
+/// the repository's .venv (this file's only test, so setting it races nothing).
+fn python_params(params: &mut Map<String, Value>) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    // SAFETY: no other thread of this test binary reads the environment.
+    unsafe { std::env::set_var("VIRTUAL_ENV", root.join(".venv")) };
+    let module = root.join("examples/python/passthrough.py");
+    params.insert("module".into(), Value::from(module.to_string_lossy().into_owned()));
+    params.insert("function".into(), Value::from("passthrough"));
+}
+
