@@ -7,8 +7,8 @@ pub use flowgrasp_formats as formats;
 pub use flowgrasp_operators as operators;
 pub use flowgrasp_rerun as rerun;
 pub use flowgrasp_sim as sim;
-pub use flowgrasp_usbcam as usbcam;
 pub use flowgrasp_ur as ur;
+pub use flowgrasp_usbcam as usbcam;
 
 pub mod cli;
 

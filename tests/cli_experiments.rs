@@ -157,7 +157,10 @@ fn a_terminal_shows_progress_bars_and_the_result_lines() {
         .expect("run script (util-linux)");
     let screen = stdout(&out);
     assert!(out.status.success(), "{screen}");
-    assert!(screen.contains("runs, ") && screen.contains("ETA"), "{screen}");
+    assert!(
+        screen.contains("runs, ") && screen.contains("ETA"),
+        "{screen}"
+    );
     assert!(screen.contains("/2 runs"), "{screen}");
     assert!(screen.contains("[1/2] gt seed "), "{screen}");
     assert!(screen.contains("[2/2] gt seed "), "{screen}");

@@ -40,7 +40,10 @@ fn read_csv(path: &Path) -> Vec<Event> {
         .expect("events file")
         .lines()
         .map(|line| {
-            let f: Vec<u64> = line.split(',').map(|v| v.parse().expect("number")).collect();
+            let f: Vec<u64> = line
+                .split(',')
+                .map(|v| v.parse().expect("number"))
+                .collect();
             Event::new(f[0], f[1] as u16, f[2] as u16, f[3] == 1)
         })
         .collect()
@@ -95,16 +98,25 @@ fn dv_writer_to_camera_dv(port: Option<u16>, socket: Option<&Path>) {
     let out = run_camera(dir.path(), &graph);
     assert!(out.status.success(), "{}", stderr(&out));
     let served = server.finish(Duration::from_secs(30));
-    assert_eq!((served["events"].as_u64(), served["batches"].as_u64()), (Some(20_000), Some(20)));
+    assert_eq!(
+        (served["events"].as_u64(), served["batches"].as_u64()),
+        (Some(20_000), Some(20))
+    );
     let expected = decode(&recording());
     assert_eq!(expected.len(), 20_000);
     let received = decode(&dir.path().join("out.fgr"));
-    assert!(received == expected, "camera.dv's events differ from the file's decode");
+    assert!(
+        received == expected,
+        "camera.dv's events differ from the file's decode"
+    );
     let section = &report(dir.path())["camera.dv"];
     assert_eq!(section["packets"], 20, "{section}");
     assert_eq!(section["events"], 20_000);
     assert_eq!(section["connections"], 1);
-    assert_eq!((section["width"].as_u64(), section["height"].as_u64()), (Some(346), Some(260)));
+    assert_eq!(
+        (section["width"].as_u64(), section["height"].as_u64()),
+        (Some(346), Some(260))
+    );
     // The geometry of the description, once, at the first event.
     let camera: Vec<Value> = std::fs::read_to_string(dir.path().join("camera.jsonl"))
         .unwrap()
@@ -140,7 +152,11 @@ fn sink_dv_to_dv_reader(port: Option<u16>, socket: Option<&Path>) {
         ),
     );
     let events_out = dir.path().join("received.csv");
-    let mut args = vec![arg(&events_out).to_owned(), "--count".into(), "20000".into()];
+    let mut args = vec![
+        arg(&events_out).to_owned(),
+        "--count".into(),
+        "20000".into(),
+    ];
     args.extend(script_endpoint(port, socket));
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let reader = Script::start("dv_read_stream.py", &args, dir.path());
@@ -149,10 +165,16 @@ fn sink_dv_to_dv_reader(port: Option<u16>, socket: Option<&Path>) {
     assert!(out.status.success(), "{}", stderr(&out));
     let read = reader.finish(Duration::from_secs(30));
     assert_eq!(read["count"], 20_000, "{read}");
-    assert_eq!((read["width"].as_u64(), read["height"].as_u64()), (Some(346), Some(260)));
+    assert_eq!(
+        (read["width"].as_u64(), read["height"].as_u64()),
+        (Some(346), Some(260))
+    );
     assert_eq!(read["camera_name"], "flowgrasp");
     let expected = decode(&recording());
-    assert!(read_csv(&events_out) == expected, "dv-processing's events differ from flowgrasp's decode");
+    assert!(
+        read_csv(&events_out) == expected,
+        "dv-processing's events differ from flowgrasp's decode"
+    );
     let section = &self::report(dir.path())["sink.dv"];
     assert_eq!(section["clients_accepted"], 1, "{section}");
     assert_eq!(section["events"], 20_000);
@@ -214,7 +236,10 @@ fn camera_fails(
         "wanted the line\n{expected}\nin\n{}",
         stderr(&out)
     );
-    assert!(!dir.path().join("out.fgr").exists(), "a failed run leaves no output");
+    assert!(
+        !dir.path().join("out.fgr").exists(),
+        "a failed run leaves no output"
+    );
     // Nothing read before the fault is lost: it is in what the failed run kept aside.
     assert_eq!(decode(&dir.path().join("out.fgr.partial")), before);
     server.join().unwrap();
@@ -228,12 +253,18 @@ fn events(ts: &[u64]) -> Vec<Event> {
 fn a_packet_that_goes_back_in_time_fails_naming_it_after_the_events_before() {
     let (a, b) = (events(&[100, 110, 120]), events(&[130, 90]));
     let (bytes, offsets) = stream(&[&a, &b]);
-    camera_fails(bytes, Duration::from_millis(200), "", &[&a[..], &b[..1]].concat(), |port| {
-        format!(
-            "error: node 'cam': DV stream 127.0.0.1:{port}: packet 1 at byte offset {}: event 1 of the packet at t = 90 µs goes back in time (event 0 of the packet is at 130 µs); delivered before it: 4 events",
-            offsets[1]
-        )
-    });
+    camera_fails(
+        bytes,
+        Duration::from_millis(200),
+        "",
+        &[&a[..], &b[..1]].concat(),
+        |port| {
+            format!(
+                "error: node 'cam': DV stream 127.0.0.1:{port}: packet 1 at byte offset {}: event 1 of the packet at t = 90 µs goes back in time (event 0 of the packet is at 130 µs); delivered before it: 4 events",
+                offsets[1]
+            )
+        },
+    );
 }
 
 #[test]
@@ -253,11 +284,17 @@ fn garbage_in_the_stream_fails_naming_the_packet_after_the_events_before() {
 fn a_stalled_stream_trips_the_watchdog() {
     let a = events(&[100, 110]);
     let (bytes, _) = stream(&[&a]);
-    camera_fails(bytes, Duration::from_millis(1500), ", stall_ms: 300", &a, |port| {
-        format!(
-            "error: node 'cam': DV stream 127.0.0.1:{port}: no packet for 300 ms: the stream stalled (stall_ms watchdog); delivered before it: 2 events"
-        )
-    });
+    camera_fails(
+        bytes,
+        Duration::from_millis(1500),
+        ", stall_ms: 300",
+        &a,
+        |port| {
+            format!(
+                "error: node 'cam': DV stream 127.0.0.1:{port}: no packet for 300 ms: the stream stalled (stall_ms watchdog); delivered before it: 2 events"
+            )
+        },
+    );
 }
 
 #[test]
@@ -275,19 +312,31 @@ fn a_closed_stream_fails_with_on_close_fail() {
 fn no_server_fails_after_the_connect_timeout() {
     let dir = tempfile::tempdir().unwrap();
     let port = common::free_ports(1)[0];
-    let graph = camera_graph(dir.path(), &format!("port: {port}"), ", connect_timeout_ms: 200");
+    let graph = camera_graph(
+        dir.path(),
+        &format!("port: {port}"),
+        ", connect_timeout_ms: 200",
+    );
     let out = run_camera(dir.path(), &graph);
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     let expected = format!(
         "error: node 'cam': cannot connect to 127.0.0.1:{port}: Connection refused (os error 111) (tried for 200 ms, connect_timeout_ms)"
     );
-    assert!(stderr(&out).lines().any(|l| l == expected), "{}", stderr(&out));
+    assert!(
+        stderr(&out).lines().any(|l| l == expected),
+        "{}",
+        stderr(&out)
+    );
 }
 
 #[test]
 fn a_bad_packet_is_skipped_and_counted_with_on_error_skip() {
     // The bad packet is skipped whole, its good first event too.
-    let (a, b, c) = (events(&[100, 110]), events(&[115, 105]), events(&[120, 130]));
+    let (a, b, c) = (
+        events(&[100, 110]),
+        events(&[115, 105]),
+        events(&[120, 130]),
+    );
     let (bytes, offsets) = stream(&[&a, &b, &c]);
     let dir = tempfile::tempdir().unwrap();
     let (port, server) = fake_server(bytes, Duration::ZERO);
@@ -337,7 +386,11 @@ fn camera_dv_reconnects_with_on_close_reconnect_until_a_server_describes_no_stre
     let expected = format!(
         "error: node 'cam': 127.0.0.1:{port}: connected, but no stream description came within 300 ms (connect_timeout_ms)"
     );
-    assert!(stderr(&out).lines().any(|l| l == expected), "{}", stderr(&out));
+    assert!(
+        stderr(&out).lines().any(|l| l == expected),
+        "{}",
+        stderr(&out)
+    );
     assert_eq!(decode(&dir.path().join("out.fgr.partial")), [a, b].concat());
 }
 
@@ -373,7 +426,10 @@ fn dv_processing_reads_the_served_cameras_events_while_the_arm_moves() {
     // The moving camera sees the boxes' edges: far more than the sensor noise of a still one.
     assert!(sent > 20_000, "only {sent} events while the arm moved");
     assert_eq!(read["monotonic"], true);
-    assert_eq!((read["width"].as_u64(), read["height"].as_u64()), (Some(346), Some(260)));
+    assert_eq!(
+        (read["width"].as_u64(), read["height"].as_u64()),
+        (Some(346), Some(260))
+    );
     let events = read_csv(&events_out);
     assert!(events.iter().all(|e| e.x < 346 && e.y < 260));
     assert_eq!(events.len() as u64, sent);

@@ -251,8 +251,8 @@ fn a_point_cloud_arrives_as_an_n_by_3_float64_array() {
     use flowgrasp::engine::recording::{Header, RecordingWriter};
     let dir = tempfile::tempdir().unwrap();
     let file = std::fs::File::create(dir.path().join("clouds.fgr")).unwrap();
-    let mut writer = RecordingWriter::new(file, "clouds", &Header::new("point_cloud", None, 0))
-        .expect("writer");
+    let mut writer =
+        RecordingWriter::new(file, "clouds", &Header::new("point_cloud", None, 0)).expect("writer");
     let points = vec![[0.5, -0.25, 0.125], [1.0, 2.0, 3.0]];
     writer
         .write_payload(7_000, &Payload::PointCloud(PointCloud { points }))

@@ -70,7 +70,9 @@ fn python_params(params: &mut Map<String, Value>) {
     // SAFETY: no other thread of this test binary reads the environment.
     unsafe { std::env::set_var("VIRTUAL_ENV", root.join(".venv")) };
     let module = root.join("examples/python/passthrough.py");
-    params.insert("module".into(), Value::from(module.to_string_lossy().into_owned()));
+    params.insert(
+        "module".into(),
+        Value::from(module.to_string_lossy().into_owned()),
+    );
     params.insert("function".into(), Value::from("passthrough"));
 }
-

@@ -189,7 +189,9 @@ impl Operator for SaeOperator {
                     OpError::new(format!("sae: cannot create {}: {e}", dir.display()))
                 })?;
                 let path = dir.join(format!("sae_{:012}.png", self.now));
-                picture.write_png(&path).map_err(|e| OpError::new(format!("sae: {e}")))?;
+                picture
+                    .write_png(&path)
+                    .map_err(|e| OpError::new(format!("sae: {e}")))?;
                 record["png"] = serde_json::Value::from(path.display().to_string());
             }
             out.emit(0, time, Payload::Records(vec![Record::new(record)]));

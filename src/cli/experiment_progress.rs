@@ -116,7 +116,8 @@ impl Drop for JobBar {
 fn last_line(path: &Path) -> Option<String> {
     let mut file = std::fs::File::open(path).ok()?;
     let len = file.metadata().ok()?.len();
-    file.seek(SeekFrom::Start(len.saturating_sub(TAIL_BYTES))).ok()?;
+    file.seek(SeekFrom::Start(len.saturating_sub(TAIL_BYTES)))
+        .ok()?;
     let mut tail = Vec::new();
     file.read_to_end(&mut tail).ok()?;
     String::from_utf8_lossy(&tail)
@@ -140,7 +141,10 @@ mod tests {
         assert_eq!(last_line(&log), None);
         let long = "x".repeat(5000);
         std::fs::write(&log, format!("{long}\n[    1.000 s] phase slosh\n\n")).expect("write");
-        assert_eq!(last_line(&log).as_deref(), Some("[    1.000 s] phase slosh"));
+        assert_eq!(
+            last_line(&log).as_deref(),
+            Some("[    1.000 s] phase slosh")
+        );
     }
 
     #[test]

@@ -72,7 +72,11 @@ impl Image {
     ) -> Rect {
         let swatches = entries.iter().any(|(s, _)| s.is_some());
         let indent = if swatches { GLYPH + PAD } else { 0 };
-        let longest = entries.iter().map(|(_, t)| t.chars().count() as i64).max().unwrap_or(0);
+        let longest = entries
+            .iter()
+            .map(|(_, t)| t.chars().count() as i64)
+            .max()
+            .unwrap_or(0);
         let w = PAD + indent + longest * GLYPH + PAD;
         let h = PAD + entries.len() as i64 * (GLYPH + PAD);
         let (width, height) = (self.width as i64, self.height as i64);
@@ -87,7 +91,12 @@ impl Image {
         for (i, (swatch, text)) in entries.iter().enumerate() {
             let top = y + PAD + i as i64 * (GLYPH + PAD);
             if let Some(swatch) = swatch {
-                let square = Rect { x: x + PAD, y: top, w: GLYPH, h: GLYPH };
+                let square = Rect {
+                    x: x + PAD,
+                    y: top,
+                    w: GLYPH,
+                    h: GLYPH,
+                };
                 self.fill(square, &self.colour(*swatch));
             }
             self.draw_text(text, x + PAD + indent, top, &self.colour(ink));
@@ -119,7 +128,12 @@ mod tests {
         let w = img.draw_text("1", 0, 0, &[255]);
         assert_eq!(w, 8);
         // font8x8's '1': rows 0C 0E 0C 0C 0C 0C 3F 00.
-        let row = |y: usize| -> Vec<u8> { img.data[y * 16..y * 16 + 8].iter().map(|v| (*v > 0) as u8).collect() };
+        let row = |y: usize| -> Vec<u8> {
+            img.data[y * 16..y * 16 + 8]
+                .iter()
+                .map(|v| (*v > 0) as u8)
+                .collect()
+        };
         assert_eq!(row(1), [0, 1, 1, 1, 0, 0, 0, 0]);
         assert_eq!(row(6), [1, 1, 1, 1, 1, 1, 0, 0]);
         assert_eq!(row(7), [0; 8]);
@@ -135,7 +149,15 @@ mod tests {
             [230, 230, 230],
         );
         // 2 + 10 + 3 * 8 + 2 wide, 2 + 2 * 10 high, at the right edge.
-        assert_eq!(rect, Rect { x: 62, y: 0, w: 38, h: 22 });
+        assert_eq!(
+            rect,
+            Rect {
+                x: 62,
+                y: 0,
+                w: 38,
+                h: 22
+            }
+        );
         let at = |x: usize, y: usize| img.data[(y * 100 + x) * 3..(y * 100 + x) * 3 + 3].to_vec();
         assert_eq!(at(64, 2), [0, 0, 255], "the ON swatch");
         assert_eq!(at(71, 19), [255, 0, 0], "the OFF swatch");
@@ -147,7 +169,20 @@ mod tests {
             .count();
         assert!(ink > 20, "{ink} text pixels");
         let mut grey = Image::new(40, 20, 1, 0);
-        let r = grey.caption(Corner::BottomLeft, &[(None, "t")], [255, 255, 255], [0, 0, 0]);
-        assert_eq!(r, Rect { x: 0, y: 8, w: 12, h: 12 });
+        let r = grey.caption(
+            Corner::BottomLeft,
+            &[(None, "t")],
+            [255, 255, 255],
+            [0, 0, 0],
+        );
+        assert_eq!(
+            r,
+            Rect {
+                x: 0,
+                y: 8,
+                w: 12,
+                h: 12
+            }
+        );
     }
 }

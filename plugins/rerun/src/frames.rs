@@ -81,7 +81,10 @@ mod tests {
         let e = |t, x| Event::new(t, x, 0, true);
         frames.push(&[e(10, 0), e(999, 1), e(1000, 2)], &mut done);
         assert_eq!(done.len(), 1);
-        assert_eq!((done[0].start, done[0].end, done[0].events.len()), (0, 1000, 2));
+        assert_eq!(
+            (done[0].start, done[0].end, done[0].events.len()),
+            (0, 1000, 2)
+        );
         frames.push(&[e(3500, 3)], &mut done);
         assert_eq!(done.len(), 2);
         assert_eq!((done[1].start, done[1].events[0].x), (1000, 2));

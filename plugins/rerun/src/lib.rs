@@ -10,13 +10,13 @@ pub mod entities;
 pub mod frames;
 #[cfg(feature = "sdk")]
 mod log;
-mod spec;
 #[cfg(feature = "sdk")]
 mod records;
 #[cfg(feature = "sdk")]
 mod robot;
 #[cfg(feature = "sdk")]
 mod scene;
+mod spec;
 #[cfg(feature = "sdk")]
 mod stream;
 

@@ -36,9 +36,7 @@ pub fn boxes(objects: &[ObjectEstimate]) -> Boxes3D {
         let t = o.pose.translation.vector;
         [t.x as f32, t.y as f32, t.z as f32]
     });
-    let half = objects
-        .iter()
-        .map(|o| o.size.map(|s| (s / 2.0) as f32));
+    let half = objects.iter().map(|o| o.size.map(|s| (s / 2.0) as f32));
     let rotations = objects.iter().map(|o| {
         let q = o.pose.rotation.coords;
         Quaternion::from_xyzw([q.x as f32, q.y as f32, q.z as f32, q.w as f32])

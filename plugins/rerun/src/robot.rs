@@ -68,7 +68,10 @@ pub fn commands(out: &Recorder, commands: &[Command]) -> Result<(), OpError> {
             }
             Command::Gripper { t, command } => {
                 out.at(*t);
-                out.log(e::COMMAND_LOG, &TextLog::new(format!("gripper {command:?}")))?;
+                out.log(
+                    e::COMMAND_LOG,
+                    &TextLog::new(format!("gripper {command:?}")),
+                )?;
             }
         }
     }

@@ -67,11 +67,8 @@ impl SceneState {
             .collect();
         out.log(
             e::CLUSTER_BOXES,
-            &Boxes2D::from_mins_and_sizes(
-                extents.iter().map(|x| x.1),
-                extents.iter().map(|x| x.2),
-            )
-            .with_class_ids(extents.iter().map(|x| x.0)),
+            &Boxes2D::from_mins_and_sizes(extents.iter().map(|x| x.1), extents.iter().map(|x| x.2))
+                .with_class_ids(extents.iter().map(|x| x.0)),
         )?;
         let axes: Vec<(u16, [[f32; 2]; 2])> = clusters
             .iter()

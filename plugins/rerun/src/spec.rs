@@ -55,21 +55,81 @@ impl Inputs {
 
     fn port(self) -> PortSpec {
         let (name, kind, doc) = match self {
-            Inputs::Events => ("events", PortKind::Events, "events: one accumulated frame (ON blue, OFF red) or point set per frame_us"),
-            Inputs::Corners => ("corners", PortKind::Events, "corner events (e-Harris): 2-D points per frame_us"),
-            Inputs::CornerCentre => ("corner_centre", PortKind::Clusters, "the heat-map centre of the target's corners (corners.eharris centroid, SAVE)"),
-            Inputs::Clusters => ("clusters", PortKind::Clusters, "MEMS clusters: centres and boxes, class id = the stable cluster id; the one nearest the servo's target highlighted"),
-            Inputs::Camera => ("camera", PortKind::Camera, "camera geometry: the pinhole (frustum) and the tool -> camera transform"),
-            Inputs::Poses => ("poses", PortKind::Poses, "camera-to-world poses (a replay's camera trajectory)"),
-            Inputs::RobotState => ("robot_state", PortKind::RobotState, "arm state: base -> tool transform, joints, TCP twist, gripper"),
-            Inputs::Commands => ("commands", PortKind::Commands, "commanded TCP twist and joint speeds as scalars, gripper commands as text"),
-            Inputs::Progress => ("progress", PortKind::Records, "the sequencer's records: phases and events as text, the servo's target track and principal axis"),
-            Inputs::DepthMap => ("depth_map", PortKind::DepthMap, "EMVS depth map on its reference view"),
-            Inputs::Cloud => ("cloud", PortKind::PointCloud, "a point cloud in the world frame"),
-            Inputs::Objects => ("objects", PortKind::Objects, "estimated objects (registered models) as 3-D boxes"),
-            Inputs::Truth => ("truth", PortKind::Objects, "true object poses (simulated cell) as 3-D boxes"),
-            Inputs::Grasps => ("grasps", PortKind::Grasp, "grasp plans: the TCP pose to close at and the hand's opening"),
-            Inputs::Metrics => ("metrics", PortKind::Records, "the cell's metrics: grasp errors per attempt as scalars, every record as text"),
+            Inputs::Events => (
+                "events",
+                PortKind::Events,
+                "events: one accumulated frame (ON blue, OFF red) or point set per frame_us",
+            ),
+            Inputs::Corners => (
+                "corners",
+                PortKind::Events,
+                "corner events (e-Harris): 2-D points per frame_us",
+            ),
+            Inputs::CornerCentre => (
+                "corner_centre",
+                PortKind::Clusters,
+                "the heat-map centre of the target's corners (corners.eharris centroid, SAVE)",
+            ),
+            Inputs::Clusters => (
+                "clusters",
+                PortKind::Clusters,
+                "MEMS clusters: centres and boxes, class id = the stable cluster id; the one nearest the servo's target highlighted",
+            ),
+            Inputs::Camera => (
+                "camera",
+                PortKind::Camera,
+                "camera geometry: the pinhole (frustum) and the tool -> camera transform",
+            ),
+            Inputs::Poses => (
+                "poses",
+                PortKind::Poses,
+                "camera-to-world poses (a replay's camera trajectory)",
+            ),
+            Inputs::RobotState => (
+                "robot_state",
+                PortKind::RobotState,
+                "arm state: base -> tool transform, joints, TCP twist, gripper",
+            ),
+            Inputs::Commands => (
+                "commands",
+                PortKind::Commands,
+                "commanded TCP twist and joint speeds as scalars, gripper commands as text",
+            ),
+            Inputs::Progress => (
+                "progress",
+                PortKind::Records,
+                "the sequencer's records: phases and events as text, the servo's target track and principal axis",
+            ),
+            Inputs::DepthMap => (
+                "depth_map",
+                PortKind::DepthMap,
+                "EMVS depth map on its reference view",
+            ),
+            Inputs::Cloud => (
+                "cloud",
+                PortKind::PointCloud,
+                "a point cloud in the world frame",
+            ),
+            Inputs::Objects => (
+                "objects",
+                PortKind::Objects,
+                "estimated objects (registered models) as 3-D boxes",
+            ),
+            Inputs::Truth => (
+                "truth",
+                PortKind::Objects,
+                "true object poses (simulated cell) as 3-D boxes",
+            ),
+            Inputs::Grasps => (
+                "grasps",
+                PortKind::Grasp,
+                "grasp plans: the TCP pose to close at and the hand's opening",
+            ),
+            Inputs::Metrics => (
+                "metrics",
+                PortKind::Records,
+                "the cell's metrics: grasp errors per attempt as scalars, every record as text",
+            ),
         };
         PortSpec::new(name, kind, doc).optional()
     }
@@ -126,9 +186,7 @@ impl Operator for Idle {
     }
 }
 
-fn build(
-    ctx: &mut flowgrasp_engine::plugin::BuildContext,
-) -> Result<Box<dyn Operator>, OpError> {
+fn build(ctx: &mut flowgrasp_engine::plugin::BuildContext) -> Result<Box<dyn Operator>, OpError> {
     let params: Params = ctx.params()?;
     if !params.active() {
         return Ok(Box::new(Idle));
@@ -226,8 +284,21 @@ mod tests {
         assert_eq!(
             names,
             [
-                "events", "corners", "corner_centre", "clusters", "camera", "poses", "robot_state", "commands",
-                "progress", "depth_map", "cloud", "objects", "truth", "grasps", "metrics"
+                "events",
+                "corners",
+                "corner_centre",
+                "clusters",
+                "camera",
+                "poses",
+                "robot_state",
+                "commands",
+                "progress",
+                "depth_map",
+                "cloud",
+                "objects",
+                "truth",
+                "grasps",
+                "metrics"
             ]
         );
         assert!(spec.inputs.iter().all(|p| p.optional));

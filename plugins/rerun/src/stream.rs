@@ -73,7 +73,11 @@ impl RerunSink {
                 (rec, Some(file), path.clone())
             }
             None => {
-                let url = if p.url.is_empty() { DEFAULT_URL } else { &p.url };
+                let url = if p.url.is_empty() {
+                    DEFAULT_URL
+                } else {
+                    &p.url
+                };
                 let rec = builder
                     .connect_grpc_opts(url)
                     .map_err(|err| sdk_error(url, &err))?;
@@ -116,7 +120,9 @@ impl RerunSink {
                 let [r, g, b] = if ev.polarity { frames::ON } else { frames::OFF };
                 re_sdk_types::components::Color::from_rgb(r, g, b)
             });
-            let points = Points2D::new(positions).with_colors(colours).with_radii([0.5]);
+            let points = Points2D::new(positions)
+                .with_colors(colours)
+                .with_radii([0.5]);
             return self.out.log(e::EVENTS, &points);
         }
         let (w, h) = self.resolution();
@@ -217,7 +223,9 @@ impl Operator for RerunSink {
             (Inputs::Truth, Payload::Objects(objects)) => {
                 self.scene.truth(&self.out, time, objects)
             }
-            (Inputs::Grasps, Payload::Grasp(plans)) => crate::scene::grasps(&self.out, time, &plans),
+            (Inputs::Grasps, Payload::Grasp(plans)) => {
+                crate::scene::grasps(&self.out, time, &plans)
+            }
             (Inputs::Metrics, Payload::Records(records)) => {
                 crate::records::metrics(&self.out, time, &records)
             }

@@ -2,13 +2,13 @@
 //! arguments and calls these).
 
 use crate::image_out::Image;
-use flowgrasp_engine::picture::{Corner, Rect, time_text};
 use crate::plugin::CellParams;
 use crate::render::{Frame, Renderer};
 use crate::scene::ObjectState;
 use crate::trajectory::Trajectory;
 use crate::world::World;
 use flowgrasp_engine::output::Outputs;
+use flowgrasp_engine::picture::{Corner, Rect, time_text};
 use flowgrasp_engine::recording::{FlushPolicy, Header, RecordingWriter};
 use flowgrasp_engine::{Payload, Resolution};
 use nalgebra::Point2;
@@ -134,7 +134,10 @@ pub fn render(args: &RenderArgs) -> Result<RenderReport, String> {
     let top_path = args.out.join("top.png");
     let mut top = top_view(&world);
     top.caption(Corner::TopLeft, &[(None, &time_text(end_us))], INK, PAPER);
-    let legend = [(Some(OBJECT_TINT), "object (id)"), (Some(TABLE_TINT), "table")];
+    let legend = [
+        (Some(OBJECT_TINT), "object (id)"),
+        (Some(TABLE_TINT), "table"),
+    ];
     top.caption(Corner::TopRight, &legend, INK, PAPER);
     top.write_png(&top_path)?;
     Ok(RenderReport {

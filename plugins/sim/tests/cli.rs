@@ -78,7 +78,12 @@ fn render_writes_intensity_event_and_top_view_pngs() {
             .filter(|&(x, y)| at(x, y) == [0, 0, 0])
             .count()
     };
-    assert!(ink(legend) > 30 && ink(time) > 60, "text pixels {} {}", ink(legend), ink(time));
+    assert!(
+        ink(legend) > 30 && ink(time) > 60,
+        "text pixels {} {}",
+        ink(legend),
+        ink(time)
+    );
     assert!(report.event_count >= on + off);
 
     let top = read_png(&report.top).expect("top.png");

@@ -171,7 +171,9 @@ impl<R: Read> StreamReader<R> {
         self.packet += 1;
         if size < 0 || size as usize > MAX_PACKET {
             return Err(fail(
-                format!("impossible packet size {size} (stream {stream_id}): not a DV stream, or out of step"),
+                format!(
+                    "impossible packet size {size} (stream {stream_id}): not a DV stream, or out of step"
+                ),
                 false,
             ));
         }
@@ -197,7 +199,10 @@ impl<R: Read> StreamReader<R> {
                 }));
             }
             return Err(fail(
-                format!("unknown stream id {stream_id} (the description has {})", self.stream.id),
+                format!(
+                    "unknown stream id {stream_id} (the description has {})",
+                    self.stream.id
+                ),
                 true,
             ));
         }
@@ -332,7 +337,9 @@ mod tests {
         let err = reader.next(&mut out).unwrap_err();
         assert_eq!(
             err.to_string(),
-            format!("packet 1 at byte offset {end}: impossible packet size 2147483647 (stream -272716322): not a DV stream, or out of step")
+            format!(
+                "packet 1 at byte offset {end}: impossible packet size 2147483647 (stream -272716322): not a DV stream, or out of step"
+            )
         );
         assert!(!err.resync);
         assert_eq!(out, a.to_vec());

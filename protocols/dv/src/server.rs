@@ -197,11 +197,7 @@ impl Server {
                 }
                 let l = UnixListener::bind(path)
                     .map_err(|e| format!("cannot listen on {endpoint}: {e}"))?;
-                (
-                    Listener::Unix(l),
-                    endpoint.to_string(),
-                    Some(path.clone()),
-                )
+                (Listener::Unix(l), endpoint.to_string(), Some(path.clone()))
             }
             #[cfg(not(unix))]
             Endpoint::Unix(_) => return Err("UNIX sockets need a UNIX system".into()),
@@ -350,9 +346,7 @@ fn accept_loop(listener: &Listener, shared: &Arc<Shared>, description: &Arc<Vec<
                     let shared = shared.clone();
                     std::thread::Builder::new()
                         .name("dv-client".into())
-                        .spawn(move || {
-                            write_loop(socket, &description, &packets, &alive, &shared)
-                        })
+                        .spawn(move || write_loop(socket, &description, &packets, &alive, &shared))
                 };
                 if let Ok(writer) = writer {
                     shared.accepted.fetch_add(1, Ordering::Relaxed);
@@ -419,8 +413,8 @@ fn wait_for_close(socket: &mut Socket, linger: Duration) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::net::{StreamReader, event_description, event_packet};
     use crate::Compression;
+    use crate::net::{StreamReader, event_description, event_packet};
     use flowgrasp_engine::{Event, Resolution};
 
     #[test]
@@ -434,7 +428,13 @@ mod tests {
             event_description(Compression::Lz4, Resolution::DAVIS346),
         )
         .unwrap();
-        let port: u16 = server.address().rsplit(':').next().unwrap().parse().unwrap();
+        let port: u16 = server
+            .address()
+            .rsplit(':')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
         let at = Endpoint::Tcp {
             host: "127.0.0.1".into(),
             port,

@@ -11,20 +11,11 @@ pub struct EndpointParams {
 }
 
 /// `default_port` is what `port` is when not given.
-pub fn params(
-    default_port: i64,
-    host_doc: &'static str,
-    port_doc: &'static str,
-) -> Vec<ParamSpec> {
+pub fn params(default_port: i64, host_doc: &'static str, port_doc: &'static str) -> Vec<ParamSpec> {
     vec![
         ParamSpec::string("host", "127.0.0.1", host_doc),
         ParamSpec::int("port", default_port, port_doc).range(0.0, 65535.0),
-        ParamSpec::string(
-            "socket",
-            "",
-            "a UNIX socket path, instead of host and port",
-        )
-        .unset(),
+        ParamSpec::string("socket", "", "a UNIX socket path, instead of host and port").unset(),
     ]
 }
 

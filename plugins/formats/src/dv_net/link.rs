@@ -12,10 +12,15 @@ use std::time::{Duration, Instant};
 
 pub enum Message {
     /// A connection is up and its description read.
-    Connected { resolution: Option<Resolution> },
+    Connected {
+        resolution: Option<Resolution>,
+    },
     Packet(Vec<Event>),
     /// A bad packet; `events` are those of the packet before the fault.
-    Fault { error: PacketError, events: Vec<Event> },
+    Fault {
+        error: PacketError,
+        events: Vec<Event>,
+    },
     /// The server closed the connection between two packets.
     Closed,
     /// No connection could be made (or its description was bad): the link has stopped.
@@ -81,7 +86,9 @@ fn run(
             }
         };
         let Ok(handle) = socket.try_clone() else {
-            let _ = tx.send(Message::Failed(format!("{endpoint}: cannot clone the socket")));
+            let _ = tx.send(Message::Failed(format!(
+                "{endpoint}: cannot clone the socket"
+            )));
             return;
         };
         // A server that accepts but never describes its stream must not hold us forever.

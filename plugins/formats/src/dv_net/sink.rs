@@ -2,9 +2,9 @@
 //! clients (the DV GUI, dv-processing's `NetworkReader`, another flowgrasp's `camera.dv`).
 
 use super::endpoint::{self, EndpointParams};
+use flowgrasp_dv_protocol::Compression;
 use flowgrasp_dv_protocol::net::{event_description, event_packet};
 use flowgrasp_dv_protocol::server::Server;
-use flowgrasp_dv_protocol::Compression;
 use flowgrasp_engine::spec::{Exchange, OperatorSpec, ParamSpec, PortSpec};
 use flowgrasp_engine::{Event, OpError, Operator, Output, Payload, PortKind, Resolution, Results};
 use serde_json::json;
@@ -181,7 +181,10 @@ impl Operator for SinkDv {
             return Err(OpError::unexpected_input("sink.dv", 0, data.kind()));
         };
         let r = self.resolution;
-        if let Some(e) = events.iter().find(|e| !r.contains(e.x, e.y) || e.t > i64::MAX as u64) {
+        if let Some(e) = events
+            .iter()
+            .find(|e| !r.contains(e.x, e.y) || e.t > i64::MAX as u64)
+        {
             return Err(OpError::new(format!(
                 "sink.dv: event (t {} µs, x {}, y {}) does not fit the {}x{} stream (width, height)",
                 e.t, e.x, e.y, r.width, r.height

@@ -26,9 +26,9 @@ pub struct CameraServer {
 
 impl CameraServer {
     pub fn start(ip: IpAddr, ports_base: u16, resolution: Resolution) -> Result<Self, String> {
-        let port = ports_base.checked_add(CAMERA_OFFSET).ok_or_else(|| {
-            format!("--ports-base {ports_base}: the camera port passes 65535")
-        })?;
+        let port = ports_base
+            .checked_add(CAMERA_OFFSET)
+            .ok_or_else(|| format!("--ports-base {ports_base}: the camera port passes 65535"))?;
         let endpoint = Endpoint::Tcp {
             host: ip.to_string(),
             port,
