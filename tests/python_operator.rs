@@ -5,23 +5,14 @@
 
 mod common;
 
+use common::python::venv;
 use common::{arg, rpg_text, stderr, stdout, write};
 use serde_json::Value;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn venv() -> PathBuf {
-    let venv = root().join(".venv");
-    assert!(
-        venv.join("bin/python").exists(),
-        "{} not found: run .ci/python-env to create the virtual environment with numpy and dv-processing",
-        venv.display()
-    );
-    venv
 }
 
 /// Runs the binary with VIRTUAL_ENV naming the repository's .venv.

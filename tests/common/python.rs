@@ -2,7 +2,7 @@
 //! of tests/python run in it in the background. Tests fail, never skip, without it.
 
 use serde_json::Value;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -16,6 +16,16 @@ pub fn python() -> PathBuf {
         python.display()
     );
     python
+}
+
+/// The virtual environment `python()` belongs to (VIRTUAL_ENV for the embedded interpreter).
+pub fn venv() -> PathBuf {
+    let python = python();
+    python
+        .parent()
+        .and_then(Path::parent)
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| panic!("{}: not inside a venv's bin/", python.display()))
 }
 
 /// A script of tests/python running in the background; its output goes to files, so a
